@@ -1,0 +1,213 @@
+"""The data the co-simulation loop hands to controllers, and what they hand back.
+
+Scenario types (junctions, streams, conflict areas) are built from a SUMO net by
+:mod:`ncl_sumo.scenario`; per-frame state is a :class:`World` of numpy arrays; a controller
+returns :class:`Commands` (each controlled vehicle's state one step later). Nothing here
+touches SUMO.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from ncl_sumo.config import DriverType
+from ncl_sumo.geometry import Path
+
+
+@dataclass(frozen=True, eq=False)
+class Stream:
+    """One SUMO connection through an unsignalized junction (SPEC §1).
+
+    Attributes:
+        stream_id: ``"<junction>:<from lane>-><to lane>"``.
+        junction_id: SUMO node id.
+        from_lane, to_lane: SUMO lane ids; ``via_lanes`` the internal lanes in between.
+        direction: SUMO's link direction: ``s`` straight, ``l``/``L`` left, ``r``/``R`` right, ``t`` turn.
+        path: incoming lane + internal lanes + outgoing lane as one polyline.
+        junction_in_s_m / junction_out_s_m: arc length where the path enters / leaves the
+            junction (stop line / start of the outgoing lane) [m].
+    """
+
+    stream_id: str
+    junction_id: str
+    from_lane: str
+    to_lane: str
+    via_lanes: tuple[str, ...]
+    direction: str
+    path: Path
+    junction_in_s_m: float
+    junction_out_s_m: float
+
+    @property
+    def is_turn(self) -> bool:
+        return self.direction not in ("s",)
+
+
+@dataclass(frozen=True)
+class ConflictArea:
+    """Where two streams' paths, swept at vehicle width, overlap inside a junction.
+
+    ``s_in_a..s_out_a`` is the stretch of stream a's path whose swept footprint touches the
+    overlap (likewise b). ``kind`` is ``crossing`` or ``merge`` (same outgoing lane).
+    """
+
+    area_id: int
+    stream_a: str
+    stream_b: str
+    kind: str
+    s_in_a_m: float
+    s_out_a_m: float
+    s_in_b_m: float
+    s_out_b_m: float
+
+    def interval(self, stream_id: str) -> tuple[float, float]:
+        """(s_in, s_out) on the given stream's path [m]."""
+        if stream_id == self.stream_a:
+            return self.s_in_a_m, self.s_out_a_m
+        if stream_id == self.stream_b:
+            return self.s_in_b_m, self.s_out_b_m
+        raise KeyError(stream_id)
+
+    def other(self, stream_id: str) -> str:
+        return self.stream_b if stream_id == self.stream_a else self.stream_a
+
+
+@dataclass(frozen=True, eq=False)
+class Junction:
+    junction_id: str
+    streams: tuple[Stream, ...]
+    conflicts: tuple[ConflictArea, ...]
+
+    def stream(self, stream_id: str) -> Stream:
+        for st in self.streams:
+            if st.stream_id == stream_id:
+                return st
+        raise KeyError(stream_id)
+
+    def conflicts_of(self, stream_id: str) -> tuple[ConflictArea, ...]:
+        return tuple(c for c in self.conflicts if stream_id in (c.stream_a, c.stream_b))
+
+    def diverging(self, a: str, b: str) -> bool:
+        """Two streams out of one incoming lane (they queue together, no conflict)."""
+        return self.stream(a).from_lane == self.stream(b).from_lane
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    net_file: str
+    junctions: tuple[Junction, ...]
+
+    def stream(self, stream_id: str) -> Stream:
+        junction_id = stream_id.split(":", 1)[0]
+        for j in self.junctions:
+            if j.junction_id == junction_id:
+                return j.stream(stream_id)
+        raise KeyError(stream_id)
+
+    def junction(self, junction_id: str) -> Junction:
+        for j in self.junctions:
+            if j.junction_id == junction_id:
+                return j
+        raise KeyError(junction_id)
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleInfo:
+    """What does not change during a vehicle's trip.
+
+    ``streams`` lists each junction stream on the vehicle's path with the arc length on the
+    vehicle's path where that stream's path starts (``s_vehicle = s_stream + offset``).
+    """
+
+    veh_id: str
+    driver: DriverType
+    is_cav: bool
+    path: Path
+    streams: tuple[tuple[str, float], ...]
+    depart_time_s: float
+    length_m: float
+    width_m: float
+
+    def stream_at(self, s_m: float, scenario: Scenario) -> tuple[str, float] | None:
+        """The first stream whose junction the vehicle has not yet left, with its offset."""
+        for stream_id, offset in self.streams:
+            if s_m - self.length_m < scenario.stream(stream_id).junction_out_s_m + offset:
+                return stream_id, offset
+        return None
+
+
+@dataclass
+class World:
+    """All vehicles in the simulation at one frame; arrays have shape (n,).
+
+    Positions are front-bumper centres [m]; ``s_m``/``d_m`` are Frenet coordinates along each
+    vehicle's own path; ``yaw_rad`` math radians; ``controlled`` marks vehicles whose state
+    the loop owns (moved by moveToXY) as opposed to ones SUMO drives itself.
+    """
+
+    time_s: float
+    ids: list[str]
+    info: list[VehicleInfo]
+    x_m: np.ndarray
+    y_m: np.ndarray
+    yaw_rad: np.ndarray
+    speed_mps: np.ndarray
+    accel_mps2: np.ndarray
+    s_m: np.ndarray
+    d_m: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    def index(self) -> dict[str, int]:
+        return {v: i for i, v in enumerate(self.ids)}
+
+
+@dataclass
+class Commands:
+    """Each controlled vehicle's state one step (Δt) later; arrays of shape (m,).
+
+    ``level_k`` is the CAV's level in the chosen allocation (-1 where it does not apply).
+    ``events`` collects counted model events (``fallback``, ``nash_not_converged``, ...).
+    """
+
+    ids: list[str]
+    x_m: np.ndarray
+    y_m: np.ndarray
+    yaw_rad: np.ndarray
+    speed_mps: np.ndarray
+    accel_mps2: np.ndarray
+    s_m: np.ndarray
+    d_m: np.ndarray
+    level_k: np.ndarray
+    events: dict[str, int] = field(default_factory=dict)
+
+    @staticmethod
+    def empty() -> "Commands":
+        z = np.zeros(0)
+        return Commands([], z, z, z, z, z, z, z, np.zeros(0, dtype=int))
+
+    @staticmethod
+    def concat(parts: list["Commands"]) -> "Commands":
+        parts = [p for p in parts if p.ids]
+        if not parts:
+            return Commands.empty()
+        events: dict[str, int] = {}
+        for p in parts:
+            for k, v in p.events.items():
+                events[k] = events.get(k, 0) + v
+        cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+        return Commands(
+            [i for p in parts for i in p.ids], cat("x_m"), cat("y_m"), cat("yaw_rad"), cat("speed_mps"),
+            cat("accel_mps2"), cat("s_m"), cat("d_m"), cat("level_k"), events)
+
+
+class Controller(Protocol):
+    """Decides, every frame, the next state of the vehicles it controls."""
+
+    def decide(self, world: World, mask: np.ndarray) -> Commands:
+        """``mask`` (n,) marks the vehicles of ``world`` this controller must command."""
+        ...
