@@ -157,6 +157,11 @@ class World:
     accel_mps2: np.ndarray
     s_m: np.ndarray
     d_m: np.ndarray
+    # SUMO's lane under each vehicle and the position on it [m]; with them the loop finds
+    # each vehicle's same-lane leader: index into ``ids`` (-1: none) and the bumper-to-bumper gap.
+    lane_ids: list[str] = field(default_factory=list)
+    leader_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    leader_gap_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n(self) -> int:

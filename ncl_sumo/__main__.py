@@ -1,0 +1,5 @@
+import sys
+
+from ncl_sumo.cli import main
+
+sys.exit(main())

@@ -1,0 +1,123 @@
+"""Demand: vTypes and random arrivals per incoming lane (SPEC §1).
+
+Each fringe incoming lane (one whose edge starts at the network's edge) receives a Poisson
+stream of ``volume_veh_h`` vehicles per hour, split over the movements it feeds by turning
+shares (equal unless given). Each vehicle is a CAV with probability ``rop``, otherwise an HV whose
+type is drawn from the HV mix. Vehicles are written one by one (not as ``<flow>``) so that each
+carries its own type and departure speed ``v0``; ids follow departure order (``v0000`` entered
+first), which is what the paper's figures number vehicles by.
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path as FsPath
+
+import numpy as np
+import sumolib
+
+from ncl_sumo.config import STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, DriverType, RunConfig
+from ncl_sumo.world import Scenario
+
+
+@dataclass(frozen=True)
+class RouteChoice:
+    route_id: str
+    edges: tuple[str, ...]
+    from_lane: str
+    share: float
+
+
+def _fringe_in(edge) -> bool:
+    return len(edge.getFromNode().getIncoming()) == 0 or all(
+        e.getFromNode() == edge.getToNode() for e in edge.getFromNode().getIncoming())
+
+
+def route_choices(scenario: Scenario, net: sumolib.net.Net, turn_shares: dict[str, float] | None = None) -> list[RouteChoice]:
+    """One route per (fringe lane, movement at its first controlled junction).
+
+    Past the first junction a route continues along the straightest connection until it
+    leaves the network, so nets with several junctions get through-routes too.
+    """
+    turn_shares = turn_shares or {}
+    controlled = {j.junction_id: j for j in scenario.junctions}
+    choices: list[RouteChoice] = []
+    for junction in scenario.junctions:
+        for st in junction.streams:
+            edge = net.getLane(st.from_lane).getEdge()
+            if not _fringe_in(edge):
+                continue
+            edges = [edge.getID(), net.getLane(st.to_lane).getEdge().getID()]
+            seen = set(edges)
+            while True:
+                node_id = net.getEdge(edges[-1]).getToNode().getID()
+                if node_id not in controlled:
+                    break
+                nxt = [s for s in controlled[node_id].streams if net.getLane(s.from_lane).getEdge().getID() == edges[-1]]
+                if not nxt:
+                    break
+                nxt.sort(key=lambda s: (s.direction != "s", s.stream_id))
+                e = net.getLane(nxt[0].to_lane).getEdge().getID()
+                if e in seen:
+                    break
+                edges.append(e)
+                seen.add(e)
+            choices.append(RouteChoice(f"r{len(choices)}", tuple(edges), st.from_lane, turn_shares.get(st.stream_id, 1.0)))
+    return choices
+
+
+def vtype_elements(cfg: RunConfig) -> list[ET.Element]:
+    types: list[DriverType] = [cfg.population.cav, *cfg.population.hv_types]
+    out = []
+    for t in types:
+        out.append(ET.Element("vType", {
+            "id": t.name, "maxSpeed": f"{t.vstar_mps:.3f}", "speedDev": "0", "sigma": "0",
+            "length": f"{VEHICLE_LENGTH_M}", "width": f"{VEHICLE_WIDTH_M}", "minGap": "2.0",
+            "accel": "2.0", "decel": "4.0", "emergencyDecel": "4.0",
+            "color": ",".join(str(c) for c in t.color), "guiShape": "passenger",
+        }))
+    return out
+
+
+def write_vtypes(cfg: RunConfig, out_file: FsPath) -> None:
+    root = ET.Element("additional")
+    root.extend(vtype_elements(cfg))
+    ET.indent(root)
+    ET.ElementTree(root).write(out_file, encoding="unicode", xml_declaration=True)
+
+
+def generate_routes(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, out_file: FsPath) -> int:
+    """Write the route file for ``cfg``; returns the number of vehicles."""
+    rng = np.random.default_rng(cfg.seed)
+    choices = route_choices(scenario, net, dict(cfg.turn_shares))
+    lanes = sorted({c.from_lane for c in choices})
+    mix_names = [n for n, _ in cfg.hv_mix]
+    mix_p = np.array([s for _, s in cfg.hv_mix])
+    arrivals: list[tuple[float, str, RouteChoice]] = []
+    for lane in lanes:
+        opts = [c for c in choices if c.from_lane == lane]
+        p = np.array([c.share for c in opts])
+        p = p / p.sum()
+        t = 0.0
+        while cfg.volume_veh_h > 0:
+            t += rng.exponential(3600.0 / cfg.volume_veh_h)
+            if t >= cfg.duration_s:
+                break
+            arrivals.append((round(t / STEP_S) * STEP_S, lane, opts[int(rng.choice(len(opts), p=p))]))
+    arrivals.sort(key=lambda a: (a[0], a[1]))
+    root = ET.Element("routes")
+    root.extend(vtype_elements(cfg))
+    for c in choices:
+        ET.SubElement(root, "route", {"id": c.route_id, "edges": " ".join(c.edges)})
+    for i, (t, lane, choice) in enumerate(arrivals):
+        if rng.random() < cfg.rop:
+            vtype = cfg.population.cav
+        else:
+            vtype = cfg.population.hv(mix_names[int(rng.choice(len(mix_names), p=mix_p))])
+        ET.SubElement(root, "vehicle", {
+            "id": f"v{i:04d}", "type": vtype.name, "route": choice.route_id, "depart": f"{t:.1f}",
+            "departLane": lane.rsplit("_", 1)[1], "departPos": "base", "departSpeed": f"{vtype.v0_mps:.2f}",
+        })
+    ET.indent(root)
+    ET.ElementTree(root).write(out_file, encoding="unicode", xml_declaration=True)
+    return len(arrivals)

@@ -1,0 +1,11 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Six streams: the north and south approaches carry straight + left (two diverges), east and west straight only.
+     Exits west and east each receive a straight and a left stream (two merges). -->
+<connections>
+    <connection from="S2C" to="C2N" fromLane="0" toLane="0"/>
+    <connection from="S2C" to="C2W" fromLane="0" toLane="0"/>
+    <connection from="N2C" to="C2S" fromLane="0" toLane="0"/>
+    <connection from="N2C" to="C2E" fromLane="0" toLane="0"/>
+    <connection from="E2C" to="C2W" fromLane="0" toLane="0"/>
+    <connection from="W2C" to="C2E" fromLane="0" toLane="0"/>
+</connections>
