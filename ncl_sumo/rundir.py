@@ -93,7 +93,6 @@ def sumo_options(duration_s: float, seed: int, step_s: float) -> dict[str, str]:
         "default.speeddev": "0",
         "no-step-log": "true",
         "duration-log.disable": "true",
-        "log": "sumo.log",
     }
 
 

@@ -146,11 +146,11 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
     arrived_s: dict[str, float] = {}
     depart_front_s: dict[str, float] = {}
     t0 = time.perf_counter()
-    with SumoSession(["-c", str(run_dir / "run.sumocfg")]) as sumo:
+    with SumoSession(["-c", str(run_dir / "run.sumocfg")], log_file=run_dir / "sumo.log") as sumo:
         for step in range(cfg.steps):
             snap = sumo.snapshot()
             for vid in snap.arrived:
-                arrived_s[vid] = snap.time_s - STEP_S  # SUMO stamps the arrival with the step's start
+                arrived_s[vid] = snap.time_s - STEP_S  # SUMO's tripinfo stamps the arrival with the step's start
                 state.pop(vid, None)
             new = [v for v in snap.departed]
             for vid in new:
@@ -187,8 +187,9 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
             if progress is not None:
                 progress(step + 1, cfg.steps)
         # vehicles arriving in the very last step
-        for vid in sumo.snapshot().arrived:
-            arrived_s[vid] = sumo.time_s - STEP_S
+        end = sumo.snapshot()
+        for vid in end.arrived:
+            arrived_s[vid] = end.time_s - STEP_S
     wall = time.perf_counter() - t0
     rows = []
     for vid, info in registry.info.items():

@@ -11,6 +11,7 @@ so runs in parallel go to separate processes (see :mod:`ncl_sumo.experiments`).
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,9 +58,28 @@ class Snapshot:
 class SumoSession:
     """A running SUMO simulation. Use as a context manager so that SUMO is always closed."""
 
-    def __init__(self, sumo_args: list[str]):
-        libsumo.start(["sumo", *sumo_args])
+    def __init__(self, sumo_args: list[str], log_file: str | os.PathLike | None = None):
+        # SUMO writes its warnings to the process's stderr from C++; send them to the run's log
+        # file instead of burying the user's terminal (they are still there to read).
+        self._saved_fd: int | None = None
+        if log_file is not None:
+            sys.stderr.flush()
+            self._saved_fd = os.dup(2)
+            fd = os.open(log_file, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            os.dup2(fd, 2)
+            os.close(fd)
+        try:
+            libsumo.start(["sumo", *sumo_args])
+        except Exception:
+            self._restore_stderr()
+            raise
         self._subscribed: set[str] = set()
+
+    def _restore_stderr(self) -> None:
+        if self._saved_fd is not None:
+            os.dup2(self._saved_fd, 2)
+            os.close(self._saved_fd)
+            self._saved_fd = None
 
     def __enter__(self) -> "SumoSession":
         return self
@@ -72,6 +92,7 @@ class SumoSession:
             libsumo.close()
         except Exception:  # already closed (e.g. SUMO ended the run itself)
             pass
+        self._restore_stderr()
 
     @property
     def time_s(self) -> float:
