@@ -1,0 +1,328 @@
+"""Human-driven vehicles: the non-cooperative game of paper §III-C (SPEC §3).
+
+Every frame (:meth:`HVController.decide`):
+
+1. **Players.** Each vehicle is predicted along its path at constant speed for 3 s; two
+   vehicles interact when their footprints come within 5 m of each other, or when one is the
+   other's leader in the same lane. The players are the HVs to command plus every vehicle
+   interacting with one of them; CAVs and other vehicles play with the normal θ, but their
+   actual motion comes from elsewhere (the caller commands them).
+2. **Rollouts.** Every player's six actions (Table 2) held over the horizon H = 1 s [D4] with
+   path tracking [D3] (:mod:`ncl_sumo.models.kinematics`).
+3. **Payoffs** R = θ·f (:mod:`ncl_sumo.models.features`): f_eff and f_comf depend on the own
+   action only; f_safe comes from a (6 × 6) risk table per interacting pair, computed once, so
+   a best-response sweep is O(edges) (:class:`ncl_sumo.models.nash.PairwiseGame`).
+   A follower is never planned into its leader: an action pair after which the follower
+   could not stop behind the leader's rear (``s_leader − length``) with the brake action,
+   even if the leader braked too, carries a penalty far above any reward (the least
+   violating action still wins when none is safe).
+4. **Equilibrium** (Eq. 2) per connected group of players: iterated best response, players
+   ordered by distance to their first conflict area, everyone starting at "maintain", at most
+   10 sweeps, maximin otherwise (counted as ``nash_not_converged``, one per HV concerned).
+   [D6]: an HV assumes everyone else has the normal θ and uses its own θ for itself, so an HV
+   whose θ is not the normal one gets a game of its own (the same risk tables, one row of
+   payoffs changed); all normal-θ HVs of a group share one game.
+5. **Commands**: each HV's first frame of its equilibrium action. An HV whose path is used up
+   (s ≥ path length) keeps going straight at its current speed (the loop releases it).
+
+Others' v* stays the physical one (it only caps the "accelerate" rollout); only preferences
+are assumed normal.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ncl_sumo.config import NORMAL
+from ncl_sumo.geometry import Path, wrap_angle
+from ncl_sumo.models.features import (COMFORT, EFFICIENCY, SAFETY, FeatureParams, Footprints, comfort_feature,
+                                      disc_radius_m, efficiency_feature, max_risk)
+from ncl_sumo.models.kinematics import (ACTIONS, CAUTION_RANK, MAINTAIN, PathTable, Rollout, TrackingParams,
+                                        rollout)
+from ncl_sumo.models.nash import PairwiseGame
+from ncl_sumo.world import Commands, Scenario, World
+
+LEADER_PENALTY = 1e3  # per violation and per metre of it; far above |R| ≤ Σθ
+
+
+@dataclass(frozen=True)
+class HVParams:
+    """Settings of the HV game (SPEC §3).
+
+    Attributes:
+        horizon_s: evaluation horizon H with the action held [D4].
+        interaction_distance_m / interaction_time_s / interaction_step_s: two vehicles
+            interact when their predicted footprints come within this distance within this
+            time, checked every ``interaction_step_s``.
+        leader_lookahead_m: how far ahead a same-lane leader is looked for.
+        leader_lateral_m: a vehicle counts as in the own lane within this offset (lane half-width).
+        min_gap_m: standstill gap the follower keeps to its leader's rear.
+        brake_mps2: deceleration both are assumed able to stop with (Table 2's brake).
+        max_sweeps: iterated-best-response budget.
+        assumed_theta: the θ an HV assumes for everybody else [D6].
+    """
+
+    horizon_s: float = 1.0
+    interaction_distance_m: float = 5.0
+    interaction_time_s: float = 3.0
+    interaction_step_s: float = 0.5
+    leader_lookahead_m: float = 60.0
+    leader_lateral_m: float = 1.6
+    min_gap_m: float = 1.0
+    brake_mps2: float = 4.0
+    max_sweeps: int = 10
+    assumed_theta: tuple[float, float, float] = NORMAL.theta
+    features: FeatureParams = field(default_factory=FeatureParams)
+    tracking: TrackingParams = field(default_factory=TrackingParams)
+
+    def __post_init__(self) -> None:
+        for name in ("horizon_s", "interaction_time_s", "interaction_step_s", "leader_lookahead_m",
+                     "leader_lateral_m", "brake_mps2"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"HVParams.{name} must be > 0, got {getattr(self, name)}")
+        if self.interaction_distance_m < 0.0 or self.min_gap_m < 0.0:
+            raise ValueError("HVParams: interaction_distance_m and min_gap_m must be >= 0")
+        if self.max_sweeps < 1:
+            raise ValueError(f"HVParams.max_sweeps must be >= 1, got {self.max_sweeps}")
+
+
+def interacting_pairs(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, length_m: np.ndarray,
+                      width_m: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (i < j) whose disc footprints come within ``distance_m`` at some common sample.
+
+    Args: (n, S) predicted front-bumper positions / yaw at S common times; (n,) sizes.
+    Returns: two (E,) index arrays.
+    """
+    n = x_m.shape[0]
+    back = length_m[:, None, None] * np.array([0.25, 0.75])          # (n, 1, 2)
+    cx = x_m[:, :, None] - back * np.cos(yaw_rad)[:, :, None]         # (n, S, 2)
+    cy = y_m[:, :, None] - back * np.sin(yaw_rad)[:, :, None]
+    i, j = np.triu_indices(n, k=1)
+    dx = cx[j][:, :, None, :] - cx[i][:, :, :, None]                  # (E, S, 2, 2)
+    dy = cy[j][:, :, None, :] - cy[i][:, :, :, None]
+    centre = np.sqrt((dx * dx + dy * dy).min(axis=(1, 2, 3)))
+    radius = disc_radius_m(length_m, width_m)
+    near = centre - radius[i] - radius[j] < distance_m
+    return i[near], j[near]
+
+
+def find_leaders(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
+                 s_m: np.ndarray, lookahead_m: float, lateral_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each vehicle's nearest vehicle ahead in its own lane, by projection onto its path.
+
+    Returns (leader index (n,), −1 where none; the leader's front s on the follower's path (n,)).
+    """
+    n = len(x_m)
+    leader = np.full(n, -1)
+    s_on = np.full(n, np.nan)
+    if n < 2:
+        return leader, s_on
+    f, l = np.nonzero(~np.eye(n, dtype=bool))
+    dx, dy = x_m[l] - x_m[f], y_m[l] - y_m[f]
+    close = dx * dx + dy * dy < lookahead_m ** 2
+    f, l, dx, dy = f[close], l[close], dx[close], dy[close]
+    guess = s_m[f] + dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f])
+    s_l, d_l = table.project(path_idx[f], x_m[l], y_m[l], guess, iterations=3)
+    _, _, h, _ = table.frame(path_idx[f], s_l)
+    ok = (s_l > s_m[f]) & (np.abs(d_l) < lateral_m) & (np.abs(wrap_angle(yaw_rad[l] - h)) < np.pi / 4)
+    f, l, s_l = f[ok], l[ok], s_l[ok]
+    order = np.lexsort((s_l, f))
+    first = order[np.unique(f[order], return_index=True)[1]]
+    leader[f[first]] = l[first]
+    s_on[f[first]] = s_l[first]
+    return leader, s_on
+
+
+def leader_penalty(follower: Rollout, leader: Rollout, leader_s0_m: np.ndarray, leader_front_on_follower_m: np.ndarray,
+                   leader_length_m: np.ndarray, params: HVParams) -> np.ndarray:
+    """(F, A, A) penalty[e][a_follower, a_leader]: 0 when the follower can still stop behind.
+
+    Rollouts are (F, A, T) for F follower/leader pairs. At every sample the gap to the leader's
+    rear must allow the follower to stop with ``brake_mps2`` even if the leader brakes too::
+
+        gap ≥ min_gap + max(0, v_f·Δt + (v_f² − v_l²) / (2b))
+    """
+    gap = (leader_front_on_follower_m[:, None, None, None] + (leader.s_m[:, None] - leader_s0_m[:, None, None, None])
+           - leader_length_m[:, None, None, None] - follower.s_m[:, :, None])       # (F, A_f, A_l, T)
+    vf, vl = follower.speed_mps[:, :, None], leader.speed_mps[:, None]
+    need = params.min_gap_m + np.maximum(vf * follower.dt_s + (vf * vf - vl * vl) / (2.0 * params.brake_mps2), 0.0)
+    violation = (need - gap).max(axis=-1)
+    return np.where(violation > 0.0, LEADER_PENALTY * (1.0 + violation), 0.0)
+
+
+def _take(r: Rollout, idx: np.ndarray) -> Rollout:
+    return Rollout(r.x_m[idx], r.y_m[idx], r.speed_mps[idx], r.yaw_rad[idx], r.s_m[idx], r.d_m[idx],
+                   r.accel_mps2[idx], r.dt_s)
+
+
+class HVController:
+    """The Controller of SPEC §3 for HVs: ``decide(world, mask) → Commands`` (module docstring)."""
+
+    def __init__(self, scenario: Scenario | None, params: HVParams = HVParams()) -> None:
+        self.scenario = scenario
+        self.params = params
+        self._table: PathTable | None = None
+        self._conflicts: dict[str, np.ndarray] = {}
+
+    # --- per-vehicle data -------------------------------------------------------------
+    def _path_table(self, paths: list[Path]) -> tuple[PathTable, np.ndarray]:
+        table = self._table
+        if table is None or any(id(p) not in table._index for p in paths):
+            unique = list({id(p): p for p in paths}.values())
+            table = self._table = PathTable(unique)
+        return table, np.array([table.index_of(p) for p in paths], dtype=np.int64)
+
+    def _conflict_intervals(self, world: World, i: int) -> np.ndarray:
+        """(k, 2) [s_in, s_out] of the conflict areas on vehicle i's path, in its own s."""
+        info = world.info[i]
+        cached = self._conflicts.get(info.veh_id)
+        if cached is None:
+            rows = []
+            if self.scenario is not None:
+                for stream_id, offset in info.streams:
+                    try:
+                        junction = self.scenario.junction(stream_id.split(":", 1)[0])
+                    except KeyError:
+                        continue
+                    rows += [(a + offset, b + offset) for a, b in
+                             (c.interval(stream_id) for c in junction.conflicts_of(stream_id))]
+            cached = np.array(rows, dtype=float).reshape(-1, 2)
+            if len(self._conflicts) > 4096:  # vehicles come and go over a run
+                self._conflicts.clear()
+            self._conflicts[info.veh_id] = cached
+        return cached
+
+    def conflict_distance(self, world: World, i: int) -> float:
+        """Distance from vehicle i's front to its first conflict area not yet cleared [m] (∞: none)."""
+        iv = self._conflict_intervals(world, i)
+        s = world.s_m[i]
+        ahead = iv[iv[:, 1] > s - world.info[i].length_m]
+        return float(max(ahead[:, 0].min() - s, 0.0)) if len(ahead) else float("inf")
+
+    # --- the frame ----------------------------------------------------------------------
+    def decide(self, world: World, mask: np.ndarray) -> Commands:
+        mask = np.asarray(mask, dtype=bool)
+        if world.n == 0 or not mask.any():
+            return Commands.empty()
+        p = self.params
+        table, pidx = self._path_table([inf.path for inf in world.info])
+        length = np.array([inf.length_m for inf in world.info])
+        width = np.array([inf.width_m for inf in world.info])
+        vstar = np.array([inf.driver.vstar_mps for inf in world.info])
+        done = world.s_m >= table.length_m[pidx]
+        deciders = mask & ~done
+
+        # 1. Who plays: interaction by constant-speed prediction along the path, and leaders.
+        times = np.arange(0.0, p.interaction_time_s + 1e-9, p.interaction_step_s)
+        speed = np.minimum(world.speed_mps, vstar)
+        px, py, pyaw = table.to_cartesian(pidx[:, None], world.s_m[:, None] + speed[:, None] * times,
+                                          world.d_m[:, None])
+        pi, pj = interacting_pairs(px, py, pyaw, length, width, p.interaction_distance_m)
+        leader, lead_s = find_leaders(table, pidx, world.x_m, world.y_m, world.yaw_rad, world.s_m,
+                                      p.leader_lookahead_m, p.leader_lateral_m)
+        players = deciders.copy()
+        players[pj[deciders[pi]]] = True
+        players[pi[deciders[pj]]] = True
+        has_leader = deciders & (leader >= 0)
+        players[leader[has_leader]] = True
+        pl = np.flatnonzero(players)
+        local = np.full(world.n, -1)
+        local[pl] = np.arange(len(pl))
+
+        # Undirected edges among players: interactions plus follower–leader pairs.
+        followers = np.flatnonzero(players & (leader >= 0))
+        followers = followers[players[leader[followers]]]
+        ei = np.concatenate([pi, followers])
+        ej = np.concatenate([pj, leader[followers]])
+        keep = players[ei] & players[ej]
+        a, b = local[ei[keep]], local[ej[keep]]
+        und = np.unique(np.sort(np.stack([a, b], axis=1), axis=1), axis=0) if len(a) else np.zeros((0, 2), int)
+
+        # 2. Rollouts of every player's six actions.
+        ro = rollout(table, pidx[pl], world.x_m[pl], world.y_m[pl], speed[pl], world.yaw_rad[pl],
+                     world.s_m[pl], world.d_m[pl], vstar[pl], ACTIONS, p.horizon_s, p.tracking)
+
+        # 3. Payoff pieces: own-action features and pairwise risk tables.
+        f_eff = efficiency_feature(ro.s_m[:, :, -1], table.length_m[pidx[pl], None])
+        f_comf = comfort_feature(ro.d_m, p.features)
+        u, v = und[:, 0], und[:, 1]
+        risk = self._pair_risk(ro, u, v, length[pl], width[pl])
+        edges = np.concatenate([und, und[:, ::-1]])
+        risk_dir = np.concatenate([risk, risk.transpose(0, 2, 1)])
+        penalty = np.zeros_like(risk_dir)
+        if len(followers):
+            fl, ll = local[followers], local[leader[followers]]
+            pen = leader_penalty(_take(ro, fl), _take(ro, ll), world.s_m[leader[followers]], lead_s[followers],
+                                 length[leader[followers]], p)
+            row = {(int(x), int(y)): k for k, (x, y) in enumerate(edges)}
+            for k in range(len(fl)):
+                penalty[row[(int(fl[k]), int(ll[k]))]] += pen[k]
+        theta_n = np.asarray(p.assumed_theta, dtype=float)
+        own = lambda th: th[EFFICIENCY] * f_eff + th[COMFORT] * f_comf  # noqa: E731
+        game = PairwiseGame(own(theta_n), np.full(len(pl), theta_n[SAFETY]), edges, risk_dir, penalty)
+
+        # 4. Equilibrium per connected group of players.
+        n_pl = len(pl)
+        graph = coo_matrix((np.ones(len(und)), (u, v)), shape=(n_pl, n_pl))
+        n_comp, comp = connected_components(graph, directed=False)
+        dist = np.array([self.conflict_distance(world, int(k)) for k in pl])
+        fixed = done[pl]
+        choice = np.full(n_pl, MAINTAIN)
+        not_converged = 0
+        for c in range(n_comp):
+            members = np.flatnonzero(comp == c)
+            hv = members[deciders[pl[members]]]
+            if len(hv) == 0:
+                continue
+            order = members[np.lexsort((members, dist[members]))]
+            thetas = [np.asarray(world.info[pl[k]].driver.theta, dtype=float) for k in hv]
+            normal = [k for k, th in zip(hv, thetas) if np.allclose(th, theta_n)]
+            if normal:
+                res = game.solve(CAUTION_RANK, order=order, max_sweeps=p.max_sweeps, fixed=fixed)
+                choice[normal] = res.actions[normal]
+                not_converged += 0 if res.converged else len(normal)
+            for k, th in zip(hv, thetas):
+                if np.allclose(th, theta_n):
+                    continue
+                res = game.with_player(k, own(th)[k], th[SAFETY]).solve(
+                    CAUTION_RANK, order=order, max_sweeps=p.max_sweeps, fixed=fixed)
+                choice[k] = res.actions[k]
+                not_converged += 0 if res.converged else 1
+
+        # 5. Commands: the first frame of each HV's chosen action; used-up paths go straight.
+        return self._commands(world, mask, done, local, ro, choice, not_converged)
+
+    def _pair_risk(self, ro: Rollout, u: np.ndarray, v: np.ndarray, length: np.ndarray,
+                   width: np.ndarray) -> np.ndarray:
+        """(E, A, A) max over the horizon of min(τ_min/TTC, 1) for each player pair (u, v)."""
+        if len(u) == 0:
+            return np.zeros((0, len(ACTIONS), len(ACTIONS)))
+        sz = lambda arr, idx: arr[idx][:, None, None, None]  # noqa: E731
+        fa = Footprints(ro.x_m[u][:, :, None], ro.y_m[u][:, :, None], ro.yaw_rad[u][:, :, None],
+                        ro.speed_mps[u][:, :, None], sz(length, u), sz(width, u))
+        fb = Footprints(ro.x_m[v][:, None], ro.y_m[v][:, None], ro.yaw_rad[v][:, None],
+                        ro.speed_mps[v][:, None], sz(length, v), sz(width, v))
+        return max_risk(fa, fb, self.params.features)
+
+    def _commands(self, world: World, mask: np.ndarray, done: np.ndarray, local: np.ndarray, ro: Rollout,
+                  choice: np.ndarray, not_converged: int) -> Commands:
+        idx = np.flatnonzero(mask)
+        dt = self.params.tracking.dt_s
+        events = {"nash_not_converged": not_converged} if not_converged else {}
+        out = {name: np.empty(len(idx)) for name in ("x", "y", "yaw", "v", "a", "s", "d")}
+        for m, i in enumerate(idx):
+            if done[i]:
+                v = world.speed_mps[i]
+                vals = (world.x_m[i] + v * np.cos(world.yaw_rad[i]) * dt, world.y_m[i] + v * np.sin(world.yaw_rad[i]) * dt,
+                        world.yaw_rad[i], v, 0.0, world.s_m[i] + v * dt, world.d_m[i])
+            else:
+                k, a = local[i], choice[local[i]]
+                vals = (ro.x_m[k, a, 0], ro.y_m[k, a, 0], ro.yaw_rad[k, a, 0], ro.speed_mps[k, a, 0],
+                        ro.accel_mps2[k, a, 0], ro.s_m[k, a, 0], ro.d_m[k, a, 0])
+            for name, val in zip(out, vals):
+                out[name][m] = val
+        return Commands([world.ids[i] for i in idx], out["x"], out["y"], out["yaw"], out["v"], out["a"],
+                        out["s"], out["d"], np.full(len(idx), -1, dtype=int), events)

@@ -1,0 +1,208 @@
+"""Reward features of candidate trajectories: f = [f_eff, f_comf, f_safe], R = θ·f (SPEC §2).
+
+Paper Eq. 3 writes ``R = [−d − o + 1/TTC]·θ``; with the sign fix [D5] and the normalisations
+of SPEC §2::
+
+    f_eff  = −d_H / D                          d_H remaining path length at the horizon end,
+                                               D the path's full length
+    f_comf = −mean_t |o_t| / w                 o lateral offset from the expected path,
+                                               w = 1.6 m the lane half-width
+    f_safe = −min(1/TTC, 1/τ_min) · τ_min      TTC the smallest time to collision over the
+                                               horizon samples, τ_min = 0.5 s
+
+so every feature lies in [−1, 0] and 0 is best. TTC at one sample: both vehicles' footprints
+are extrapolated at constant velocity (straight, along their yaw) from that sample, for at
+most 10 s; a footprint is two discs per vehicle (centres at ¼ and ¾ of the length behind the
+front bumper, radius reaching the box corners, so the discs cover the whole box). No contact
+within 10 s → 1/TTC = 0; footprints already touching → 1/TTC = ∞ (f_safe = −1).
+
+The normalisation scales are those of SPEC §2 untouched: the behaviour tests of SPEC §3 hold
+with Table 3's θ and these values (the feature scales were not tuned).
+
+Two entry points:
+
+- :func:`trajectory_features` — K candidate trajectories of one ego vehicle against N other
+  vehicles' trajectories over the same T time samples. Plain arrays in, (K, 3) out: this is
+  what IRL calibration calls on recorded and on generated trajectories.
+- :func:`max_risk` — the pairwise, broadcasting kernel under it (``min(τ_min/TTC, 1)``
+  maximised over samples), used by the HV controller to get a (6 × 6) risk table per pair
+  of interacting vehicles once per frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ncl_sumo.config import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+
+N_FEATURES = 3
+EFFICIENCY, COMFORT, SAFETY = range(N_FEATURES)
+
+
+@dataclass(frozen=True)
+class FeatureParams:
+    """Normalisation scales of the reward features (SPEC §2, [D5]).
+
+    Attributes:
+        lane_half_width_m: w, the offset scale of f_comf [m].
+        tau_min_s: τ_min, the TTC below which f_safe saturates at −1 [s].
+        ttc_horizon_s: how far footprints are extrapolated to look for a collision [s].
+        length_m, width_m: default footprint size when a caller gives none [m].
+    """
+
+    lane_half_width_m: float = 1.6
+    tau_min_s: float = 0.5
+    ttc_horizon_s: float = 10.0
+    length_m: float = VEHICLE_LENGTH_M
+    width_m: float = VEHICLE_WIDTH_M
+
+    def __post_init__(self) -> None:
+        for name in ("lane_half_width_m", "tau_min_s", "ttc_horizon_s", "length_m", "width_m"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"FeatureParams.{name} must be > 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class Footprints:
+    """Vehicle footprints at time samples; all fields broadcast together, time on the last axis.
+
+    ``x_m, y_m`` front-bumper centre [m], ``yaw_rad`` math radians, ``speed_mps`` along the yaw;
+    ``length_m, width_m`` the box size [m] (scalars or broadcastable arrays).
+    NaN positions mean "absent at that sample" and never collide.
+    """
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    yaw_rad: np.ndarray
+    speed_mps: np.ndarray
+    length_m: np.ndarray | float = VEHICLE_LENGTH_M
+    width_m: np.ndarray | float = VEHICLE_WIDTH_M
+
+    def expand(self, axis: int) -> "Footprints":
+        """The same footprints with a new axis inserted (for broadcasting pairs)."""
+        ex = lambda a: np.expand_dims(np.asarray(a, dtype=float), axis) if np.ndim(a) else a  # noqa: E731
+        return Footprints(ex(self.x_m), ex(self.y_m), ex(self.yaw_rad), ex(self.speed_mps),
+                          ex(self.length_m), ex(self.width_m))
+
+
+def disc_radius_m(length_m: np.ndarray | float, width_m: np.ndarray | float) -> np.ndarray:
+    """Radius of each of the two discs covering a length × width box [m]."""
+    return np.hypot(np.asarray(length_m) / 4.0, np.asarray(width_m) / 2.0)
+
+
+def _discs(fp: Footprints) -> tuple[np.ndarray, np.ndarray]:
+    """Disc centres (..., 2): ¼ and ¾ of the length behind the front bumper."""
+    back = np.asarray(fp.length_m, dtype=float)[..., None] * np.array([0.25, 0.75])
+    c, s = np.cos(fp.yaw_rad)[..., None], np.sin(fp.yaw_rad)[..., None]
+    return fp.x_m[..., None] - back * c, fp.y_m[..., None] - back * s
+
+
+def inverse_ttc(a: Footprints, b: Footprints, ttc_horizon_s: float = 10.0) -> np.ndarray:
+    """1/TTC [1/s] of each pair of samples, both footprints extrapolated at constant velocity.
+
+    For disc centres with relative position r and relative velocity w, contact happens at the
+    smallest τ ≥ 0 with |r + w·τ| = R (R the sum of the radii):
+    ``τ = c / (−r·w + sqrt((r·w)² − |w|²·c))`` with ``c = |r|² − R²``, which is the stable
+    form of the quadratic's smaller root. Returns 0 where there is no contact within
+    ``ttc_horizon_s`` and ∞ where the footprints already touch; shape = broadcast of a and b.
+    """
+    ax, ay = _discs(a)
+    bx, by = _discs(b)
+    # Disc pairs on two trailing axes: (..., 2 of a, 2 of b).
+    rx = bx[..., None, :] - ax[..., :, None]
+    ry = by[..., None, :] - ay[..., :, None]
+    wx = (b.speed_mps * np.cos(b.yaw_rad) - a.speed_mps * np.cos(a.yaw_rad))[..., None, None]
+    wy = (b.speed_mps * np.sin(b.yaw_rad) - a.speed_mps * np.sin(a.yaw_rad))[..., None, None]
+    radius = (disc_radius_m(a.length_m, a.width_m) + disc_radius_m(b.length_m, b.width_m))
+    radius = np.asarray(radius)[..., None, None]
+    c = rx * rx + ry * ry - radius * radius
+    rw = rx * wx + ry * wy
+    disc = rw * rw - (wx * wx + wy * wy) * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = (np.sqrt(np.maximum(disc, 0.0)) - rw) / c
+    approaching = (rw < 0.0) & (disc >= 0.0) & (inv * ttc_horizon_s >= 1.0)
+    inv = np.where(c <= 0.0, np.inf, np.where(approaching, inv, 0.0))
+    return inv.max(axis=(-2, -1))
+
+
+def max_risk(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams()) -> np.ndarray:
+    """``max_t min(τ_min / TTC_t, 1)`` over the last (time) axis: −f_safe against one vehicle.
+
+    ``a`` and ``b`` broadcast together; the result has their broadcast shape minus the last
+    axis. Example (controller): a (E, A, 1, T), b (E, 1, B, T) → (E, A, B).
+    """
+    inv = inverse_ttc(a, b, params.ttc_horizon_s)
+    return np.minimum(inv * params.tau_min_s, 1.0).max(axis=-1)
+
+
+def efficiency_feature(s_end_m: np.ndarray, path_length_m: np.ndarray | float) -> np.ndarray:
+    """f_eff = −(remaining path length at the horizon end) / (path length)."""
+    D = np.asarray(path_length_m, dtype=float)
+    return -np.maximum(D - np.asarray(s_end_m, dtype=float), 0.0) / D
+
+
+def comfort_feature(d_m: np.ndarray, params: FeatureParams = FeatureParams()) -> np.ndarray:
+    """f_comf = −mean over the last (time) axis of |offset| / w."""
+    return -np.abs(np.asarray(d_m, dtype=float)).mean(axis=-1) / params.lane_half_width_m
+
+
+def trajectory_features(
+    ego_xy: np.ndarray,
+    ego_yaw: np.ndarray,
+    ego_speed: np.ndarray,
+    ego_s: np.ndarray,
+    ego_d: np.ndarray,
+    path_length_m: float,
+    others_xy: np.ndarray,
+    others_yaw: np.ndarray,
+    others_speed: np.ndarray,
+    params: FeatureParams = FeatureParams(),
+    ego_size_m: tuple[float, float] | None = None,
+    others_size_m: np.ndarray | None = None,
+) -> np.ndarray:
+    """Reward features of K candidate trajectories of one ego vehicle (SPEC §2).
+
+    All trajectories share the same T time samples (e.g. t = Δt..H of the evaluation horizon).
+
+    Args:
+        ego_xy: (K, T, 2) ego front-bumper positions [m], one row per candidate.
+        ego_yaw: (K, T) ego yaw [rad, math convention]; ego_speed: (K, T) [m/s].
+        ego_s, ego_d: (K, T) the ego's Frenet coordinates along its own expected path [m]
+            (``Path.to_frenet`` gives them for recorded positions).
+        path_length_m: D, the length of the ego's expected path [m].
+        others_xy: (N, T, 2) the other vehicles' positions at the same samples [m] (N may be 0;
+            NaN = absent at that sample); others_yaw, others_speed: (N, T).
+        params: normalisation scales.
+        ego_size_m: (length, width) of the ego [m]; default params' size.
+        others_size_m: (N, 2) (length, width) of each other vehicle [m]; default params' size.
+    Returns:
+        (K, 3) [f_eff, f_comf, f_safe]; the reward of candidate k is ``f[k] @ θ``.
+    """
+    ego_xy = np.asarray(ego_xy, dtype=float)
+    others_xy = np.asarray(others_xy, dtype=float)
+    K, T = ego_xy.shape[:2]
+    ego_s = np.asarray(ego_s, dtype=float)
+    f = np.empty((K, N_FEATURES))
+    f[:, EFFICIENCY] = efficiency_feature(ego_s[:, -1], path_length_m)
+    f[:, COMFORT] = comfort_feature(ego_d, params)
+    if others_xy.shape[0] == 0:
+        f[:, SAFETY] = 0.0
+        return f
+    e_len, e_wid = ego_size_m if ego_size_m is not None else (params.length_m, params.width_m)
+    if others_size_m is None:
+        o_len, o_wid = params.length_m, params.width_m
+    else:
+        size = np.asarray(others_size_m, dtype=float)
+        o_len, o_wid = size[None, :, 0, None], size[None, :, 1, None]
+    ego = Footprints(ego_xy[:, None, :, 0], ego_xy[:, None, :, 1], np.asarray(ego_yaw, float)[:, None],
+                     np.asarray(ego_speed, float)[:, None], e_len, e_wid)
+    oth = Footprints(others_xy[None, :, :, 0], others_xy[None, :, :, 1], np.asarray(others_yaw, float)[None],
+                     np.asarray(others_speed, float)[None], o_len, o_wid)
+    f[:, SAFETY] = -max_risk(ego, oth, params).max(axis=1)  # (K, N) → worst other vehicle
+    return f
+
+
+def reward(theta: np.ndarray | tuple[float, float, float], features: np.ndarray) -> np.ndarray:
+    """R = θ·f over the last axis (paper Eq. 3 with [D5])."""
+    return np.asarray(features, dtype=float) @ np.asarray(theta, dtype=float)

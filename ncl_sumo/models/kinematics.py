@@ -1,0 +1,256 @@
+"""Unicycle kinematics (paper Eq. 1), the action set U (Table 2) and path tracking [D3].
+
+Eq. 1, one frame of Δt::
+
+    x' = x + v·cos(γ)·Δt        v' = clip(v + a·Δt, 0, v*)      [D2]
+    y' = y + v·sin(γ)·Δt        γ' = γ + ω·Δt
+
+with ``ω = ω_track + ω_u`` [D3]: ``ω_u`` is the action's own yaw rate and ``ω_track`` the yaw
+rate that keeps the vehicle on its expected path::
+
+    ω_track = v·κ(s)·cos ψ / (1 − κ(s)·d)  −  v·(2ψ/L + d/L²)
+
+``ψ = γ − heading(s)`` is the heading error and ``d`` the lateral offset. The first term is the
+exact curvature feed-forward (it keeps ψ constant on a curve), the second a feedback that,
+written over distance travelled, makes ``d'' + (2/L)·d' + d/L² = 0``: a critically damped return
+to the path within about ``L`` metres, at any speed. ``L`` (``TrackingParams.settle_length_m``)
+is long enough that a turn action held for the 1 s horizon still moves the vehicle ~1 m off
+its path, so turning stays a real "detour" choice.
+
+The Frenet coordinates (s, d) are carried along with the state: after each Cartesian step the
+new position is projected onto the path near the predicted station (one Newton step, exact to
+well under a millimetre for Δt = 0.1 s), so (x, y) and (s, d) never drift apart.
+
+Everything here is vectorised over vehicles × actions. Vehicles have different paths, so the
+path look-ups go through a :class:`PathTable`, which concatenates several paths' uniform station
+arrays and interpolates for any mix of (path index, s) in one numpy expression.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ncl_sumo.config import STEP_S
+from ncl_sumo.geometry import Path, wrap_angle
+
+# Table 2: (a [m/s²], ω [rad/s]), in the paper's order u1..u6.
+MAINTAIN, ACCELERATE, DECELERATE, BRAKE, TURN_LEFT, TURN_RIGHT = range(6)
+ACTION_NAMES: tuple[str, ...] = ("maintain", "accelerate", "decelerate", "brake", "turn_left", "turn_right")
+ACTIONS = np.array([
+    [0.0, 0.0],
+    [2.0, 0.0],
+    [-2.0, 0.0],
+    [-4.0, 0.0],
+    [0.0, np.pi / 4],
+    [0.0, -np.pi / 4],
+])
+ACTIONS.setflags(write=False)
+N_ACTIONS = len(ACTIONS)
+# Tie-breaking order of SPEC §3: brake < decelerate < maintain < turn < accelerate (lower = more
+# cautious). Between the two turns, right (towards the kerb in right-hand traffic) comes first.
+CAUTION_RANK = np.array([2, 5, 1, 0, 4, 3])
+CAUTION_RANK.setflags(write=False)
+
+
+@dataclass(frozen=True)
+class TrackingParams:
+    """Path tracking [D3] and integration step.
+
+    Attributes:
+        settle_length_m: distance ``L`` over which the feedback brings the vehicle back to its
+            path (critically damped). Shorter = stiffer, and a turn action moves less.
+        dt_s: integration step Δt [s] (paper: 0.1 s).
+    """
+
+    settle_length_m: float = 4.0
+    dt_s: float = STEP_S
+
+    def __post_init__(self) -> None:
+        if not self.settle_length_m > 0.0:
+            raise ValueError(f"settle_length_m must be > 0, got {self.settle_length_m}")
+        if not self.dt_s > 0.0:
+            raise ValueError(f"dt_s must be > 0, got {self.dt_s}")
+
+
+class PathTable:
+    """Several :class:`Path` objects' stations concatenated, for look-ups vectorised over vehicles.
+
+    ``path_idx`` arguments index ``paths`` (the order given to the constructor); every look-up
+    broadcasts ``path_idx`` against ``s_m``. Beyond either end a path continues along its end
+    tangent with the end curvature, as :meth:`Path.to_cartesian` does.
+    """
+
+    def __init__(self, paths: Sequence[Path]) -> None:
+        if not paths:
+            raise ValueError("a PathTable needs at least one path")
+        self.paths: tuple[Path, ...] = tuple(paths)
+        counts = np.array([len(p.s_m) for p in self.paths])
+        self.start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        self.n_stations = counts
+        self.length_m = np.array([p.length_m for p in self.paths])
+        # Path stations are uniform (linspace), so the spacing is length / (n - 1) exactly.
+        self.ds_m = self.length_m / (counts - 1)
+        self._x = np.concatenate([p.xy_m[:, 0] for p in self.paths])
+        self._y = np.concatenate([p.xy_m[:, 1] for p in self.paths])
+        self._h = np.concatenate([p.heading_rad for p in self.paths])
+        self._k = np.concatenate([p.curvature_1pm for p in self.paths])
+        self._index = {id(p): i for i, p in enumerate(self.paths)}
+
+    def index_of(self, path: Path) -> int:
+        return self._index[id(path)]
+
+    def _locate(self, path_idx: np.ndarray, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Station index k, weight w of station k+1, and the distance beyond the ends."""
+        length = self.length_m[path_idx]
+        sc = np.clip(s_m, 0.0, length)
+        u = sc / self.ds_m[path_idx]
+        i0 = np.minimum(u.astype(np.int64), self.n_stations[path_idx] - 2)
+        return self.start[path_idx] + i0, u - i0, s_m - sc
+
+    def frame(self, path_idx: np.ndarray, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Centre-line x [m], y [m], heading [rad] and curvature [1/m] at ``s``."""
+        k, w, over = self._locate(np.asarray(path_idx), np.asarray(s_m, dtype=float))
+        h = self._h[k] + w * (self._h[k + 1] - self._h[k])
+        x = self._x[k] + w * (self._x[k + 1] - self._x[k]) + over * np.cos(h)
+        y = self._y[k] + w * (self._y[k + 1] - self._y[k]) + over * np.sin(h)
+        kappa = self._k[k] + w * (self._k[k + 1] - self._k[k])
+        return x, y, h, kappa
+
+    def to_cartesian(self, path_idx: np.ndarray, s_m: np.ndarray, d_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Frenet → Cartesian, like :meth:`Path.to_cartesian`: (x, y, heading)."""
+        x, y, h, _ = self.frame(path_idx, s_m)
+        return x - d_m * np.sin(h), y + d_m * np.cos(h), h
+
+    def project(self, path_idx: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, s_guess_m: np.ndarray,
+                iterations: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """(s, d) of points near station ``s_guess`` by Newton steps on the tangent projection."""
+        s = np.asarray(s_guess_m, dtype=float)
+        for _ in range(iterations):
+            cx, cy, h, _ = self.frame(path_idx, s)
+            c, sn = np.cos(h), np.sin(h)
+            rx, ry = x_m - cx, y_m - cy
+            s = s + rx * c + ry * sn
+        cx, cy, h, _ = self.frame(path_idx, s)
+        c, sn = np.cos(h), np.sin(h)
+        rx, ry = x_m - cx, y_m - cy
+        return s + rx * c + ry * sn, -rx * sn + ry * c
+
+
+def unicycle_step(state: np.ndarray, action: np.ndarray, dt_s: float = STEP_S,
+                  vstar_mps: np.ndarray | float = np.inf) -> np.ndarray:
+    """Paper Eq. 1 literally, without path tracking.
+
+    Args:
+        state: (..., 4) [x, y, v, γ]; action: (..., 2) [a, ω]; broadcast against each other.
+        vstar_mps: speed cap [m/s] [D2].
+    Returns: (..., 4) the state Δt later.
+    """
+    state = np.asarray(state, dtype=float)
+    action = np.asarray(action, dtype=float)
+    x, y, v, g = state[..., 0], state[..., 1], state[..., 2], state[..., 3]
+    return np.stack(np.broadcast_arrays(
+        x + v * np.cos(g) * dt_s,
+        y + v * np.sin(g) * dt_s,
+        np.clip(v + action[..., 0] * dt_s, 0.0, vstar_mps),
+        g + action[..., 1] * dt_s,
+    ), axis=-1)
+
+
+def tracking_yaw_rate(speed_mps: np.ndarray, heading_error_rad: np.ndarray, d_m: np.ndarray,
+                      curvature_1pm: np.ndarray, params: TrackingParams) -> np.ndarray:
+    """ω_track of [D3]: curvature feed-forward plus heading/offset feedback [rad/s]."""
+    denom = np.maximum(1.0 - curvature_1pm * d_m, 0.2)  # guard against d beyond the curvature centre
+    ff = speed_mps * curvature_1pm * np.cos(heading_error_rad) / denom
+    L = params.settle_length_m
+    fb = -speed_mps * (2.0 * heading_error_rad / L + d_m / (L * L))
+    return ff + fb
+
+
+def tracked_step(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, v_mps: np.ndarray,
+                 yaw_rad: np.ndarray, s_m: np.ndarray, d_m: np.ndarray, accel_mps2: np.ndarray,
+                 omega_u_rps: np.ndarray, vstar_mps: np.ndarray, params: TrackingParams) -> tuple[np.ndarray, ...]:
+    """One Eq. 1 step with ω = ω_track + ω_u [D3]; all arrays broadcast together.
+
+    Returns (x, y, v, yaw, s, d, applied accel) Δt later; the applied acceleration is the
+    speed change after clamping to [0, v*] [D2], divided by Δt.
+    """
+    dt = params.dt_s
+    # Eq. 1 moves along the old yaw for a whole step, so the path is read half a step ahead:
+    # the heading there is the direction of the path's chord over the step. Reading it at s
+    # instead leaves a steady outward offset of ~L·κ·v·Δt on curves (15 cm at R = 12 m).
+    _, _, h, kappa = table.frame(path_idx, s_m + v_mps * dt / 2.0)
+    psi = wrap_angle(yaw_rad - h)
+    omega = tracking_yaw_rate(v_mps, psi, d_m, kappa, params) + omega_u_rps
+    cos_g, sin_g = np.cos(yaw_rad), np.sin(yaw_rad)
+    x1 = x_m + v_mps * cos_g * dt
+    y1 = y_m + v_mps * sin_g * dt
+    v1 = np.clip(v_mps + accel_mps2 * dt, 0.0, vstar_mps)
+    yaw1 = yaw_rad + omega * dt
+    s_guess = s_m + v_mps * np.cos(psi) * dt / np.maximum(1.0 - kappa * d_m, 0.2)
+    s1, d1 = table.project(path_idx, x1, y1, s_guess)
+    return x1, y1, v1, yaw1, s1, d1, (v1 - v_mps) / dt
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Trajectories with one action held over the horizon; arrays (N, A, T).
+
+    Sample ``k`` (0-based) is the state at ``t = (k + 1)·Δt``; the initial state is not
+    included, so sample 0 is the next frame's state.
+    """
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    speed_mps: np.ndarray
+    yaw_rad: np.ndarray
+    s_m: np.ndarray
+    d_m: np.ndarray
+    accel_mps2: np.ndarray
+    dt_s: float
+
+    @property
+    def xy_m(self) -> np.ndarray:
+        """(N, A, T, 2) front-bumper positions."""
+        return np.stack([self.x_m, self.y_m], axis=-1)
+
+    @property
+    def states(self) -> np.ndarray:
+        """(N, A, T, 4) [x, y, v, γ] (paper Eq. 1 state)."""
+        return np.stack([self.x_m, self.y_m, self.speed_mps, self.yaw_rad], axis=-1)
+
+    @property
+    def n_steps(self) -> int:
+        return self.x_m.shape[-1]
+
+
+def horizon_steps(horizon_s: float, dt_s: float) -> int:
+    steps = int(round(horizon_s / dt_s))
+    if steps < 1 or abs(steps * dt_s - horizon_s) > 1e-6:
+        raise ValueError(f"horizon {horizon_s} s must be a positive multiple of dt {dt_s} s")
+    return steps
+
+
+def rollout(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, v_mps: np.ndarray,
+            yaw_rad: np.ndarray, s_m: np.ndarray, d_m: np.ndarray, vstar_mps: np.ndarray,
+            actions: np.ndarray = ACTIONS, horizon_s: float = 1.0,
+            params: TrackingParams = TrackingParams()) -> Rollout:
+    """Hold each action of ``actions`` (A, 2) for ``horizon_s`` [D4] from each vehicle's state.
+
+    Vehicle arrays have shape (N,). Returns a :class:`Rollout` of (N, A, T) arrays,
+    ``T = horizon_s / Δt``.
+    """
+    steps = horizon_steps(horizon_s, params.dt_s)
+    col = lambda a: np.asarray(a, dtype=float)[:, None] * np.ones((1, len(actions)))  # noqa: E731
+    pidx = np.asarray(path_idx)[:, None]
+    state = [col(x_m), col(y_m), col(v_mps), col(yaw_rad), col(s_m), col(d_m)]
+    vstar = np.asarray(vstar_mps, dtype=float)[:, None]
+    acc, omg = actions[None, :, 0], actions[None, :, 1]
+    out = np.empty((7, len(state[0]), len(actions), steps))
+    for k in range(steps):
+        *state, applied = tracked_step(table, pidx, *state, acc, omg, vstar, params)
+        for i, arr in enumerate(state):
+            out[i, :, :, k] = arr
+        out[6, :, :, k] = applied
+    return Rollout(*out, dt_s=params.dt_s)
