@@ -102,6 +102,8 @@ def write_replay(run_dir: FsPath, duration_s: float, step_s: float) -> None:
         "net-file": "net.net.xml",
         "additional-files": "vtypes.add.xml",
         "device.fcd-replay.files": "fcd.xml",
+        # replayed vehicles must enter exactly when they did, not when SUMO finds it safe
+        "insertion-checks": "none",
         "begin": "0",
         "end": f"{duration_s + 1:g}",
         "step-length": f"{step_s:g}",

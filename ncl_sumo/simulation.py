@@ -145,17 +145,18 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
     departed_s: dict[str, float] = {}
     arrived_s: dict[str, float] = {}
     depart_front_s: dict[str, float] = {}
+    last_seen: dict[str, tuple[float, float, float]] = {}  # (time, s, v) in the last recorded frame
     t0 = time.perf_counter()
-    with SumoSession(["-c", str(run_dir / "run.sumocfg")], log_file=run_dir / "sumo.log") as sumo:
+    with SumoSession(["-c", str(run_dir / "run.sumocfg")], STEP_S, log_file=run_dir / "sumo.log") as sumo:
         for step in range(cfg.steps):
             snap = sumo.snapshot()
             for vid in snap.arrived:
-                arrived_s[vid] = snap.time_s - STEP_S  # SUMO's tripinfo stamps the arrival with the step's start
+                arrived_s[vid] = _arrival_time(last_seen.get(vid), registry.info[vid], snap.time_s)
                 state.pop(vid, None)
             new = [v for v in snap.departed]
             for vid in new:
                 registry.register(vid, snap.time_s)
-                departed_s[vid] = snap.time_s - STEP_S  # inserted during the step that just ended
+                departed_s[vid] = snap.time_s
             world = _world(snap, registry, state, released)
             for vid, i in zip(world.ids, range(world.n)):
                 if vid in new:
@@ -182,6 +183,8 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
             rec.frame(world, [info.driver.name for info in world.info],
                       [_stream_label(info, s, scenario) for info, s in zip(world.info, world.s_m)],
                       np.array([level.get(v, -1) for v in world.ids], dtype=int))
+            for i, vid in enumerate(world.ids):
+                last_seen[vid] = (world.time_s, float(world.s_m[i]), float(world.speed_mps[i]))
             _actuate(sumo, cmd, registry, state, released)
             sumo.step()
             if progress is not None:
@@ -189,7 +192,7 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
         # vehicles arriving in the very last step
         end = sumo.snapshot()
         for vid in end.arrived:
-            arrived_s[vid] = end.time_s - STEP_S
+            arrived_s[vid] = _arrival_time(last_seen.get(vid), registry.info[vid], end.time_s)
     wall = time.perf_counter() - t0
     rows = []
     for vid, info in registry.info.items():
@@ -204,6 +207,18 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
             })
     allocations = list(getattr(cav_controller, "allocation_log", []) or [])
     return LoopResult(rec.table(), pd.DataFrame(rows), np.array(rec.decision_ms), rec.events, rec.event_rows, wall, allocations)
+
+
+def _arrival_time(last: tuple[float, float, float] | None, info: VehicleInfo, stamp_s: float) -> float:
+    """When the front bumper reached the path's end, interpolated inside the last step.
+
+    SUMO stamps the arrival with the step it happened in, but its ``timeLoss`` counts only
+    the part of that step actually driven; interpolating keeps our delay on the same footing.
+    """
+    if last is None:
+        return stamp_s
+    t, s, v = last
+    return float(min(stamp_s, t + max(info.path.length_m - s, 0.0) / max(v, 1e-3)))
 
 
 def _world(snap: Snapshot, registry: VehicleRegistry, state: dict[str, tuple[float, float]], released: set[str]) -> World:

@@ -58,7 +58,8 @@ class Snapshot:
 class SumoSession:
     """A running SUMO simulation. Use as a context manager so that SUMO is always closed."""
 
-    def __init__(self, sumo_args: list[str], log_file: str | os.PathLike | None = None):
+    def __init__(self, sumo_args: list[str], step_s: float, log_file: str | os.PathLike | None = None):
+        self._step_s = step_s
         # SUMO writes its warnings to the process's stderr from C++; send them to the run's log
         # file instead of burying the user's terminal (they are still there to read).
         self._saved_fd: int | None = None
@@ -96,7 +97,13 @@ class SumoSession:
 
     @property
     def time_s(self) -> float:
-        return float(libsumo.simulation.getTime())
+        """Time stamp of the state SUMO holds now, in SUMO's output convention.
+
+        ``simulationStep()`` moves vehicles for the current time t, writes outputs (FCD,
+        tripinfo) stamped t, and only then advances the clock to t + Δt; so the state read
+        after a step belongs to ``getTime() − Δt``.
+        """
+        return float(libsumo.simulation.getTime()) - self._step_s
 
     def step(self) -> None:
         libsumo.simulationStep()
@@ -114,7 +121,8 @@ class SumoSession:
             self._subscribed.discard(vid)
         self._subscribed.update(departed)
         res = libsumo.vehicle.getAllSubscriptionResults()
-        ids = sorted(res)
+        # libsumo keeps results of an earlier session in the same process; only ours count
+        ids = sorted(v for v in res if v in self._subscribed)
         n = len(ids)
         x = np.empty(n)
         y = np.empty(n)
