@@ -32,8 +32,15 @@ def _float(name: str):
     return conv
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (via :class:`UserError`), not a usage dump."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise UserError(f"{message} (see '{self.prog} --help')")
+
+
 def run_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m ncl_sumo", description=(
+    p = OneLineParser(prog="python -m ncl_sumo", description=(
         "Simulate an unsignalized intersection in SUMO with CAVs (NCL game, CL game, FCFS, Batch) and human drivers "
         "(non-cooperative game). Sub-commands: calibrate, experiment, metrics (see 'python -m ncl_sumo SUB --help')."))
     p.add_argument("--net", type=FsPath, default=None, help="SUMO .net.xml (default networks/xxjh.net.xml)")

@@ -1,0 +1,106 @@
+"""Speed benchmark: co-simulation wall time against SUMO alone, and decision time per frame.
+
+    python tools/bench.py                     # default scenario, 300 and 500 veh/h, every method present
+    python tools/bench.py --volumes 300 --methods follower --seeds 0
+
+For each (method, volume, seed) it runs the full co-simulation (``ncl_sumo.run.run``), then runs
+plain ``sumo -c run.sumocfg`` on the same run directory — SUMO driving the same demand itself, no
+Python in the loop — and reports both wall times and their ratio, plus the controllers'
+decision time per frame (p50, p99 over all frames with vehicles). Timings on a shared 2-core
+machine are noisy: compare the ratios, which come from the same run.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import sumolib
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from ncl_sumo.config import Method, RunConfig, parse_hv_mix  # noqa: E402
+from ncl_sumo.run import run  # noqa: E402
+
+# HV game, NCL/CL, FCFS and Batch appear here as their controllers land.
+CANDIDATES = ["follower", "hv", "ncl", "cl", "fcfs", "batch"]
+
+
+def available(name: str) -> bool:
+    mods = {"follower": "ncl_sumo.controllers.follower", "hv": "ncl_sumo.controllers.hv", "ncl": "ncl_sumo.controllers.ncl",
+            "cl": "ncl_sumo.controllers.ncl", "fcfs": "ncl_sumo.controllers.fcfs", "batch": "ncl_sumo.controllers.batch"}
+    try:
+        __import__(mods[name])
+        return True
+    except ImportError:
+        return False
+
+
+def sumo_alone_s(run_dir: Path) -> float:
+    t = time.perf_counter()
+    subprocess.run([sumolib.checkBinary("sumo"), "-c", str(run_dir / "run.sumocfg"), "--no-warnings", "true",
+                    "--fcd-output", "fcd_sumo_alone.xml", "--tripinfo-output", "tripinfo_sumo_alone.xml",
+                    "--device.ssm.file", "ssm_sumo_alone.xml", "--collision-output", "collisions_sumo_alone.xml"],
+                   check=True, capture_output=True, cwd=run_dir)
+    return time.perf_counter() - t
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    from importlib.metadata import version
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, eclipse-sumo {version('eclipse-sumo')}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--volumes", type=float, nargs="+", default=[300.0, 500.0])
+    ap.add_argument("--methods", nargs="+", default=[m for m in CANDIDATES if available(m)])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--net", type=Path, default=ROOT / "networks" / "xxjh.net.xml")
+    args = ap.parse_args()
+    print(f"machine: {machine()}")
+    print(f"scenario: {args.net.name}, {args.duration:g} s, seeds {args.seeds}\n")
+    print("| method | veh/h/lane | vehicles | co-sim wall [s] | SUMO alone [s] | ratio | decision p50 [ms] | decision p99 [ms] |")
+    print("|---|---|---|---|---|---|---|---|")
+    for method in args.methods:
+        for vol in args.volumes:
+            walls, alone, p50, p99, nveh = [], [], [], [], []
+            for seed in args.seeds:
+                with tempfile.TemporaryDirectory() as tmp:
+                    # "hv" times the human-driver game alone: every vehicle an HV (rop 0); the CAV
+                    # method then only chooses the HV controller, it drives nobody.
+                    m = next((Method(x) for x in ("ncl", "fcfs", "batch") if available(x)), None) if method == "hv" else Method(method)
+                    if m is None:
+                        continue
+                    cfg = RunConfig(args.net, Path(tmp) / "run", m, rop=0.0 if method == "hv" else 1.0,
+                                    volume_veh_h=vol, duration_s=args.duration, seed=seed, hv_mix=parse_hv_mix("normal=1"))
+                    run_dir, metrics = run(cfg)
+                    walls.append(metrics["loop_wall_time_s"])
+                    alone.append(sumo_alone_s(run_dir))
+                    p50.append(metrics["decision_ms_p50"] or 0.0)
+                    p99.append(metrics["decision_ms_p99"] or 0.0)
+                    nveh.append(metrics["vehicles_departed"])
+            if not walls:
+                continue
+            w, a = float(np.mean(walls)), float(np.mean(alone))
+            print(f"| {method} | {vol:g} | {np.mean(nveh):.0f} | {w:.2f} | {a:.2f} | {w / a:.1f} | "
+                  f"{np.mean(p50):.2f} | {np.max(p99):.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
