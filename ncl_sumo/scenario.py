@@ -108,7 +108,7 @@ def _interval_on(stream: Stream, area: shapely.Geometry, width_m: float) -> tupl
     return float(s[idx[hit][0]]), float(s[idx[hit][-1]])
 
 
-def conflict_areas(node, streams: tuple[Stream, ...], conns, width_m: float = VEHICLE_WIDTH_M) -> tuple[ConflictArea, ...]:
+def conflict_areas(streams: tuple[Stream, ...], width_m: float = VEHICLE_WIDTH_M) -> tuple[ConflictArea, ...]:
     """Crossing and merging areas between every pair of streams that do not share an entry lane."""
     swept = [_swept(st, width_m) for st in streams]
     out: list[ConflictArea] = []
@@ -118,10 +118,10 @@ def conflict_areas(node, streams: tuple[Stream, ...], conns, width_m: float = VE
             if a.from_lane == b.from_lane:
                 continue  # a diverge: the two queue in one lane, the leader rule handles them
             overlap = swept[i].intersection(swept[j])
-            foes = node.areFoes(conns[i].getJunctionIndex(), conns[j].getJunctionIndex())
             if overlap.area < MIN_CONFLICT_AREA_M2:
-                continue  # e.g. opposing lefts that SUMO calls foes but whose swept paths stay apart
-            del foes  # kept as a cross-check in networks/README.md (tools/describe_network.py)
+                # e.g. opposing lefts that SUMO calls foes but whose swept paths stay apart;
+                # tools/describe_network.py lists such foe pairs beside the conflict matrix
+                continue
             kind = "merge" if a.to_lane == b.to_lane else "crossing"
             sa = _interval_on(a, overlap, width_m)
             sb = _interval_on(b, overlap, width_m)
@@ -148,7 +148,7 @@ def load_scenario(net_file: FsPath | str) -> tuple[Scenario, sumolib.net.Net]:
         if len({c.getFromLane().getID() for c in conns}) < 2:
             continue  # a bend or a dead end, nothing to coordinate
         streams = tuple(_stream_of(net, node, c) for c in conns)
-        junctions.append(Junction(node.getID(), streams, conflict_areas(node, streams, conns)))
+        junctions.append(Junction(node.getID(), streams, conflict_areas(streams)))
     if not junctions:
         kinds = sorted({n.getType() for n in net.getNodes()})
         raise UserError(f"--net: {net_file} has no unsignalized junction (junction types found: {', '.join(kinds)}); "
