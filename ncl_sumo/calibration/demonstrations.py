@@ -1,0 +1,180 @@
+"""Expert demonstrations for IRL: candidate trajectories and their features at decision points.
+
+SPEC §4: at each decision point of each expert vehicle the candidates are the six action
+rollouts of Table 2 (each action held over the horizon H with path tracking [D3],
+:func:`ncl_sumo.models.kinematics.rollout`) plus the expert's own recorded trajectory over
+the same horizon; every other recorded vehicle moves as recorded. Features are
+:func:`ncl_sumo.models.features.trajectory_features` (SPEC §2, [D4], [D5]).
+
+Decisions made here:
+
+- Decision points every ``decision_every_s`` (default H, so successive horizons do not
+  overlap) from the track's first sample, as long as the recording covers the whole horizon.
+- The recording is interpolated linearly at the rollout's samples ``t0 + k·Δt``, k = 1..H/Δt
+  (Δt = 0.1 s, whatever the recording's own rate). Other vehicles are NaN (absent) outside
+  their recorded time span, and only vehicles within ``neighbour_radius_m`` of the expert at
+  the decision time are considered.
+- The rollouts clamp speed to ``max(v*, current speed)``: v* is the expert's cluster max
+  speed; a driver recorded above it would otherwise be forced to slow down by every action.
+- A rollout that coincides with the expert's own trajectory (every sample within
+  ``duplicate_tol_m``) is the same choice, not a second one: it is dropped from the set.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ncl_sumo.calibration.irl import Demonstrations
+from ncl_sumo.calibration.loader import Track
+from ncl_sumo.geometry import Path
+from ncl_sumo.models.features import FeatureParams, trajectory_features
+from ncl_sumo.models.kinematics import N_ACTIONS, PathTable, TrackingParams, horizon_steps, rollout
+
+EXPERT_INDEX = N_ACTIONS  # candidates 0..5 are the actions of Table 2, 6 the expert's own
+NEIGHBOUR_RADIUS_M = 60.0
+DUPLICATE_TOL_M = 0.01
+
+
+@dataclass(frozen=True)
+class DemoSettings:
+    """How decision points and candidates are built (module docstring)."""
+
+    horizon_s: float = 1.0
+    decision_every_s: float | None = None  # None: = horizon_s
+    neighbour_radius_m: float = NEIGHBOUR_RADIUS_M
+    duplicate_tol_m: float = DUPLICATE_TOL_M
+    features: FeatureParams = FeatureParams()
+    tracking: TrackingParams = TrackingParams()
+
+    def __post_init__(self) -> None:
+        horizon_steps(self.horizon_s, self.tracking.dt_s)  # raises if not a multiple of Δt
+        if self.decision_every_s is not None and not self.decision_every_s > 0.0:
+            raise ValueError(f"decision_every_s must be > 0, got {self.decision_every_s}")
+
+    @property
+    def every_s(self) -> float:
+        return self.horizon_s if self.decision_every_s is None else self.decision_every_s
+
+
+class TrackBank:
+    """All tracks' states in flat arrays, interpolated for many (track, time) pairs in one call.
+
+    Rows are keyed by ``track index · stride + t`` (stride a power of two well above any |t|),
+    globally sorted, so one ``searchsorted`` finds the bracketing samples of any mix of tracks
+    and times.
+    """
+
+    def __init__(self, tracks: Sequence[Track]) -> None:
+        self.tracks = tuple(tracks)
+        max_t = max(float(np.abs(t.t_s).max()) for t in self.tracks)
+        self.KEY_STRIDE = 2.0 ** np.ceil(np.log2(4.0 * (max_t + 10.0)))
+        self.index = {t.track_id: j for j, t in enumerate(self.tracks)}
+        self.first_s = np.array([t.t_s[0] for t in self.tracks])
+        self.last_s = np.array([t.t_s[-1] for t in self.tracks])
+        self.source = np.array([t.source for t in self.tracks])
+        self.size_m = np.array([(t.length_m, t.width_m) for t in self.tracks]).reshape(-1, 2)
+        self._key = np.concatenate([j * self.KEY_STRIDE + t.t_s for j, t in enumerate(self.tracks)])
+        self._values = np.concatenate([np.column_stack([t.xy_m, t.yaw_rad, t.speed_mps]) for t in self.tracks])
+        counts = np.array([len(t.t_s) for t in self.tracks])
+        self._start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        self._count = counts
+
+    def sample(self, track_idx: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+        """(J, n, 4) x, y, yaw, speed of tracks ``track_idx`` (J,) at ``times_s`` (n,) or (J, n); NaN outside each recording."""
+        j = np.asarray(track_idx, int)[:, None]
+        t = np.broadcast_to(np.asarray(times_s, float), (len(j), np.shape(times_s)[-1]))
+        k = np.searchsorted(self._key, j * self.KEY_STRIDE + t) - 1
+        k = np.clip(k, self._start[j], self._start[j] + self._count[j] - 2)
+        t_lo = self._key[k] - j * self.KEY_STRIDE
+        t_hi = self._key[k + 1] - j * self.KEY_STRIDE
+        w = ((t - t_lo) / (t_hi - t_lo))[..., None]
+        out = self._values[k] + w * (self._values[k + 1] - self._values[k])
+        outside = (t < self.first_s[j] - 1e-9) | (t > self.last_s[j] + 1e-9)
+        out[outside] = np.nan
+        return out
+
+
+def decision_times(track: Track, settings: DemoSettings) -> np.ndarray:
+    """(n,) decision times t0 whose horizon [t0, t0 + H] the recording covers."""
+    last = track.t_s[-1] - settings.horizon_s + 1e-9
+    if last < track.t_s[0]:
+        return np.zeros(0)
+    return np.arange(track.t_s[0], last, settings.every_s)
+
+
+def build_demonstrations(
+    tracks: Sequence[Track],
+    paths: Mapping[str, Path],
+    expert_ids: Sequence[str],
+    vstar_mps: Mapping[str, float] | float,
+    settings: DemoSettings = DemoSettings(),
+) -> tuple[Demonstrations, np.ndarray, np.ndarray]:
+    """Features of the candidates at every decision point of every expert that has a path.
+
+    Args:
+        tracks: all recorded vehicles (experts and the others around them).
+        paths: expected path of each track id (experts without one are skipped).
+        expert_ids: the vehicles whose decisions are demonstrations.
+        vstar_mps: target speed v* per expert id, or one value for all.
+    Returns:
+        (demonstrations with P points × 7 candidates (expert = index 6), track id per point (P,),
+        decision time per point (P,) [s]).
+    """
+    by_id = {t.track_id: t for t in tracks}
+    dt = settings.tracking.dt_s
+    steps = horizon_steps(settings.horizon_s, dt)
+    offsets = dt * np.arange(1, steps + 1)
+    experts = [by_id[i] for i in expert_ids if i in paths]
+    rows = [(e, t0) for e in experts for t0 in decision_times(e, settings)]
+    if not rows:
+        return Demonstrations.make(np.zeros((0, EXPERT_INDEX + 1, 3)), np.zeros(0, int)), np.zeros(0, str), np.zeros(0)
+
+    bank = TrackBank(tracks)
+    n = len(rows)
+    ego_idx = np.array([bank.index[e.track_id] for e, _ in rows])
+    t0 = np.array([t for _, t in rows])
+    times = t0[:, None] + offsets  # (P, T)
+    start = bank.sample(ego_idx, t0[:, None])[:, 0]  # (P, 4)
+    own = bank.sample(ego_idx, times)  # (P, T, 4) the expert's recorded horizon
+    s0, d0 = np.empty(n), np.empty(n)
+    own_s, own_d = np.empty((n, steps)), np.empty((n, steps))
+    path_of_row = [paths[e.track_id] for e, _ in rows]
+    unique_paths = list({id(p): p for p in path_of_row}.values())
+    table = PathTable(unique_paths)
+    pidx = np.array([table.index_of(p) for p in path_of_row])
+    for k, p in enumerate(unique_paths):  # Frenet projections batched per path
+        sel = pidx == k
+        s0[sel], d0[sel] = p.to_frenet(start[sel, :2])
+        own_s[sel], own_d[sel] = p.to_frenet(own[sel, :, :2])
+    vstar = np.array([vstar_mps if np.isscalar(vstar_mps) else vstar_mps[e.track_id] for e, _ in rows], float)
+    roll = rollout(table, pidx, start[:, 0], start[:, 1], start[:, 3], start[:, 2], s0, d0,
+                   np.maximum(vstar, start[:, 3]), horizon_s=settings.horizon_s, params=settings.tracking)
+    roll_xy = roll.xy_m  # (P, 6, T, 2); the property stacks on every access
+
+    features = np.empty((n, EXPERT_INDEX + 1, 3))
+    valid = np.ones((n, EXPERT_INDEX + 1), bool)
+    gap = np.hypot(*(roll_xy - own[:, None, :, :2]).transpose(3, 0, 1, 2)).max(axis=2)  # (P, 6)
+    valid[:, :EXPERT_INDEX] = gap > settings.duplicate_tol_m
+    for i, (e, _) in enumerate(rows):
+        cat = lambda rolled, mine: np.concatenate([rolled, mine[None]], axis=0)  # noqa: E731  (6 actions + expert)
+        oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], times[i], settings.neighbour_radius_m)
+        features[i] = trajectory_features(
+            cat(roll_xy[i], own[i, :, :2]), cat(roll.yaw_rad[i], own[i, :, 2]), cat(roll.speed_mps[i], own[i, :, 3]),
+            cat(roll.s_m[i], own_s[i]), cat(roll.d_m[i], own_d[i]), path_of_row[i].length_m, oxy, oyaw, ov,
+            settings.features, ego_size_m=tuple(bank.size_m[ego_idx[i]]), others_size_m=osize)
+    demos = Demonstrations.make(features, np.full(len(rows), EXPERT_INDEX), valid)
+    return demos, np.array([e.track_id for e, _ in rows]), t0
+
+
+def _others(bank: TrackBank, ego: int, ego_xy: np.ndarray, times: np.ndarray,
+            radius_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Other vehicles of the ego's file near it over the horizon: xy (N, T, 2), yaw, speed (N, T), size (N, 2)."""
+    cand = np.flatnonzero((bank.source == bank.source[ego]) & (bank.first_s <= times[-1]) & (bank.last_s >= times[0]))
+    cand = cand[cand != ego]
+    st = bank.sample(cand, times)  # (J, T, 4)
+    dist = np.hypot(st[..., 0] - ego_xy[0], st[..., 1] - ego_xy[1])
+    near = np.where(np.isfinite(dist), dist, np.inf).min(axis=1) <= radius_m
+    st = st[near]
+    return st[..., :2], st[..., 2], st[..., 3], bank.size_m[cand[near]]
