@@ -78,3 +78,14 @@ def test_a_short_run_prints_a_summary(tmp_path):
     p = cli("--method", "sumo", "--duration", "20", "--out", str(tmp_path / "r"), "--quiet")
     assert p.returncode == 0, p.stderr
     assert "avg travel speed" in p.stdout and (tmp_path / "r" / "metrics.json").is_file()
+
+
+def test_metrics_on_an_unreadable_trajectory_file(tmp_path):
+    (tmp_path / "trajectories.csv").write_bytes(b"\x00\xff\xfe garbage \x00")
+    p = cli("metrics", str(tmp_path))
+    assert_clean_error(p, "trajectories.csv")
+
+
+def test_metrics_on_a_directory_that_is_not_a_run(tmp_path):
+    p = cli("metrics", str(tmp_path))
+    assert_clean_error(p, "no such file")

@@ -118,3 +118,18 @@ def test_follower_controls_vehicles_on_their_lane(runs):
     traj = pd.read_csv(run_dir / "trajectories.csv")
     assert traj.d_m.abs().max() < 1e-6  # the follower tracks the centre line
     assert (traj.speed_mps <= 4.42 + 1e-6).all() and (traj.speed_mps >= 0).all()
+
+
+def test_our_pet_beside_sumo_ssm(runs):
+    """Same vehicle pairs, two definitions: ours over the swept area is the smaller one."""
+    from ncl_sumo.metrics.cli import load_run
+    from ncl_sumo.metrics.crosscheck import pet_agreement, pet_side_by_side
+    from ncl_sumo.metrics.pet import pet_pairs
+    from ncl_sumo.metrics.sumo_outputs import read_ssm_pets
+
+    run_dir, _ = runs[("xxjh", Method.FOLLOWER)]
+    traj, veh, conflicts, _ = load_run(run_dir)
+    both = pet_side_by_side(pet_pairs(traj, veh, conflicts), read_ssm_pets(run_dir / "ssm.xml"))
+    agree = pet_agreement(both, "crossing")
+    assert agree["pairs"] >= 5
+    assert agree["median_diff_s"] < 0 and agree["median_abs_diff_s"] < 1.5
