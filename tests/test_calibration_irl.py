@@ -1,0 +1,116 @@
+"""Max-entropy IRL on feature tensors: gradient, synthetic recovery of θ, the three Table-3 types."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ncl_sumo.calibration.irl import Demonstrations, choice_probabilities, fit_theta, objective, sample_experts
+from ncl_sumo.config import AGGRESSIVE, CONSERVATIVE, NORMAL
+
+SCALES = np.array([0.15, 0.5, 0.35])  # feature spreads like those of real candidates, in [-1, 0]
+
+
+def _features(rng: np.random.Generator, n_points: int, n_cand: int = 7) -> np.ndarray:
+    return -np.abs(rng.normal(0.0, 1.0, (n_points, n_cand, 3))) * SCALES
+
+
+def _sampled(theta: np.ndarray, n_points: int, seed: int) -> Demonstrations:
+    rng = np.random.default_rng(seed)
+    f = _features(rng, n_points)
+    return Demonstrations.make(f, sample_experts(f, theta, rng))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), l2=st.floats(0.0, 1.0))
+def test_gradient_matches_finite_differences(seed: int, l2: float) -> None:
+    rng = np.random.default_rng(seed)
+    f = _features(rng, 20, 5)
+    valid = rng.random((20, 5)) > 0.2
+    expert = np.array([rng.choice(np.flatnonzero(v)) if v.any() else 0 for v in valid])
+    valid[np.arange(20), expert] = True
+    demos = Demonstrations.make(f, expert, valid)
+    theta = rng.uniform(0.0, 10.0, 3)
+    _, grad = objective(theta, demos, l2)
+    eps = 1e-6
+    numeric = np.array([(objective(theta + eps * e, demos, l2)[0] - objective(theta - eps * e, demos, l2)[0]) / (2 * eps)
+                        for e in np.eye(3)])
+    np.testing.assert_allclose(grad, numeric, rtol=1e-5, atol=1e-6)
+
+
+def test_probabilities_ignore_invalid_candidates() -> None:
+    f = np.array([[[0.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [-5.0, 0.0, 0.0]]])
+    demos = Demonstrations.make(f, [0], [[True, True, False]])
+    p = choice_probabilities([1.0, 0.0, 0.0], demos)
+    np.testing.assert_allclose(p, [[1 / (1 + np.exp(-1)), np.exp(-1) / (1 + np.exp(-1)), 0.0]])
+
+
+@pytest.mark.parametrize("theta", [AGGRESSIVE.theta, NORMAL.theta, CONSERVATIVE.theta])
+def test_lbfgs_recovers_theta_from_sampled_demonstrations(theta: tuple[float, float, float]) -> None:
+    truth = np.array(theta)
+    demos = _sampled(truth, 20_000, seed=1)
+    fit = fit_theta(demos)
+    assert fit.converged
+    np.testing.assert_allclose(fit.theta, truth, rtol=0.10)
+
+
+def test_gradient_method_agrees_with_lbfgs() -> None:
+    demos = _sampled(np.array(NORMAL.theta), 1_500, seed=2)
+    quasi_newton = fit_theta(demos)
+    algorithm1 = fit_theta(demos, method="gradient", rng=np.random.default_rng(0))
+    assert algorithm1.converged
+    np.testing.assert_allclose(algorithm1.theta, quasi_newton.theta, rtol=0.01)
+    assert algorithm1.log_likelihood <= quasi_newton.log_likelihood + 1e-6
+
+
+def test_three_known_types_come_back_in_the_right_order() -> None:
+    """Table 3: efficiency falls, comfort and safety rise from aggressive to conservative."""
+    fits = [fit_theta(_sampled(np.array(t.theta), 60_000, seed=10 + i)).theta
+            for i, t in enumerate((AGGRESSIVE, NORMAL, CONSERVATIVE))]
+    eff, comf, safe = np.array(fits).T
+    assert eff[0] > eff[1] > eff[2]
+    assert comf[0] < comf[1] < comf[2]
+    assert safe[0] < safe[1] < safe[2]
+
+
+def test_argmax_demonstrations_stay_finite_with_l2() -> None:
+    rng = np.random.default_rng(3)
+    f = _features(rng, 500)
+    expert = np.argmax(f @ np.array(NORMAL.theta), axis=1)  # always the best: the MLE diverges in scale
+    demos = Demonstrations.make(f, expert)
+    small, large = fit_theta(demos, l2=0.01).theta, fit_theta(demos, l2=10.0).theta
+    assert np.isfinite(small).all() and np.linalg.norm(small) > np.linalg.norm(large) > 0.0
+    truth = np.array(NORMAL.theta)
+    assert np.linalg.norm(small) > 3 * np.linalg.norm(truth)  # scale runs away as λ → 0 ...
+    assert small @ truth / (np.linalg.norm(small) * np.linalg.norm(truth)) > 0.99  # ... the direction does not
+
+
+def test_theta_is_kept_non_negative() -> None:
+    rng = np.random.default_rng(4)
+    f = _features(rng, 3_000)
+    demos = Demonstrations.make(f, sample_experts(f, np.array([5.0, 0.0, -4.0]), rng))  # prefers danger
+    for method in ("lbfgs", "gradient"):
+        theta = fit_theta(demos, method=method).theta
+        assert theta[2] == 0.0 and theta[0] > 3.0
+
+
+def test_bad_inputs() -> None:
+    with pytest.raises(ValueError):
+        Demonstrations.make(np.zeros((2, 3, 2)), [0, 0])
+    with pytest.raises(ValueError):
+        Demonstrations.make(np.zeros((2, 3, 3)), [0, 3])
+    with pytest.raises(ValueError):
+        Demonstrations.make(np.zeros((1, 2, 3)), [1], [[True, False]])
+    with pytest.raises(ValueError):
+        fit_theta(Demonstrations.make(np.zeros((0, 2, 3)), np.zeros(0, int)))
+    with pytest.raises(ValueError):
+        fit_theta(_sampled(np.ones(3), 10, 0), method="newton")
+
+
+def test_concat_pads_candidate_sets() -> None:
+    a = Demonstrations.make(np.ones((2, 3, 3)), [0, 1])
+    b = Demonstrations.make(np.ones((1, 5, 3)), [4])
+    c = Demonstrations.concat([a, b])
+    assert c.features.shape == (3, 5, 3) and c.valid.sum() == 2 * 3 + 5
+    np.testing.assert_array_equal(c.expert, [0, 1, 4])
