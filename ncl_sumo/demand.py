@@ -121,3 +121,28 @@ def generate_routes(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, ou
     ET.indent(root)
     ET.ElementTree(root).write(out_file, encoding="unicode", xml_declaration=True)
     return len(arrivals)
+
+
+def adopt_routes(cfg: RunConfig, route_file: FsPath, out_file: FsPath) -> int:
+    """Use a prepared route file (e.g. a hand-built interaction case) with this run's vTypes.
+
+    Vehicles must name one of the configured types (``cav`` or an HV type); their ``vType``
+    definitions are replaced by the configured ones so that v* and colours stay consistent.
+    """
+    from ncl_sumo.errors import UserError
+
+    try:
+        root = ET.parse(route_file).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise UserError(f"route file {route_file}: unreadable ({exc})") from None
+    known = {cfg.population.cav.name, *(t.name for t in cfg.population.hv_types)}
+    for v in root.iter("vehicle"):
+        if v.get("type") not in known:
+            raise UserError(f"route file {route_file}: vehicle {v.get('id')} has type {v.get('type')!r}; use one of {sorted(known)}")
+    for vt in list(root.iter("vType")):
+        root.remove(vt)
+    for k, el in enumerate(vtype_elements(cfg)):
+        root.insert(k, el)
+    ET.indent(root)
+    ET.ElementTree(root).write(out_file, encoding="unicode", xml_declaration=True)
+    return sum(1 for _ in root.iter("vehicle"))

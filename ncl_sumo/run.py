@@ -12,7 +12,7 @@ import pandas as pd
 from ncl_sumo import __version__, rundir
 from ncl_sumo.config import STEP_S, RunConfig
 from ncl_sumo.controllers.registry import build_controllers
-from ncl_sumo.demand import generate_routes, write_vtypes
+from ncl_sumo.demand import adopt_routes, generate_routes, write_vtypes
 from ncl_sumo.scenario import load_scenario
 from ncl_sumo.simulation import LoopResult, run_loop
 from ncl_sumo.world import Scenario
@@ -54,7 +54,10 @@ def run(cfg: RunConfig, progress=None) -> tuple[FsPath, dict]:
     partial = rundir.prepare(cfg.out_dir)
     try:
         shutil.copyfile(cfg.net_file, partial / "net.net.xml")
-        n_veh = generate_routes(cfg, scenario, net, partial / "routes.rou.xml")
+        if cfg.route_file is not None:
+            n_veh = adopt_routes(cfg, cfg.route_file, partial / "routes.rou.xml")
+        else:
+            n_veh = generate_routes(cfg, scenario, net, partial / "routes.rou.xml")
         write_vtypes(cfg, partial / "vtypes.add.xml")
         rundir.write_config(partial / "run.sumocfg", rundir.sumo_options(cfg.duration_s, cfg.seed, STEP_S))
         rundir.write_replay(partial, cfg.duration_s, STEP_S)

@@ -72,3 +72,17 @@ def test_out_of_range_options(tmp_path, xxjh_net, kw, msg):
 def test_unknown_hv_type(tmp_path, xxjh_net):
     with pytest.raises(UserError, match="unknown HV type"):
         RunConfig(xxjh_net, tmp_path, Method.SUMO, rop=0.5, hv_mix=(("reckless", 1.0),))
+
+
+def test_prepared_route_file_gets_the_configured_vtypes(tmp_path, xxjh_net):
+    from ncl_sumo.demand import adopt_routes
+    src = tmp_path / "hand.rou.xml"
+    src.write_text('<routes><vType id="cav" maxSpeed="99"/><route id="r" edges="S2C C2N"/>'
+                   '<vehicle id="v0" type="cav" route="r" depart="0"/></routes>')
+    cfg = RunConfig(xxjh_net, tmp_path, Method.SUMO, rop=1.0)
+    assert adopt_routes(cfg, src, tmp_path / "out.rou.xml") == 1
+    vt = {v.get("id"): v for v in ET.parse(tmp_path / "out.rou.xml").getroot().iter("vType")}
+    assert vt["cav"].get("maxSpeed") == "4.420"
+    src.write_text('<routes><route id="r" edges="S2C C2N"/><vehicle id="v0" type="truck" route="r" depart="0"/></routes>')
+    with pytest.raises(UserError, match="truck"):
+        adopt_routes(cfg, src, tmp_path / "out.rou.xml")
