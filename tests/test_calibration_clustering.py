@@ -30,7 +30,7 @@ def test_speed_profile_has_the_type_mean_and_max() -> None:
 
 
 def test_mixture_of_the_three_types_gives_k3_in_speed_order() -> None:
-    df, truth = synthetic_tracks(150, np.random.default_rng(5), shares=(0.2, 0.4, 0.4), speed_jitter=0.08)
+    df, truth, _ = synthetic_tracks(150, np.random.default_rng(5), shares=(0.2, 0.4, 0.4), speed_jitter=0.08)
     tracks = tracks_from_table(df)
     result = cluster_drivers(feature_matrix(tracks), [t.track_id for t in tracks])
     assert result.k == 3
@@ -62,7 +62,7 @@ def test_few_vehicles_cap_k() -> None:
 
 
 def test_driver_features_are_the_stated_statistics() -> None:
-    df, _ = synthetic_tracks(1, np.random.default_rng(1))
+    df, _, _ = synthetic_tracks(1, np.random.default_rng(1))
     (track,) = tracks_from_table(df)
     f = driver_features(track)
     assert len(f) == len(FEATURE_NAMES) == 8

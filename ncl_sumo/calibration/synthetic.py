@@ -76,25 +76,28 @@ def synthetic_tracks(
     mean_headway_s: float = 3.0,
     speed_jitter: float = 0.03,
     junction: Junction4 = Junction4(),
-) -> tuple[pd.DataFrame, dict[int, str]]:
+) -> tuple[pd.DataFrame, dict[int, str], dict[int, tuple[int, int]]]:
     """Generate ``n_vehicles`` cars in the INTERACTION layout.
 
     Departures are a Poisson process (mean headway ``mean_headway_s`` over the whole
     junction), each vehicle on a random movement with a type drawn by ``shares``; v0 and v*
     are scaled by one factor ``1 + N(0, speed_jitter)`` per vehicle.
-    Returns (canonical table, track_id → type name).
+    Returns (canonical table, track_id → type name, track_id → (entry arm, exit arm)); arm i
+    points along 90°·i from the centre.
     """
     shares_arr = np.full(len(types), 1.0 / len(types)) if shares is None else np.asarray(shares, float) / np.sum(shares)
     paths = {(i, j): junction.movement_path(i, j) for i in range(4) for j in range(4) if i != j}
     depart_s = np.cumsum(rng.exponential(mean_headway_s, n_vehicles))
     rows: list[pd.DataFrame] = []
     truth: dict[int, str] = {}
+    movement: dict[int, tuple[int, int]] = {}
     for k in range(n_vehicles):
         track_id = k + 1
         dtype = types[rng.choice(len(types), p=shares_arr)]
         truth[track_id] = dtype.name
         entry = int(rng.integers(4))
         exit_ = (entry + int(rng.integers(1, 4))) % 4
+        movement[track_id] = (entry, exit_)
         path = paths[(entry, exit_)]
         scale = max(0.5, 1.0 + speed_jitter * rng.standard_normal())
         v0, vstar = dtype.v0_mps * scale, dtype.vstar_mps * scale
@@ -111,7 +114,7 @@ def synthetic_tracks(
             "track_id": track_id, "frame_id": frames, "timestamp_ms": frames * FRAME_MS, "agent_type": "car",
             "x": centre[:, 0], "y": centre[:, 1], "vx": speed * np.cos(yaw), "vy": speed * np.sin(yaw),
             "psi_rad": yaw, "length": VEHICLE_LENGTH_M, "width": VEHICLE_WIDTH_M}))
-    return pd.concat(rows, ignore_index=True).loc[:, list(CANONICAL_COLUMNS)], truth
+    return pd.concat(rows, ignore_index=True).loc[:, list(CANONICAL_COLUMNS)], truth, movement
 
 
 def write_interaction_csv(df: pd.DataFrame, path: FsPath | str) -> FsPath:
