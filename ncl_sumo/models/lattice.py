@@ -1,0 +1,492 @@
+"""Frenet lattice planner along a vehicle's expected path (paper §IV-C, SPEC §5; Werling et al. 2010).
+
+Pipeline, as in the paper: sample end conditions → fit polynomials → reject infeasible ones →
+pick the lowest cost, widening the sampling when nothing survives, and braking at −4 m/s²
+(flagged ``fallback``) when the widened lattice is empty too.
+
+- Longitudinal: quartics to target speeds 0..v* over 1–5 s (velocity keeping) and quintics to
+  stop points (before each conflict area ahead, behind the leader) over 1–10 s (a stop from
+  cruising speed 20 m ahead takes longer than 5 s), all continued at their end speed on one
+  10 s grid at Δt = 0.1 s; the cost looks at the first 5 s. Lateral: quintics from the current
+  offset back to zero.
+- Feasible: a ∈ [−4, 2] m/s², v ∈ [0, v*], the curvature limit, no stop inside the junction
+  after the first conflict area ([D12]), the same-lane leader's track kept at a gap
+  ``min_gap + headway·v``, and every conflict-area window separated from the others' windows by
+  their gap (1.5 s between CAVs).
+- Cost = −R with the vehicle's θ and SPEC §2's features: efficiency −d/D (d the remaining path
+  at the horizon end, D the path length), comfort −ō/w, safety −min(1/TTC, 1/τ)·τ against the
+  leader; plus a tiny acceleration term that only breaks ties. Crossing traffic is a hard constraint
+  (the window gap), not a cost, so an unconstrained optimum that respects the windows is also
+  the constrained optimum: callers may reuse plans whose constraints did not bind.
+
+"What others occupy" is an :class:`Occupancy`: :class:`Reservations` (per zone of the ego path,
+windows ``(t_enter, t_exit)`` with a required gap) and an optional :class:`LeaderTrack`. A
+:class:`Plan` exposes its own windows at its zones, so higher levels can avoid it.
+Everything is vectorised over candidates × time samples.
+"""
+from __future__ import annotations
+
+from collections.abc import Hashable
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ncl_sumo.config import CAV, STEP_S, VEHICLE_LENGTH_M
+from ncl_sumo.errors import UserError
+from ncl_sumo.geometry import Path
+from ncl_sumo.models.polynomials import evaluate, quartic, quintic
+
+_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class LatticeConfig:
+    """Sampling, limits and margins of the lattice."""
+
+    step_s: float = STEP_S
+    horizon_s: float = 5.0  # cost (and the game's d̄) horizon
+    lookahead_s: float = 10.0  # grid on which plans are checked and kept (stops may take longer)
+    tail_step_s: float = 0.5  # grid spacing between horizon_s and lookahead_s
+    horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
+    stop_horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0)
+    n_speeds: int = 7
+    wide_horizons_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0)
+    wide_stop_horizons_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0)
+    wide_n_speeds: int = 23
+    wide_stop_step_m: float = 1.0  # widened lattice: extra stop points every metre ahead ...
+    wide_stop_range_m: float = 25.0  # ... up to this far
+    lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
+    accel_min_mps2: float = -4.0  # Table 2's "brake"
+    accel_max_mps2: float = 2.0  # Table 2's "accelerate"
+    curvature_max_1pm: float = 0.3
+    stop_margin_m: float = 0.3  # stop the front bumper this far before a conflict area
+    stop_speed_mps: float = 0.1  # slower than this (and not accelerating) counts as stopped
+    min_gap_m: float = 2.0
+    headway_s: float = 0.5
+    cav_gap_s: float = 1.5  # SPEC §5: CAV–CAV time gap at every shared conflict area
+    hv_gap_s: float = 1.5
+    hv_margin_m: float = 1.0  # predicted HV occupancy is widened by this at both ends
+    lane_half_width_m: float = 1.6
+    tau_min_s: float = 0.5  # SPEC §2
+    accel_weight: float = 1e-3  # tie-break only: mean a² over the horizon
+
+    def __post_init__(self) -> None:
+        for h in (self.horizon_s, self.lookahead_s):
+            n = h / self.step_s
+            if not (self.step_s > 0 and h > 0 and abs(n - round(n)) < 1e-9):
+                raise UserError(f"lattice: horizon {h} s must be a positive multiple of the step {self.step_s} s")
+        if self.lookahead_s < self.horizon_s:
+            raise UserError("lattice: lookahead_s must be >= horizon_s")
+        n_tail = (self.lookahead_s - self.horizon_s) / self.tail_step_s if self.tail_step_s > 0 else -1.0
+        if n_tail < 0 or abs(n_tail - round(n_tail)) > 1e-9:
+            raise UserError("lattice: lookahead_s - horizon_s must be a multiple of tail_step_s > 0")
+        for hs in (self.horizons_s, self.wide_horizons_s, self.lateral_horizons_s, self.stop_horizons_s,
+                   self.wide_stop_horizons_s):
+            if not hs or min(hs) <= 0 or max(hs) > self.lookahead_s + 1e-9:
+                raise UserError(f"lattice: sampled durations {hs} must lie in (0, lookahead={self.lookahead_s}] s")
+        if self.n_speeds < 2 or self.wide_n_speeds < 2:
+            raise UserError("lattice: need at least two sampled target speeds")
+        if not self.accel_min_mps2 < 0 < self.accel_max_mps2:
+            raise UserError("lattice: need accel_min < 0 < accel_max")
+        if min(self.min_gap_m, self.headway_s, self.cav_gap_s, self.hv_gap_s, self.hv_margin_m, self.stop_margin_m) < 0:
+            raise UserError("lattice: gaps and margins must be >= 0")
+
+    @property
+    def n_horizon(self) -> int:
+        """Grid index of the cost horizon's end."""
+        return int(round(self.horizon_s / self.step_s))
+
+    @functools.cached_property
+    def t_s(self) -> np.ndarray:
+        """(N,) the planning grid [s]: every step up to horizon_s, then every tail_step_s."""
+        head = np.arange(self.n_horizon + 1) * self.step_s
+        n_tail = int(round((self.lookahead_s - self.horizon_s) / self.tail_step_s))
+        t = np.concatenate([head, self.horizon_s + np.arange(1, n_tail + 1) * self.tail_step_s])
+        t.setflags(write=False)
+        return t
+
+
+@dataclass(frozen=True)
+class Zone:
+    """A stretch of the ego path that others may occupy (a conflict area): front enters at
+    ``s_in_m``, rear leaves at ``s_out_m`` [m, ego path]."""
+
+    key: Hashable
+    s_in_m: float
+    s_out_m: float
+
+
+@dataclass(frozen=True)
+class Reservations:
+    """Windows others occupy at the ego's zones; arrays of shape (k,).
+
+    ``zone`` indexes ``Ego.zones``; times are relative to now [s] (−inf: in the past, +inf:
+    never); ``gap_s`` is the separation the ego must keep from that window.
+    """
+
+    zone: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    t_enter_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    t_exit_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gap_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def size(self) -> int:
+        return int(self.zone.size)
+
+    @staticmethod
+    def of(zone, t_enter_s, t_exit_s, gap_s) -> "Reservations":
+        """From row lists/arrays; windows that impose nothing (never entered, or entered and
+        left in the past without a gap) are dropped."""
+        z = np.asarray(zone, dtype=int).ravel()
+        te, tx, g = (np.broadcast_to(np.asarray(a, dtype=float), z.shape).ravel() for a in (t_enter_s, t_exit_s, gap_s))
+        keep = (te < np.inf) & (tx > -np.inf)
+        return Reservations(z[keep], te[keep], tx[keep], g[keep])
+
+    @staticmethod
+    def concat(parts: list["Reservations"]) -> "Reservations":
+        parts = [p for p in parts if p.size]
+        if not parts:
+            return Reservations()
+        if len(parts) == 1:
+            return parts[0]
+        return Reservations(*(np.concatenate([getattr(p, n) for p in parts]) for n in ("zone", "t_enter_s", "t_exit_s", "gap_s")))
+
+    def key(self) -> bytes:
+        """Content key (row order does not matter), for caching plans per constraint set."""
+        if not self.size:
+            return b""
+        rows = np.column_stack([self.zone, self.t_enter_s, self.t_exit_s, self.gap_s]).round(3)
+        return rows[np.lexsort(rows.T[::-1])].tobytes()
+
+
+@dataclass(frozen=True, eq=False)
+class LeaderTrack:
+    """The same-lane leader on the ego's time grid: rear bumper on the ego path [m] (NaN where it
+    is not on the ego path) and speed [m/s], shapes (N,)."""
+
+    rear_s_m: np.ndarray
+    speed_mps: np.ndarray
+
+
+@dataclass(frozen=True)
+class Occupancy:
+    """What others occupy, in the ego's terms."""
+
+    windows: Reservations = field(default_factory=Reservations)
+    leader: LeaderTrack | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Ego:
+    """The planning vehicle: Frenet state on its own path, preferences, and its zones.
+
+    ``junction_out_s_m``: where the junction ends on the ego path; with the first zone's
+    ``s_in`` it bounds where stopping is forbidden ([D12]). ``stop_points_m``: extra stop
+    targets (e.g. behind the leader).
+    """
+
+    path: Path
+    s_m: float
+    v_mps: float
+    a_mps2: float = 0.0
+    d_m: float = 0.0
+    dd_mps: float = 0.0
+    ddd_mps2: float = 0.0
+    vstar_mps: float = CAV.vstar_mps
+    theta: tuple[float, float, float] = CAV.theta
+    length_m: float = VEHICLE_LENGTH_M
+    zones: tuple[Zone, ...] = ()
+    junction_out_s_m: float = -np.inf
+    stop_points_m: tuple[float, ...] = ()
+
+    @property
+    def commit_s_m(self) -> float:
+        """Front position past which the vehicle is committed ([D12]): the first zone's entry."""
+        return min((z.s_in_m for z in self.zones), default=np.inf)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One trajectory on the grid ``t_s`` (N,) from now; ``windows_s`` (Z, 2) its
+    ``(t_enter, t_exit)`` at each of ``zone_keys`` (front reaches ``s_in`` / rear passes
+    ``s_out``; −inf in the past, +inf never; beyond the horizon at the end speed)."""
+
+    t_s: np.ndarray
+    s_m: np.ndarray
+    v_mps: np.ndarray
+    a_mps2: np.ndarray
+    d_m: np.ndarray
+    dd_mps: np.ndarray
+    zone_keys: tuple[Hashable, ...]
+    windows_s: np.ndarray
+    cost: float
+    fallback: bool = False
+
+    def window(self, key: Hashable) -> tuple[float, float] | None:
+        try:
+            i = self.zone_keys.index(key)
+        except ValueError:
+            return None
+        return float(self.windows_s[i, 0]), float(self.windows_s[i, 1])
+
+
+def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thresholds_m: np.ndarray) -> np.ndarray:
+    """First time each (non-decreasing) trajectory reaches each threshold.
+
+    Args: s_m (C, N); v_end_mps (C,) speed after the grid; t_s (N,); thresholds_m (Z,) or (C, Z).
+    Returns (C, Z): −inf if already reached at t = 0, interpolated on the grid, extrapolated at
+    the end speed after it, +inf if never.
+    """
+    C, N = s_m.shape
+    thr = np.broadcast_to(np.asarray(thresholds_m, dtype=float), (C, np.shape(thresholds_m)[-1]))
+    n_below = np.count_nonzero(s_m[:, None, :] < thr[:, :, None], axis=-1)  # (C, Z)
+    i1 = np.clip(n_below, 1, N - 1)
+    flat = s_m.ravel()
+    base = (np.arange(C) * N)[:, None]
+    s0, s1 = flat[base + i1 - 1], flat[base + i1]
+    ds = s1 - s0
+    safe = ds > 1e-12
+    frac = np.clip((thr - s0) / np.where(safe, ds, 1.0), 0.0, 1.0)
+    t_in = t_s[i1 - 1] + np.where(safe, frac, 1.0) * (t_s[i1] - t_s[i1 - 1])
+    moving = v_end_mps[:, None] > 1e-6
+    t_ext = t_s[-1] + (thr - s_m[:, -1:]) / np.where(moving, v_end_mps[:, None], 1.0)
+    t_ext = np.where(moving, t_ext, np.inf)
+    return np.where(n_below == 0, -np.inf, np.where(n_below == N, t_ext, t_in))
+
+
+def separated(windows_s: np.ndarray, res: Reservations) -> np.ndarray:
+    """(C,) True where a candidate's windows (C, Z, 2) keep every reservation's gap: it enters
+    after the other left plus the gap, or leaves the gap before the other enters."""
+    if not res.size:
+        return np.ones(windows_s.shape[0], dtype=bool)
+    e = windows_s[:, res.zone, 0]
+    x = windows_s[:, res.zone, 1]
+    return ((e >= res.t_exit_s + res.gap_s) | (x + res.gap_s <= res.t_enter_s)).all(axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidates:
+    s: np.ndarray  # (C, N) longitudinal
+    v: np.ndarray
+    a: np.ndarray
+    d: np.ndarray  # (C, N) lateral
+    dd: np.ndarray
+    windows: np.ndarray  # (C, Z, 2)
+    ok: np.ndarray  # (C,) feasible before the per-query constraints
+    cost: np.ndarray  # (C,) cost without the leader term
+
+
+def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
+    stops = [z.s_in_m - cfg.stop_margin_m for z in ego.zones] + list(ego.stop_points_m)
+    if wide:
+        stops += list(ego.s_m + np.arange(cfg.wide_stop_step_m, cfg.wide_stop_range_m + 1e-9, cfg.wide_stop_step_m))
+    return np.unique(np.round([x for x in stops if x > ego.s_m + _TOL], 3))
+
+
+def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfig, wide: bool) -> list[_Candidates]:
+    """Candidates of several egos in one set of array operations (rows ego-major)."""
+    t, h, E = cfg.t_s, cfg.n_horizon, len(egos)
+    Ts = np.asarray(cfg.wide_horizons_s if wide else cfg.horizons_s)
+    Tstop = np.asarray(cfg.wide_stop_horizons_s if wide else cfg.stop_horizons_s)
+    unit = np.linspace(0.0, 1.0, cfg.wide_n_speeds if wide else cfg.n_speeds)
+    s0, v0, vstar = (np.array([getattr(e, f) for e in egos], dtype=float) for f in ("s_m", "v_mps", "vstar_mps"))
+    a0 = np.clip([e.a_mps2 for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
+    stops = [_stop_points(e, cfg, wide) for e in egos]
+    n_q = Ts.size * unit.size
+    n_rows = n_q + Tstop.size * np.array([x.size for x in stops], dtype=int)
+    owner = np.repeat(np.arange(E), n_rows)
+    # Per ego: quartics (duration-major, then target speed), then quintics (stop-major, then duration).
+    is_q = np.concatenate([np.arange(n) < n_q for n in n_rows])
+    T_all = np.concatenate([np.concatenate([np.repeat(Ts, unit.size), np.tile(Tstop, x.size)]) for x in stops])
+    target = np.concatenate([np.concatenate([vs * np.tile(unit, Ts.size), np.repeat(x, Tstop.size)])
+                             for vs, x in zip(vstar, stops)])
+    coeffs = np.where(is_q[:, None],
+                      quartic(s0[owner], v0[owner], a0[owner], np.where(is_q, target, 0.0), T_all),
+                      quintic(s0[owner], v0[owner], a0[owner], np.where(is_q, s0[owner] + 1.0, target), 0.0, 0.0, T_all))
+    s, v, a = evaluate(coeffs, t, T_all)
+    vmax = np.maximum(vstar, v0)[owner]
+    ok = ((a >= cfg.accel_min_mps2 - _TOL) & (a <= cfg.accel_max_mps2 + _TOL) & (v >= -_TOL)
+          & (v <= vmax[:, None] + _TOL)).all(1)
+    # [D12]: past the first conflict area's entry, no stop until the junction is cleared.
+    commit = np.array([e.commit_s_m if np.isfinite(e.junction_out_s_m) else np.inf for e in egos])[owner]
+    j_out = np.array([e.junction_out_s_m for e in egos])[owner]
+    length = np.array([e.length_m for e in egos])[owner]
+    if np.isfinite(commit).any():
+        stopped = (v[:, 1:] < cfg.stop_speed_mps) & (a[:, 1:] <= 1e-9)
+        inside = (s[:, 1:] > commit[:, None] + _TOL) & (s[:, 1:] - length[:, None] < j_out[:, None])
+        ok &= ~(stopped & inside).any(1)
+    Zmax = max((len(e.zones) for e in egos), default=0)
+    thr = np.full((E, 2 * Zmax), np.inf)  # padded zones are never reached
+    for i, e in enumerate(egos):
+        Z = len(e.zones)
+        thr[i, :Z] = [z.s_in_m for z in e.zones]
+        thr[i, Zmax:Zmax + Z] = [z.s_out_m + e.length_m for z in e.zones]
+    if Zmax:
+        tc = crossing_times(s, v[:, -1], t, thr[owner])
+        enter, leave = tc[:, :Zmax], tc[:, Zmax:]
+        windows = np.stack([np.where(leave == -np.inf, -np.inf, enter), leave], axis=-1)
+    else:
+        windows = np.zeros((s.shape[0], 0, 2))
+    D = np.array([max(e.path.length_m, 1.0) for e in egos])[owner]
+    th_eff = np.array([e.theta[0] for e in egos])[owner]
+    cost = th_eff * (D - s[:, h]) / D + cfg.accel_weight * np.mean(a[:, : h + 1] ** 2, axis=1)
+    bounds = np.concatenate([[0], np.cumsum(n_rows)])
+    out = []
+    for i, e in enumerate(egos):
+        lo, hi = bounds[i], bounds[i + 1]
+        w = windows[lo:hi, : len(e.zones)]
+        ok_i = ok[lo:hi] & separated(w, statics[i]) if statics[i].size else ok[lo:hi]
+        out.append(_with_lateral(e, cfg, s[lo:hi], v[lo:hi], a[lo:hi], w, ok_i, cost[lo:hi]))
+    return out
+
+
+def _lateral(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(L, N) lateral offset, rate and acceleration: zero, or quintics back to the centre line."""
+    t = cfg.t_s
+    if max(abs(ego.d_m), abs(ego.dd_mps), abs(ego.ddd_mps2)) < _TOL:
+        z = np.zeros((1, t.size))
+        return z, z, z
+    T = np.asarray(cfg.lateral_horizons_s)
+    d, dd, ddd = evaluate(quintic(ego.d_m, ego.dd_mps, ego.ddd_mps2, 0.0, 0.0, 0.0, T), t, T)
+    return d, dd, ddd
+
+
+def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost) -> _Candidates:
+    """Combine longitudinal candidates (C, N) with the lateral ones: C × L candidates."""
+    d, dd, ddd = _lateral(ego, cfg)
+    if d.shape[0] == 1:
+        return _Candidates(s, v, a, np.broadcast_to(d, s.shape), np.broadcast_to(dd, s.shape), windows, ok, cost)
+    C, L, h = s.shape[0], d.shape[0], cfg.n_horizon
+    # Curvature ≈ path curvature + d''/v² (v floored at 1 m/s); only what the offset adds is limited.
+    kappa_path = ego.path.curvature(s)[:, None, :]
+    kappa = kappa_path + ddd[None, :, :] / np.maximum(v[:, None, :], 1.0) ** 2
+    bad = (np.abs(kappa) > cfg.curvature_max_1pm) & (np.abs(kappa) > np.abs(kappa_path) + _TOL)
+    ok = (ok[:, None] & ~bad.any(-1)).ravel()
+    comf = ego.theta[1] * np.mean(np.abs(d[:, : h + 1]), axis=1) / cfg.lane_half_width_m
+    cost = (cost[:, None] + comf[None, :]).ravel()
+
+    def rep(x: np.ndarray) -> np.ndarray:
+        return np.repeat(x, L, axis=0)
+
+    return _Candidates(rep(s), rep(v), rep(a), np.tile(d, (C, 1)), np.tile(dd, (C, 1)), rep(windows), ok, cost)
+
+
+class EgoPlanner:
+    """The lattice of one vehicle in one frame: candidates are built once (with the static
+    reservations, e.g. predicted HVs, applied) and then queried for any occupancy; the widened
+    lattice is built only when needed. Build many at once with :func:`make_planners`."""
+
+    def __init__(self, ego: Ego, static: Reservations | None = None, cfg: LatticeConfig = LatticeConfig(),
+                 _base: _Candidates | None = None):
+        self.ego, self.cfg = ego, cfg
+        self.static = static if static is not None else Reservations()
+        self._sets: dict[bool, _Candidates] = {} if _base is None else {False: _base}
+        self._free: dict[int, tuple[LeaderTrack | None, Plan]] = {}
+        self._fallback: Plan | None = None
+
+    def _candidates(self, wide: bool) -> _Candidates:
+        if wide not in self._sets:
+            self._sets[wide] = _build_batch([self.ego], [self.static], self.cfg, wide)[0]
+        return self._sets[wide]
+
+    def plan(self, occupancy: Occupancy = Occupancy()) -> Plan:
+        """The lowest-cost feasible candidate; widened lattice next; else emergency braking.
+
+        The plan without window constraints is kept per leader track: when it already keeps
+        every window's gap it is also the constrained optimum (windows do not enter the cost).
+        """
+        lead = occupancy.leader
+        hit = self._free.get(id(lead))
+        if hit is None or hit[0] is not lead:
+            hit = (lead, self._search(Occupancy(Reservations(), lead)))
+            self._free[id(lead)] = hit
+        free = hit[1]
+        if not occupancy.windows.size or (not free.fallback and separated(free.windows_s[None], occupancy.windows)[0]):
+            return free
+        return self._search(occupancy)
+
+    def _search(self, occupancy: Occupancy) -> Plan:
+        for wide in (False, True):
+            p = self._select(self._candidates(wide), occupancy)
+            if p is not None:
+                return p
+        return self.fallback()
+
+    def _select(self, c: _Candidates, occ: Occupancy) -> Plan | None:
+        ok = c.ok & separated(c.windows, occ.windows) if occ.windows.size else c.ok
+        cost = c.cost
+        lead = occ.leader
+        if lead is not None and ok.any():
+            cfg, ego = self.cfg, self.ego
+            gap = lead.rear_s_m[None, :] - c.s
+            gap0 = float(lead.rear_s_m[0] - ego.s_m)
+            req = cfg.min_gap_m + cfg.headway_s * c.v
+            if np.isfinite(gap0):  # after a cut-in (already closer): "no closer than now"
+                req = np.minimum(req, max(gap0 - 0.1, 0.0))
+            ok = ok & ~(gap < req).any(1)  # NaN (leader off the ego path) compares False
+            closing = c.v - lead.speed_mps[None, :]
+            inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(gap > 0.01, gap, np.inf)
+            f_safe = np.minimum(inv_ttc[:, : cfg.n_horizon + 1].max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
+            cost = cost + ego.theta[2] * f_safe
+        if not ok.any():
+            return None
+        k = int(np.argmin(np.where(ok, cost, np.inf)))
+        return Plan(self.cfg.t_s, c.s[k], c.v[k], c.a[k], c.d[k], c.dd[k], tuple(z.key for z in self.ego.zones),
+                    c.windows[k], float(cost[k]))
+
+    def fallback(self) -> Plan:
+        """Emergency braking at the lattice's minimum acceleration until standstill."""
+        if self._fallback is None:
+            ego, cfg, t = self.ego, self.cfg, self.cfg.t_s
+            b = -cfg.accel_min_mps2
+            v0 = max(ego.v_mps, 0.0)
+            tt = np.minimum(t, v0 / b)
+            s = ego.s_m + v0 * tt - 0.5 * b * tt**2
+            v = np.maximum(v0 - b * t, 0.0)
+            a = np.where(t < v0 / b, -b, 0.0)
+            d, dd, _ = _lateral(ego, cfg)
+            thr = np.array([[z.s_in_m for z in ego.zones] + [z.s_out_m + ego.length_m for z in ego.zones]])
+            tc = crossing_times(s[None, :], v[-1:], t, thr)[0] if ego.zones else np.zeros(0)
+            Z = len(ego.zones)
+            win = np.stack([np.where(tc[Z:] == -np.inf, -np.inf, tc[:Z]), tc[Z:]], axis=-1)
+            self._fallback = Plan(t, s, v, a, d[-1], dd[-1], tuple(z.key for z in ego.zones), win, np.inf,
+                                  fallback=True)
+        return self._fallback
+
+
+def make_planners(egos: list[Ego], statics: list[Reservations] | None = None,
+                  cfg: LatticeConfig = LatticeConfig()) -> list[EgoPlanner]:
+    """One :class:`EgoPlanner` per ego, their base lattices built in one batch."""
+    statics = statics if statics is not None else [Reservations()] * len(egos)
+    if not egos:
+        return []
+    bases = _build_batch(list(egos), list(statics), cfg, wide=False)
+    return [EgoPlanner(e, st, cfg, _base=b) for e, st, b in zip(egos, statics, bases)]
+
+
+def plan_trajectory(ego: Ego, occupancy: Occupancy = Occupancy(), cfg: LatticeConfig = LatticeConfig()) -> Plan:
+    """One-shot lattice plan for ``ego`` around ``occupancy``."""
+    return EgoPlanner(ego, None, cfg).plan(occupancy)
+
+
+def plan_to_arrive(path: Path, s0_m: float, v0_mps: float, a0_mps2: float, s_target_m: float, t_earliest_s: float,
+                   vstar_mps: float, occupancy: Occupancy = Occupancy(), *, zones: tuple[Zone, ...] = (),
+                   length_m: float = VEHICLE_LENGTH_M, theta: tuple[float, float, float] = CAV.theta,
+                   junction_out_s_m: float = -np.inf, cfg: LatticeConfig = LatticeConfig()) -> Plan:
+    """Longitudinal plan that reaches ``s_target_m`` no earlier than ``t_earliest_s`` (relative
+    to now), as far along as possible otherwise — the speed planning of reservation methods
+    (FCFS, Batch: the granted window's start is ``t_earliest_s``).
+
+    ``occupancy`` refers to ``zones`` (indices into it); the arrival constraint is added as one
+    more zone. Returns a :class:`Plan` (``fallback`` if even braking cannot satisfy it).
+    """
+    zones = tuple(zones)
+    windows = occupancy.windows
+    if s_target_m > s0_m:
+        arrive = Zone(("arrive", s_target_m), s_target_m, s_target_m)
+        windows = Reservations.concat([windows, Reservations.of([len(zones)], [-np.inf], [t_earliest_s], [0.0])])
+        zones = zones + (arrive,)
+    ego = Ego(path, s0_m, v0_mps, a0_mps2, vstar_mps=vstar_mps, theta=theta, length_m=length_m, zones=zones,
+              junction_out_s_m=junction_out_s_m)
+    return EgoPlanner(ego, None, cfg).plan(Occupancy(windows, occupancy.leader))
