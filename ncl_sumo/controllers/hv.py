@@ -12,10 +12,14 @@ Every frame (:meth:`HVController.decide`):
 3. **Payoffs** R = θ·f (:mod:`ncl_sumo.models.features`): f_eff and f_comf depend on the own
    action only; f_safe comes from a (6 × 6) risk table per interacting pair, computed once, so
    a best-response sweep is O(edges) (:class:`ncl_sumo.models.nash.PairwiseGame`).
-   A follower is never planned into its leader: an action pair after which the follower
+   Two hard rules sit on top of θ·f, as penalties far above any reward (so that when no
+   action is clean the least violating one still wins):
+   a follower is never planned into its leader — an action pair after which the follower
    could not stop behind the leader's rear (``s_leader − length``) with the brake action,
-   even if the leader braked too, carries a penalty far above any reward (the least
-   violating action still wins when none is safe).
+   even if the leader braked too, is penalised; and no action pair may bring two players'
+   footprints (the two-disc cover of the box) into contact within the horizon. The second
+   rule exists because f_safe saturates at TTC < τ_min: once every action has risk 1, θ·f
+   alone picks "accelerate" (efficiency), even into the other vehicle.
 4. **Equilibrium** (Eq. 2) per connected group of players: iterated best response, players
    ordered by distance to their first conflict area, everyone starting at "maintain", at most
    10 sweeps, maximin otherwise (counted as ``nash_not_converged``, one per HV concerned).
@@ -39,7 +43,7 @@ from scipy.sparse.csgraph import connected_components
 from ncl_sumo.config import NORMAL
 from ncl_sumo.geometry import Path, wrap_angle
 from ncl_sumo.models.features import (COMFORT, EFFICIENCY, SAFETY, FeatureParams, Footprints, comfort_feature,
-                                      disc_radius_m, efficiency_feature, max_risk)
+                                      disc_radius_m, efficiency_feature, risk_and_contact)
 from ncl_sumo.models.kinematics import (ACTIONS, CAUTION_RANK, MAINTAIN, PathTable, Rollout, TrackingParams,
                                         rollout)
 from ncl_sumo.models.nash import PairwiseGame
@@ -62,6 +66,9 @@ class HVParams:
         min_gap_m: standstill gap the follower keeps to its leader's rear.
         brake_mps2: deceleration both are assumed able to stop with (Table 2's brake).
         max_sweeps: iterated-best-response budget.
+        ttc_stride: f_safe and the no-contact rule look at every ``ttc_stride``-th horizon
+            sample (first and last always): the risk tables are the frame's biggest cost, and
+            TTC changes little over 0.2 s.
         assumed_theta: the θ an HV assumes for everybody else [D6].
     """
 
@@ -74,6 +81,7 @@ class HVParams:
     min_gap_m: float = 1.0
     brake_mps2: float = 4.0
     max_sweeps: int = 10
+    ttc_stride: int = 2
     assumed_theta: tuple[float, float, float] = NORMAL.theta
     features: FeatureParams = field(default_factory=FeatureParams)
     tracking: TrackingParams = field(default_factory=TrackingParams)
@@ -85,6 +93,8 @@ class HVParams:
                 raise ValueError(f"HVParams.{name} must be > 0, got {getattr(self, name)}")
         if self.interaction_distance_m < 0.0 or self.min_gap_m < 0.0:
             raise ValueError("HVParams: interaction_distance_m and min_gap_m must be >= 0")
+        if self.ttc_stride < 1:
+            raise ValueError(f"HVParams.ttc_stride must be >= 1, got {self.ttc_stride}")
         if self.max_sweeps < 1:
             raise ValueError(f"HVParams.max_sweeps must be >= 1, got {self.max_sweeps}")
 
@@ -212,12 +222,59 @@ class HVController:
         length = np.array([inf.length_m for inf in world.info])
         width = np.array([inf.width_m for inf in world.info])
         vstar = np.array([inf.driver.vstar_mps for inf in world.info])
+        speed = np.minimum(world.speed_mps, vstar)
         done = world.s_m >= table.length_m[pidx]
         deciders = mask & ~done
 
-        # 1. Who plays: interaction by constant-speed prediction along the path, and leaders.
+        # 1. Who plays.
+        pl, und, followers, leader, lead_s = self._players(world, table, pidx, speed, length, width, deciders)
+        local = np.full(world.n, -1)
+        local[pl] = np.arange(len(pl))
+        choice = np.full(len(pl), MAINTAIN)
+        not_converged = 0
+        if len(pl):
+            # 2. Rollouts of every player's six actions.
+            ro = rollout(table, pidx[pl], world.x_m[pl], world.y_m[pl], speed[pl], world.yaw_rad[pl],
+                         world.s_m[pl], world.d_m[pl], vstar[pl], ACTIONS, p.horizon_s, p.tracking)
+            # 3. Payoff pieces: own-action features, pairwise risk tables, hard rules.
+            f_eff = efficiency_feature(ro.s_m[:, :, -1], table.length_m[pidx[pl], None])
+            f_comf = comfort_feature(ro.d_m, p.features)
+            edges, risk, penalty = self._pair_tables(world, ro, und, local, followers, leader, lead_s,
+                                                     length, width, pl)
+            theta_n = np.asarray(p.assumed_theta, dtype=float)
+            own = lambda th: th[EFFICIENCY] * f_eff + th[COMFORT] * f_comf  # noqa: E731
+            game = PairwiseGame(own(theta_n), np.full(len(pl), theta_n[SAFETY]), edges, risk, penalty)
+            # 4. Equilibria: [D6] variants for HVs whose θ is not the assumed one.
+            variants = {}
+            for k in np.flatnonzero(deciders[pl]):
+                th = world.info[pl[k]].driver.theta
+                if tuple(th) != tuple(p.assumed_theta):
+                    th = np.asarray(th, dtype=float)
+                    variants[int(k)] = (th[EFFICIENCY] * f_eff[k] + th[COMFORT] * f_comf[k], float(th[SAFETY]))
+            dist = np.array([self.conflict_distance(world, int(k)) for k in pl])
+            not_converged = self._equilibria(game, und, deciders[pl], done[pl], dist, variants, choice)
+
+        # 5. Commands: the first frame of each HV's chosen action; used-up paths go straight.
+        idx = np.flatnonzero(mask)
+        dt = p.tracking.dt_s
+        v = world.speed_mps[idx]
+        cmd = [world.x_m[idx] + v * np.cos(world.yaw_rad[idx]) * dt, world.y_m[idx] + v * np.sin(world.yaw_rad[idx]) * dt,
+               world.yaw_rad[idx].copy(), v.copy(), np.zeros(len(idx)), world.s_m[idx] + v * dt, world.d_m[idx].copy()]
+        go = ~done[idx]
+        if go.any():
+            k = local[idx[go]]
+            a = choice[k]
+            for arr, src in zip(cmd, (ro.x_m, ro.y_m, ro.yaw_rad, ro.speed_mps, ro.accel_mps2, ro.s_m, ro.d_m)):
+                arr[go] = src[k, a, 0]
+        events = {"nash_not_converged": not_converged} if not_converged else {}
+        return Commands([world.ids[i] for i in idx], *cmd, np.full(len(idx), -1, dtype=int), events)
+
+    def _players(self, world: World, table: PathTable, pidx: np.ndarray, speed: np.ndarray, length: np.ndarray,
+                 width: np.ndarray, deciders: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Players (world indices), undirected player edges (local indices), followers (world
+        indices of players whose leader is a player), and everyone's leader / leader s."""
+        p = self.params
         times = np.arange(0.0, p.interaction_time_s + 1e-9, p.interaction_step_s)
-        speed = np.minimum(world.speed_mps, vstar)
         px, py, pyaw = table.to_cartesian(pidx[:, None], world.s_m[:, None] + speed[:, None] * times,
                                           world.d_m[:, None])
         pi, pj = interacting_pairs(px, py, pyaw, length, width, p.interaction_distance_m)
@@ -226,103 +283,72 @@ class HVController:
         players = deciders.copy()
         players[pj[deciders[pi]]] = True
         players[pi[deciders[pj]]] = True
-        has_leader = deciders & (leader >= 0)
-        players[leader[has_leader]] = True
+        players[leader[deciders & (leader >= 0)]] = True
         pl = np.flatnonzero(players)
         local = np.full(world.n, -1)
         local[pl] = np.arange(len(pl))
-
-        # Undirected edges among players: interactions plus follower–leader pairs.
         followers = np.flatnonzero(players & (leader >= 0))
         followers = followers[players[leader[followers]]]
         ei = np.concatenate([pi, followers])
         ej = np.concatenate([pj, leader[followers]])
         keep = players[ei] & players[ej]
-        a, b = local[ei[keep]], local[ej[keep]]
-        und = np.unique(np.sort(np.stack([a, b], axis=1), axis=1), axis=0) if len(a) else np.zeros((0, 2), int)
+        pairs = np.sort(np.stack([local[ei[keep]], local[ej[keep]]], axis=1), axis=1)
+        und = np.unique(pairs, axis=0) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
+        return pl, und, followers, leader, lead_s
 
-        # 2. Rollouts of every player's six actions.
-        ro = rollout(table, pidx[pl], world.x_m[pl], world.y_m[pl], speed[pl], world.yaw_rad[pl],
-                     world.s_m[pl], world.d_m[pl], vstar[pl], ACTIONS, p.horizon_s, p.tracking)
-
-        # 3. Payoff pieces: own-action features and pairwise risk tables.
-        f_eff = efficiency_feature(ro.s_m[:, :, -1], table.length_m[pidx[pl], None])
-        f_comf = comfort_feature(ro.d_m, p.features)
+    def _pair_tables(self, world: World, ro: Rollout, und: np.ndarray, local: np.ndarray, followers: np.ndarray,
+                     leader: np.ndarray, lead_s: np.ndarray, length: np.ndarray, width: np.ndarray,
+                     pl: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Directed edges (both ways of each pair) with their (A, A) risk and penalty tables."""
         u, v = und[:, 0], und[:, 1]
-        risk = self._pair_risk(ro, u, v, length[pl], width[pl])
+        risk, depth = self._pair_risk(ro, u, v, length[pl], width[pl])
         edges = np.concatenate([und, und[:, ::-1]])
         risk_dir = np.concatenate([risk, risk.transpose(0, 2, 1)])
-        penalty = np.zeros_like(risk_dir)
+        contact = np.where(depth > 0.0, LEADER_PENALTY * (1.0 + depth), 0.0)
+        penalty = np.concatenate([contact, contact.transpose(0, 2, 1)])
         if len(followers):
             fl, ll = local[followers], local[leader[followers]]
             pen = leader_penalty(_take(ro, fl), _take(ro, ll), world.s_m[leader[followers]], lead_s[followers],
-                                 length[leader[followers]], p)
+                                 length[leader[followers]], self.params)
             row = {(int(x), int(y)): k for k, (x, y) in enumerate(edges)}
-            for k in range(len(fl)):
-                penalty[row[(int(fl[k]), int(ll[k]))]] += pen[k]
-        theta_n = np.asarray(p.assumed_theta, dtype=float)
-        own = lambda th: th[EFFICIENCY] * f_eff + th[COMFORT] * f_comf  # noqa: E731
-        game = PairwiseGame(own(theta_n), np.full(len(pl), theta_n[SAFETY]), edges, risk_dir, penalty)
+            penalty[[row[(int(x), int(y))] for x, y in zip(fl, ll)]] += pen
+        return edges, risk_dir, penalty
 
-        # 4. Equilibrium per connected group of players.
-        n_pl = len(pl)
-        graph = coo_matrix((np.ones(len(und)), (u, v)), shape=(n_pl, n_pl))
+    def _equilibria(self, game: PairwiseGame, und: np.ndarray, deciding: np.ndarray, fixed: np.ndarray,
+                    dist: np.ndarray, variants: dict[int, tuple[np.ndarray, float]], choice: np.ndarray) -> int:
+        """Solve each connected group of players; write the HVs' actions into ``choice``.
+        Returns how many HVs fell back to maximin (``nash_not_converged``)."""
+        n = game.n_players
+        graph = coo_matrix((np.ones(len(und)), (und[:, 0], und[:, 1])), shape=(n, n))
         n_comp, comp = connected_components(graph, directed=False)
-        dist = np.array([self.conflict_distance(world, int(k)) for k in pl])
-        fixed = done[pl]
-        choice = np.full(n_pl, MAINTAIN)
         not_converged = 0
-        for c in range(n_comp):
-            members = np.flatnonzero(comp == c)
-            hv = members[deciders[pl[members]]]
+        for members in np.split(np.argsort(comp, kind="stable"), np.cumsum(np.bincount(comp, minlength=n_comp))[:-1]):
+            hv = members[deciding[members]]
             if len(hv) == 0:
                 continue
             order = members[np.lexsort((members, dist[members]))]
-            thetas = [np.asarray(world.info[pl[k]].driver.theta, dtype=float) for k in hv]
-            normal = [k for k, th in zip(hv, thetas) if np.allclose(th, theta_n)]
-            if normal:
-                res = game.solve(CAUTION_RANK, order=order, max_sweeps=p.max_sweeps, fixed=fixed)
-                choice[normal] = res.actions[normal]
-                not_converged += 0 if res.converged else len(normal)
-            for k, th in zip(hv, thetas):
-                if np.allclose(th, theta_n):
-                    continue
-                res = game.with_player(k, own(th)[k], th[SAFETY]).solve(
-                    CAUTION_RANK, order=order, max_sweeps=p.max_sweeps, fixed=fixed)
-                choice[k] = res.actions[k]
-                not_converged += 0 if res.converged else 1
-
-        # 5. Commands: the first frame of each HV's chosen action; used-up paths go straight.
-        return self._commands(world, mask, done, local, ro, choice, not_converged)
+            own = {int(k): variants[int(k)] for k in hv if int(k) in variants}
+            res, own_res = game.solve(CAUTION_RANK, order=order, max_sweeps=self.params.max_sweeps, fixed=fixed,
+                                      variants=own)
+            for k in hv:
+                r = own_res.get(int(k), res)
+                choice[k] = r.actions[k]
+                not_converged += 0 if r.converged else 1
+        return not_converged
 
     def _pair_risk(self, ro: Rollout, u: np.ndarray, v: np.ndarray, length: np.ndarray,
-                   width: np.ndarray) -> np.ndarray:
-        """(E, A, A) max over the horizon of min(τ_min/TTC, 1) for each player pair (u, v)."""
+                   width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(E, A, A) tables for each player pair (u, v): risk = max over the horizon samples of
+        min(τ_min/TTC, 1), and the deepest footprint (disc) contact over them [m]."""
         if len(u) == 0:
-            return np.zeros((0, len(ACTIONS), len(ACTIONS)))
+            empty = np.zeros((0, len(ACTIONS), len(ACTIONS)))
+            return empty, empty
+        T = ro.n_steps
+        ks = np.unique(np.r_[0:T:self.params.ttc_stride, T - 1])  # first and last sample always in
         sz = lambda arr, idx: arr[idx][:, None, None, None]  # noqa: E731
-        fa = Footprints(ro.x_m[u][:, :, None], ro.y_m[u][:, :, None], ro.yaw_rad[u][:, :, None],
-                        ro.speed_mps[u][:, :, None], sz(length, u), sz(width, u))
-        fb = Footprints(ro.x_m[v][:, None], ro.y_m[v][:, None], ro.yaw_rad[v][:, None],
-                        ro.speed_mps[v][:, None], sz(length, v), sz(width, v))
-        return max_risk(fa, fb, self.params.features)
-
-    def _commands(self, world: World, mask: np.ndarray, done: np.ndarray, local: np.ndarray, ro: Rollout,
-                  choice: np.ndarray, not_converged: int) -> Commands:
-        idx = np.flatnonzero(mask)
-        dt = self.params.tracking.dt_s
-        events = {"nash_not_converged": not_converged} if not_converged else {}
-        out = {name: np.empty(len(idx)) for name in ("x", "y", "yaw", "v", "a", "s", "d")}
-        for m, i in enumerate(idx):
-            if done[i]:
-                v = world.speed_mps[i]
-                vals = (world.x_m[i] + v * np.cos(world.yaw_rad[i]) * dt, world.y_m[i] + v * np.sin(world.yaw_rad[i]) * dt,
-                        world.yaw_rad[i], v, 0.0, world.s_m[i] + v * dt, world.d_m[i])
-            else:
-                k, a = local[i], choice[local[i]]
-                vals = (ro.x_m[k, a, 0], ro.y_m[k, a, 0], ro.yaw_rad[k, a, 0], ro.speed_mps[k, a, 0],
-                        ro.accel_mps2[k, a, 0], ro.s_m[k, a, 0], ro.d_m[k, a, 0])
-            for name, val in zip(out, vals):
-                out[name][m] = val
-        return Commands([world.ids[i] for i in idx], out["x"], out["y"], out["yaw"], out["v"], out["a"],
-                        out["s"], out["d"], np.full(len(idx), -1, dtype=int), events)
+        pick = lambda arr, idx: arr[idx][:, :, ks]  # noqa: E731
+        fa = Footprints(pick(ro.x_m, u)[:, :, None], pick(ro.y_m, u)[:, :, None], pick(ro.yaw_rad, u)[:, :, None],
+                        pick(ro.speed_mps, u)[:, :, None], sz(length, u), sz(width, u))
+        fb = Footprints(pick(ro.x_m, v)[:, None], pick(ro.y_m, v)[:, None], pick(ro.yaw_rad, v)[:, None],
+                        pick(ro.speed_mps, v)[:, None], sz(length, v), sz(width, v))
+        return risk_and_contact(fa, fb, self.params.features)

@@ -79,23 +79,56 @@ class Footprints:
     length_m: np.ndarray | float = VEHICLE_LENGTH_M
     width_m: np.ndarray | float = VEHICLE_WIDTH_M
 
-    def expand(self, axis: int) -> "Footprints":
-        """The same footprints with a new axis inserted (for broadcasting pairs)."""
-        ex = lambda a: np.expand_dims(np.asarray(a, dtype=float), axis) if np.ndim(a) else a  # noqa: E731
-        return Footprints(ex(self.x_m), ex(self.y_m), ex(self.yaw_rad), ex(self.speed_mps),
-                          ex(self.length_m), ex(self.width_m))
-
 
 def disc_radius_m(length_m: np.ndarray | float, width_m: np.ndarray | float) -> np.ndarray:
     """Radius of each of the two discs covering a length × width box [m]."""
     return np.hypot(np.asarray(length_m) / 4.0, np.asarray(width_m) / 2.0)
 
 
-def _discs(fp: Footprints) -> tuple[np.ndarray, np.ndarray]:
-    """Disc centres (..., 2): ¼ and ¾ of the length behind the front bumper."""
-    back = np.asarray(fp.length_m, dtype=float)[..., None] * np.array([0.25, 0.75])
-    c, s = np.cos(fp.yaw_rad)[..., None], np.sin(fp.yaw_rad)[..., None]
-    return fp.x_m[..., None] - back * c, fp.y_m[..., None] - back * s
+def _kernel_inputs(fp: Footprints, shape: tuple[int, ...]) -> list[np.ndarray]:
+    """Flat contiguous [x_front_disc, x_rear_disc, y_front_disc, y_rear_disc, vx, vy] of ``shape``.
+
+    Disc centres sit ¼ and ¾ of the length behind the front bumper. Everything is broadcast
+    to the full shape and flattened *before* the pairwise arithmetic: numpy is several times
+    slower on broadcast operands with short inner axes than on flat contiguous arrays.
+    """
+    c, s = np.cos(fp.yaw_rad), np.sin(fp.yaw_rad)
+    q = np.asarray(fp.length_m, dtype=float) / 4.0
+    parts = [fp.x_m - q * c, fp.x_m - 3.0 * q * c, fp.y_m - q * s, fp.y_m - 3.0 * q * s,
+             fp.speed_mps * c, fp.speed_mps * s]
+    return [np.broadcast_to(np.asarray(p_, dtype=float), shape).ravel() for p_ in parts]
+
+
+def _contact_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample (broadcast shape of a and b): 1/TTC [1/s] and disc penetration depth [m]."""
+    shape = np.broadcast_shapes(np.shape(a.x_m), np.shape(b.x_m), np.shape(a.yaw_rad), np.shape(b.yaw_rad),
+                                np.shape(a.speed_mps), np.shape(b.speed_mps), np.shape(a.length_m),
+                                np.shape(b.length_m))
+    ka, kb = _kernel_inputs(a, shape), _kernel_inputs(b, shape)
+    radius = disc_radius_m(a.length_m, a.width_m) + disc_radius_m(b.length_m, b.width_m)
+    R2 = np.broadcast_to(np.asarray(radius, dtype=float) ** 2, shape).ravel()
+    wx, wy = kb[4] - ka[4], kb[5] - ka[5]
+    w2 = wx * wx + wy * wy
+    inv = np.zeros(wx.shape)
+    r2_min = np.full(wx.shape, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for p in (0, 1):          # disc of a
+            for q in (0, 1):      # disc of b
+                rx = kb[q] - ka[p]
+                ry = kb[2 + q] - ka[2 + p]
+                r2 = rx * rx + ry * ry
+                np.fmin(r2_min, r2, out=r2_min)
+                rw = rx * wx + ry * wy
+                c = r2 - R2
+                disc = rw * rw - w2 * c
+                reach = (rw < 0.0) & (disc >= 0.0)
+                this = (np.sqrt(np.maximum(disc, 0.0)) - rw) / c
+                this = np.where(c <= 0.0, np.inf, np.where(reach, this, 0.0))
+                np.fmax(inv, this, out=inv)
+    inv[inv * ttc_horizon_s < 1.0] = 0.0  # contact only beyond the extrapolation horizon
+    depth = np.maximum(np.sqrt(R2) - np.sqrt(r2_min), 0.0)
+    depth[~np.isfinite(depth)] = 0.0  # absent (NaN) samples never touch
+    return inv.reshape(shape), depth.reshape(shape)
 
 
 def inverse_ttc(a: Footprints, b: Footprints, ttc_horizon_s: float = 10.0) -> np.ndarray:
@@ -107,23 +140,7 @@ def inverse_ttc(a: Footprints, b: Footprints, ttc_horizon_s: float = 10.0) -> np
     form of the quadratic's smaller root. Returns 0 where there is no contact within
     ``ttc_horizon_s`` and ∞ where the footprints already touch; shape = broadcast of a and b.
     """
-    ax, ay = _discs(a)
-    bx, by = _discs(b)
-    # Disc pairs on two trailing axes: (..., 2 of a, 2 of b).
-    rx = bx[..., None, :] - ax[..., :, None]
-    ry = by[..., None, :] - ay[..., :, None]
-    wx = (b.speed_mps * np.cos(b.yaw_rad) - a.speed_mps * np.cos(a.yaw_rad))[..., None, None]
-    wy = (b.speed_mps * np.sin(b.yaw_rad) - a.speed_mps * np.sin(a.yaw_rad))[..., None, None]
-    radius = (disc_radius_m(a.length_m, a.width_m) + disc_radius_m(b.length_m, b.width_m))
-    radius = np.asarray(radius)[..., None, None]
-    c = rx * rx + ry * ry - radius * radius
-    rw = rx * wx + ry * wy
-    disc = rw * rw - (wx * wx + wy * wy) * c
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = (np.sqrt(np.maximum(disc, 0.0)) - rw) / c
-    approaching = (rw < 0.0) & (disc >= 0.0) & (inv * ttc_horizon_s >= 1.0)
-    inv = np.where(c <= 0.0, np.inf, np.where(approaching, inv, 0.0))
-    return inv.max(axis=(-2, -1))
+    return _contact_kernel(a, b, ttc_horizon_s)[0]
 
 
 def max_risk(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams()) -> np.ndarray:
@@ -132,8 +149,15 @@ def max_risk(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams
     ``a`` and ``b`` broadcast together; the result has their broadcast shape minus the last
     axis. Example (controller): a (E, A, 1, T), b (E, 1, B, T) → (E, A, B).
     """
-    inv = inverse_ttc(a, b, params.ttc_horizon_s)
-    return np.minimum(inv * params.tau_min_s, 1.0).max(axis=-1)
+    return risk_and_contact(a, b, params)[0]
+
+
+def risk_and_contact(a: Footprints, b: Footprints,
+                     params: FeatureParams = FeatureParams()) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`max_risk` and, from the same pass, the deepest disc penetration over the samples
+    [m] (0 when the footprints never touch) — what a hard no-contact rule needs."""
+    inv, depth = _contact_kernel(a, b, params.ttc_horizon_s)
+    return np.minimum(inv * params.tau_min_s, 1.0).max(axis=-1), depth.max(axis=-1)
 
 
 def efficiency_feature(s_end_m: np.ndarray, path_length_m: np.ndarray | float) -> np.ndarray:

@@ -189,7 +189,7 @@ def tracked_step(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: n
     v1 = np.clip(v_mps + accel_mps2 * dt, 0.0, vstar_mps)
     yaw1 = yaw_rad + omega * dt
     s_guess = s_m + v_mps * np.cos(psi) * dt / np.maximum(1.0 - kappa * d_m, 0.2)
-    s1, d1 = table.project(path_idx, x1, y1, s_guess)
+    s1, d1 = table.project(path_idx, x1, y1, s_guess, iterations=0)
     return x1, y1, v1, yaw1, s1, d1, (v1 - v_mps) / dt
 
 

@@ -16,20 +16,31 @@ The solver (:func:`solve_pure_nash`):
 
 The game is given by callbacks, so any payoff structure fits: ``payoffs(i, profile) → (A,)``
 is player i's payoff for each of its actions with the others fixed at ``profile``, and
-``security(i) → (A,)`` is the worst case over the others' actions. :func:`solve_tensor_game`
-wraps a dense payoff tensor (small games, tests); :class:`PairwiseGame` is the structure of the
-HV game, where players interact only with neighbours and a sweep costs O(edges), not O(6^n).
+``security(i) → (A,)`` is the worst case over the others' actions. Two exact shortcuts keep
+big games cheap:
+
+- ``dependents[j]`` (who j's action matters to): a player none of whose neighbours moved since
+  its last best response would answer the same, so it is not asked again;
+- *variants* — the same game with one player's payoffs replaced (SPEC [D6]: each HV solves
+  the game with its own θ, everyone else normal). Until that player answers differently
+  from the base run, its run is the base run, so the base run's trace is replayed and only
+  that player's turns are recomputed; the run continues on its own only from the first
+  different answer.
+
+:func:`solve_tensor_game` wraps a dense payoff tensor (small games, tests); :class:`PairwiseGame`
+is the structure of the HV game, where players interact only with neighbours, so a sweep costs
+O(edges) rather than O(6^n).
 """
 from __future__ import annotations
 
-import copy
+import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-PayoffFn = Callable[[int, np.ndarray], np.ndarray]
-SecurityFn = Callable[[int], np.ndarray]
+PayoffFn = Callable[[int, np.ndarray], Sequence[float]]
+SecurityFn = Callable[[int], Sequence[float]]
 TIE_TOLERANCE = 1e-9
 
 
@@ -42,20 +53,71 @@ class NashResult:
     sweeps: int
 
 
-def best_response(payoffs: np.ndarray, caution_rank: np.ndarray, tol: float = TIE_TOLERANCE) -> int:
+def best_response(payoffs: Sequence[float], caution_rank: Sequence[int], tol: float = TIE_TOLERANCE) -> int:
     """Index of the largest payoff; among (near-)ties the one with the lowest caution rank."""
-    payoffs = np.asarray(payoffs, dtype=float)
-    top = payoffs.max()
-    if np.isfinite(top):
-        ties = payoffs >= top - tol * (1.0 + abs(top))
-    else:
-        ties = payoffs == top  # all −∞ (or +∞ winners): every tied action is a candidate
-    return int(np.flatnonzero(ties)[np.argmin(caution_rank[ties])])
+    return _best(list(map(float, payoffs)), _caution_order(caution_rank), tol)
 
 
-def solve_pure_nash(payoffs: PayoffFn, security: SecurityFn, n_players: int, caution_rank: np.ndarray,
+def _caution_order(caution_rank: Sequence[int]) -> list[int]:
+    return [int(a) for a in np.argsort(np.asarray(caution_rank), kind="stable")]
+
+
+def _best(p: list[float], cautious_first: list[int], tol: float = TIE_TOLERANCE) -> int:
+    top = max(p)
+    threshold = top - tol * (1.0 + abs(top)) if math.isfinite(top) else top
+    for a in cautious_first:
+        if p[a] >= threshold:
+            return a
+    return cautious_first[0]  # all NaN: the most cautious action
+
+
+@dataclass
+class _Run:
+    """State of one iterated-best-response run; ``trace`` lists every turn as
+    (player, whether asked, action after the turn, whether the sweep had a change before it)."""
+
+    profile: np.ndarray
+    dirty: np.ndarray
+    sweep: int = 1
+    pos: int = 0
+    changed: bool = False
+    trace: list[tuple[int, bool, int, bool]] | None = None
+
+
+def _iterate(run: _Run, order: list[int], br: Callable[[int, np.ndarray], int],
+             dependents: Sequence[Sequence[int]] | None, max_sweeps: int) -> bool:
+    """Continue ``run`` until a sweep changes nothing (→ True) or the budget is spent."""
+    profile, dirty, trace = run.profile, run.dirty, run.trace
+    while run.sweep <= max_sweeps:
+        for p in range(run.pos, len(order)):
+            i = order[p]
+            computed = bool(dirty[i])
+            changed_before = run.changed
+            if computed:
+                dirty[i] = False
+                a = br(i, profile)
+                if a != profile[i]:
+                    profile[i] = a
+                    run.changed = True
+                    if dependents is None:
+                        dirty[:] = True
+                        dirty[i] = False
+                    else:
+                        dirty[list(dependents[i])] = True
+            if trace is not None:
+                trace.append((i, computed, int(profile[i]), changed_before))
+        if not run.changed:
+            return True
+        run.sweep, run.pos, run.changed = run.sweep + 1, 0, False
+    run.sweep = max_sweeps
+    return False
+
+
+def solve_pure_nash(payoffs: PayoffFn, security: SecurityFn, n_players: int, caution_rank: Sequence[int],
                     order: Sequence[int] | None = None, start_action: int = 0, max_sweeps: int = 10,
-                    fixed: np.ndarray | None = None) -> NashResult:
+                    fixed: np.ndarray | None = None, dependents: Sequence[Sequence[int]] | None = None,
+                    variants: Mapping[int, tuple[PayoffFn, SecurityFn]] | None = None,
+                    ) -> NashResult | tuple[NashResult, dict[int, NashResult]]:
     """Iterated best response; maximin fallback when it does not settle (module docstring).
 
     Args:
@@ -66,28 +128,68 @@ def solve_pure_nash(payoffs: PayoffFn, security: SecurityFn, n_players: int, cau
         start_action: every player's initial action.
         max_sweeps: sweep budget.
         fixed: (n,) bool, players that keep ``start_action`` throughout (not deciding).
+        dependents: ``dependents[j]`` = players whose payoff depends on j's action (default:
+            everybody) — only an optimisation, the result is the same.
+        variants: {player v: (payoffs_v, security_v)} — also solve, for each v, the game in
+            which v's own payoffs are replaced by these (everyone else's unchanged).
+    Returns:
+        the :class:`NashResult`; with ``variants``, (result, {v: result of v's game}).
     """
-    caution_rank = np.asarray(caution_rank)
-    order = list(range(n_players)) if order is None else list(order)
+    cautious_first = _caution_order(caution_rank)
+    order = list(range(n_players)) if order is None else [int(i) for i in order]
     if fixed is not None:
         order = [i for i in order if not fixed[i]]
-    profile = np.full(n_players, start_action, dtype=np.int64)
-    for sweep in range(1, max_sweeps + 1):
-        changed = False
+
+    def run_from_start(trace: bool) -> _Run:
+        return _Run(np.full(n_players, start_action, dtype=np.int64), np.ones(n_players, dtype=bool),
+                    trace=[] if trace else None)
+
+    def br_with(own: int, own_payoffs: PayoffFn) -> Callable[[int, np.ndarray], int]:
+        return lambda i, prof: _best(list(own_payoffs(i, prof) if i == own else payoffs(i, prof)), cautious_first)
+
+    def finish(run: _Run, converged: bool, sec: Callable[[int], Sequence[float]]) -> NashResult:
+        if converged:
+            return NashResult(run.profile.copy(), True, run.sweep)
+        fallback = np.full(n_players, start_action, dtype=np.int64)
         for i in order:
-            a = best_response(payoffs(i, profile), caution_rank)
-            if a != profile[i]:
-                profile[i] = a
-                changed = True
-        if not changed:
-            return NashResult(profile, True, sweep)
-    fallback = np.full(n_players, start_action, dtype=np.int64)
-    for i in order:
-        fallback[i] = best_response(security(i), caution_rank)
-    return NashResult(fallback, False, max_sweeps)
+            fallback[i] = _best(list(sec(i)), cautious_first)
+        return NashResult(fallback, False, max_sweeps)
+
+    base = run_from_start(trace=variants is not None)
+    plain_br = lambda i, prof: _best(list(payoffs(i, prof)), cautious_first)  # noqa: E731
+    base_converged = _iterate(base, order, plain_br, dependents, max_sweeps)
+    result = finish(base, base_converged, security)
+    if variants is None:
+        return result
+
+    per_sweep = max(len(order), 1)
+    out: dict[int, NashResult] = {}
+    for v, (payoffs_v, security_v) in variants.items():
+        sec_v = lambda i, _v=v, _s=security_v: _s(i) if i == _v else security(i)  # noqa: E731
+        run = run_from_start(trace=False)
+        diverged = False
+        for turn, (i, computed, action, changed_before) in enumerate(base.trace or []):
+            if i == v and computed:
+                a = _best(list(payoffs_v(v, run.profile)), cautious_first)
+                if a != action:
+                    # v's own game leaves the base run here: continue it on its own, asking
+                    # everyone again (their dirty flags are not replayed; asking is exact).
+                    run.changed = changed_before or a != run.profile[v]
+                    run.profile[v] = a
+                    run.dirty[:] = True
+                    run.sweep, run.pos = turn // per_sweep + 1, turn % per_sweep + 1
+                    converged = _iterate(run, order, br_with(v, payoffs_v), dependents, max_sweeps)
+                    out[v] = finish(run, converged, sec_v)
+                    diverged = True
+                    break
+            run.profile[i] = action
+        if not diverged:
+            run.sweep = base.sweep
+            out[v] = finish(run, base_converged, sec_v)
+    return result, out
 
 
-def solve_tensor_game(payoff_tensor: np.ndarray, caution_rank: np.ndarray, **kwargs) -> NashResult:
+def solve_tensor_game(payoff_tensor: np.ndarray, caution_rank: Sequence[int], **kwargs) -> NashResult:
     """:func:`solve_pure_nash` on a dense game: ``payoff_tensor[i][a_0, …, a_{n−1}]`` is
     player i's payoff, shape (n, A, …, A). For small games only (A^n entries)."""
     R = np.asarray(payoff_tensor, dtype=float)
@@ -101,7 +203,7 @@ def solve_tensor_game(payoff_tensor: np.ndarray, caution_rank: np.ndarray, **kwa
         others = tuple(j for j in range(n) if j != i)
         return R[i].min(axis=others) if others else R[i]
 
-    return solve_pure_nash(payoffs, security, n, caution_rank, **kwargs)
+    return solve_pure_nash(payoffs, security, n, caution_rank, **kwargs)  # type: ignore[return-value]
 
 
 class PairwiseGame:
@@ -127,61 +229,83 @@ class PairwiseGame:
         n, A = self.base.shape
         edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         risk = np.asarray(risk, dtype=float).reshape(-1, A, A)
-        penalty = np.zeros_like(risk) if penalty is None else np.asarray(penalty, dtype=float).reshape(-1, A, A)
+        penalty = None if penalty is None else np.asarray(penalty, dtype=float).reshape(-1, A, A)
         by_player = np.argsort(edges[:, 0], kind="stable")
         bounds = np.searchsorted(edges[by_player, 0], np.arange(n + 1))
-        self._nbrs: list[np.ndarray] = []
-        self._risk: list[np.ndarray] = []
+        # Per player, plain Python lists: a best response touches a few dozen numbers, and at
+        # that size list arithmetic beats numpy's per-call overhead several times over.
+        self._nbrs: list[list[int]] = []
+        self._risk: list[np.ndarray] = []                 # (deg, a_j, a_i)
+        self._risk_rows: list[list[list[list[float]]]] = []
+        self._pen_rows: list[list[list[list[float]] | None]] = []
         self._pen: list[np.ndarray | None] = []
+        self.dependents: list[list[int]] = [[] for _ in range(n)]
         for i in range(n):
             sel = by_player[bounds[i]:bounds[i + 1]]
-            self._nbrs.append(edges[sel, 1])
-            self._risk.append(risk[sel].transpose(0, 2, 1).copy())  # (deg, a_j, a_i): row per a_j
-            pen = penalty[sel].transpose(0, 2, 1)
-            self._pen.append(pen.copy() if np.any(pen) else None)
-
-    def with_player(self, i: int, base_i: np.ndarray, weight_i: float) -> "PairwiseGame":
-        """The same game with player i's own-action payoffs and risk weight replaced (cheap:
-        the neighbour tables are shared). Used for [D6]: each HV's own θ, the others' normal."""
-        game = copy.copy(self)
-        game.base = self.base.copy()
-        game.base[i] = base_i
-        game.weight = self.weight.copy()
-        game.weight[i] = weight_i
-        return game
+            nbrs = [int(j) for j in edges[sel, 1]]
+            self._nbrs.append(nbrs)
+            for j in nbrs:
+                self.dependents[j].append(i)
+            r = risk[sel].transpose(0, 2, 1)
+            self._risk.append(r)
+            self._risk_rows.append(r.tolist())
+            pen = None if penalty is None else penalty[sel].transpose(0, 2, 1)
+            has = [False] * len(sel) if pen is None else pen.any(axis=(1, 2)).tolist()
+            self._pen.append(pen if any(has) else None)
+            self._pen_rows.append([pen[k].tolist() if has[k] else None for k in range(len(sel))])
+        self._base_rows = self.base.tolist()
 
     @property
     def n_players(self) -> int:
         return self.base.shape[0]
 
-    def payoffs(self, i: int, profile: np.ndarray) -> np.ndarray:
-        """(A,) R_i for each own action, the neighbours fixed at ``profile``."""
+    def payoffs(self, i: int, profile: np.ndarray, base_i: Sequence[float] | None = None,
+                weight_i: float | None = None) -> list[float]:
+        """(A,) R_i for each own action, the neighbours fixed at ``profile``; ``base_i`` and
+        ``weight_i`` replace player i's own terms when given."""
+        base = self._base_rows[i] if base_i is None else list(base_i)
+        w = float(self.weight[i]) if weight_i is None else float(weight_i)
         nbrs = self._nbrs[i]
-        if len(nbrs) == 0:
-            return self.base[i]
-        rows = np.arange(len(nbrs))
-        aj = profile[nbrs]
-        out = self.base[i] - self.weight[i] * self._risk[i][rows, aj].max(axis=0)
-        pen = self._pen[i]
-        if pen is not None:
-            out = out - pen[rows, aj].sum(axis=0)
-        return out
+        if not nbrs:
+            return base
+        rows, pens = self._risk_rows[i], self._pen_rows[i]
+        worst = rows[0][profile[nbrs[0]]]
+        cost = [0.0] * len(base)
+        for k, j in enumerate(nbrs):
+            aj = profile[j]
+            if k:
+                worst = [x if x >= y else y for x, y in zip(worst, rows[k][aj])]
+            if pens[k] is not None:
+                cost = [c + q for c, q in zip(cost, pens[k][aj])]
+        return [b - w * r - c for b, r, c in zip(base, worst, cost)]
 
-    def security(self, i: int) -> np.ndarray:
+    def security(self, i: int, base_i: Sequence[float] | None = None, weight_i: float | None = None) -> np.ndarray:
         """(A,) a lower bound of min over the others' actions of R_i (exact without penalties).
 
         The risk term is maximised over each neighbour's actions exactly; the penalties are
         maximised separately, which can only lower the bound.
         """
-        if len(self._nbrs[i]) == 0:
-            return self.base[i]
-        out = self.base[i] - self.weight[i] * self._risk[i].max(axis=(0, 1))
+        base = self.base[i] if base_i is None else np.asarray(base_i, dtype=float)
+        w = self.weight[i] if weight_i is None else weight_i
+        if not self._nbrs[i]:
+            return base
+        out = base - w * self._risk[i].max(axis=(0, 1))
         pen = self._pen[i]
         if pen is not None:
             out = out - pen.max(axis=1).sum(axis=0)
         return out
 
-    def solve(self, caution_rank: np.ndarray, order: Sequence[int] | None = None, start_action: int = 0,
-              max_sweeps: int = 10, fixed: np.ndarray | None = None) -> NashResult:
+    def solve(self, caution_rank: Sequence[int], order: Sequence[int] | None = None, start_action: int = 0,
+              max_sweeps: int = 10, fixed: np.ndarray | None = None,
+              variants: Mapping[int, tuple[Sequence[float], float]] | None = None,
+              ) -> NashResult | tuple[NashResult, dict[int, NashResult]]:
+        """:func:`solve_pure_nash` on this game; ``variants`` {v: (base row, weight)} also solves,
+        for each v, the game with v's own terms replaced (others unchanged)."""
+        fns = None
+        if variants is not None:
+            fns = {v: ((lambda i, prof, _b=b, _w=w: self.payoffs(i, prof, _b, _w)),
+                       (lambda i, _b=b, _w=w: self.security(i, _b, _w)))
+                   for v, (b, w) in variants.items()}
         return solve_pure_nash(self.payoffs, self.security, self.n_players, caution_rank, order=order,
-                               start_action=start_action, max_sweeps=max_sweeps, fixed=fixed)
+                               start_action=start_action, max_sweeps=max_sweeps, fixed=fixed,
+                               dependents=self.dependents, variants=fns)
