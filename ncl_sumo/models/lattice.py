@@ -15,7 +15,7 @@ pick the lowest cost, widening the sampling when nothing survives, and braking a
   their gap (1.5 s between CAVs).
 - Cost = −R with the vehicle's θ and SPEC §2's features: efficiency −d/D (d the remaining path
   at the horizon end, D the path length), comfort −ō/w, safety −min(1/TTC, 1/τ)·τ against the
-  leader; plus a tiny acceleration term that only breaks ties. Crossing traffic is a hard constraint
+  leader over SPEC's 1 s evaluation horizon; plus a tiny acceleration term that breaks ties. Crossing traffic is a hard constraint
   (the window gap), not a cost, so an unconstrained optimum that respects the windows is also
   the constrained optimum: callers may reuse plans whose constraints did not bind.
 
@@ -69,6 +69,7 @@ class LatticeConfig:
     hv_margin_m: float = 1.0  # predicted HV occupancy is widened by this at both ends
     lane_half_width_m: float = 1.6
     tau_min_s: float = 0.5  # SPEC §2
+    safety_horizon_s: float = 1.0  # SPEC §2's evaluation horizon H [D4]: TTC is taken over it
     accel_weight: float = 1e-3  # tie-break only: mean a² over the horizon
 
     def __post_init__(self) -> None:
@@ -291,7 +292,9 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     Tstop = np.asarray(cfg.wide_stop_horizons_s if wide else cfg.stop_horizons_s)
     unit = np.linspace(0.0, 1.0, cfg.wide_n_speeds if wide else cfg.n_speeds)
     s0, v0, vstar = (np.array([getattr(e, f) for e in egos], dtype=float) for f in ("s_m", "v_mps", "vstar_mps"))
-    a0 = np.clip([e.a_mps2 for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
+    # A nearly stopped vehicle's braking is not carried into the plan (it would drive every
+    # polynomial below zero speed): the initial deceleration may stop it in no less than 0.5 s.
+    a0 = np.clip([max(e.a_mps2, -2.0 * max(e.v_mps, 0.0)) for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
     stops = [_stop_points(e, cfg, wide) for e in egos]
     n_q = Ts.size * unit.size
     n_rows = n_q + Tstop.size * np.array([x.size for x in stops], dtype=int)
@@ -427,7 +430,8 @@ class EgoPlanner:
             ok = ok & ~(gap < req).any(1)  # NaN (leader off the ego path) compares False
             closing = c.v - lead.speed_mps[None, :]
             inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(gap > 0.01, gap, np.inf)
-            f_safe = np.minimum(inv_ttc[:, : cfg.n_horizon + 1].max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
+            n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
+            f_safe = np.minimum(inv_ttc[:, :n_safe].max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
             cost = cost + ego.theta[2] * f_safe
         if not ok.any():
             return None

@@ -1,0 +1,426 @@
+"""CAV decision: the NCL game (normalised cooperative game × level-k), paper §IV, Algorithm 2.
+
+Every frame and junction (SPEC §5):
+
+1. Active streams: streams holding a controlled CAV that has not cleared the junction [D9].
+2. k-allocations ``A ← A²_lane``: an ordered pair of distinct active streams at levels 0 and 1,
+   all others at level 2 — m(m−1) allocations (one when m = 1).
+3. Level-k planning with the lattice (:mod:`ncl_sumo.models.lattice`): level 0 ignores other
+   streams, level 1 keeps the gap to level-0 plans, level 2 to levels 0 and 1 and to the level-2
+   streams whose leaders arrive first at their conflict areas [D10]. Within a stream each vehicle
+   plans behind its leader's plan. Everybody avoids predicted HVs (constant velocity along their
+   path, widened by a margin) and keeps the gap to whoever left a conflict area recently.
+4. Objective (Eqs. 14–17, [D11]): d̄_j = mean remaining distance over stream j's vehicles and
+   the plans' time samples (the 5 s cost horizon); turning streams use d_gs = (d̄ + 25.4) / 1.44
+   (NCL; CL skips this); O = Σ_j 1 / max(d̄_j, 1 m). The best allocation is the one with the
+   fewest fallback plans — a committed vehicle that would have to stop inside the junction has
+   no feasible plan, so such allocations lose ([D12]) — and then the largest O.
+5. Every CAV executes the first step of its plan; the game is replayed next frame.
+
+Plans that do not depend on the allocation (level 0, leaders' plans, HV predictions, every
+vehicle's candidate lattice) are made once per frame; level-k plans are cached by the exact
+plans they avoid, so allocations that pose a vehicle the same problem share its answer.
+"""
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ncl_sumo.config import STEP_S
+from ncl_sumo.errors import UserError
+from ncl_sumo.geometry import Path, wrap_angle
+from ncl_sumo.models.lattice import (Ego, EgoPlanner, LatticeConfig, LeaderTrack, Occupancy, Plan, Reservations, Zone,
+                                     make_planners)
+from ncl_sumo.models.leaders import find_leaders
+from ncl_sumo.world import Commands, Junction, Scenario, World
+
+
+@dataclass(frozen=True)
+class GameConfig:
+    """NCL game settings; ``normalized=False`` gives CL."""
+
+    normalized: bool = True
+    turn_slope: float = 1.44  # Eq. 17 as fixed by [D11]: d_turn = 1.44 d_gs − 25.4
+    turn_intercept_m: float = 25.4
+    min_distance_m: float = 1.0  # O sums 1 / max(d̄, this)
+    exit_memory_s: float = 10.0  # how long a conflict-area exit is remembered for the gap
+    lattice: LatticeConfig = field(default_factory=LatticeConfig)
+
+    def __post_init__(self) -> None:
+        if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0:
+            raise UserError("NCL game: turn_slope and min_distance_m must be > 0, exit_memory_s >= 0")
+
+
+def allocations(stream_ids: Sequence[str]) -> list[dict[str, int]]:
+    """Algorithm 2's ``A ← A²_lane`` [D9]: one stream at level 0, another at 1, the rest at 2."""
+    ids = list(stream_ids)
+    if len(ids) <= 1:
+        return [{s: 0 for s in ids}] if ids else []
+    return [{s: 0 if s == a else 1 if s == b else 2 for s in ids} for a, b in itertools.permutations(ids, 2)]
+
+
+def straight_equivalent_m(d_mean_m: float, is_turn: bool, cfg: GameConfig) -> float:
+    """[D11] d_gs = (d̄_turn + 25.4) / 1.44 for turning streams under NCL; d̄ otherwise."""
+    if cfg.normalized and is_turn:
+        return (d_mean_m + cfg.turn_intercept_m) / cfg.turn_slope
+    return d_mean_m
+
+
+def objective(d_mean_m: dict[str, float], is_turn: dict[str, bool], cfg: GameConfig) -> float:
+    """Eq. 17 with [D11]: O = Σ_j 1 / max(d_gs,j, 1 m)."""
+    return sum(1.0 / max(straight_equivalent_m(d, is_turn[j], cfg), cfg.min_distance_m) for j, d in d_mean_m.items())
+
+
+def _path_map(a: Path, b: Path):
+    """s on path b → s on path a over the lanes they share (NaN elsewhere); None if none."""
+    if a is b:
+        return lambda s: s
+    index = {lane: k for k, lane in enumerate(a.lane_ids)}
+    shared = [(k, index[lane]) for k, lane in enumerate(b.lane_ids) if lane in index]
+    if not shared:
+        return None
+    a_start = np.full(len(b.lane_ids), np.nan)
+    ratio = np.ones(len(b.lane_ids))
+    for kb, ka in shared:
+        a_start[kb] = a.lane_start_s_m[ka]
+        ratio[kb] = a.lane_scale[ka] / b.lane_scale[kb]
+    b_start = b.lane_start_s_m
+
+    def f(s: np.ndarray) -> np.ndarray:
+        k = np.clip(np.searchsorted(b_start, s, side="right") - 1, 0, len(b_start) - 1)
+        return a_start[k] + (s - b_start[k]) * ratio[k]
+    return f
+
+
+@dataclass
+class _Veh:
+    """One vehicle in this frame, in the terms the game needs."""
+
+    i: int
+    stream: str | None  # current junction stream
+    zones: tuple[Zone, ...]  # that stream's conflict areas on the vehicle's own path
+    others: tuple[str, ...]  # per zone: the other stream of the area
+    junction_out_s_m: float
+
+
+class NCLController:
+    """CAV controller (``Controller`` protocol): the NCL game, or CL with ``normalized=False``.
+
+    ``allocation_log``: (time [s], junction id, {stream id: k}) of every frame's chosen allocation.
+    ``frame_ms``: wall time of every :meth:`decide` call [ms].
+    """
+
+    def __init__(self, scenario: Scenario, normalized: bool = True, config: GameConfig | None = None):
+        base = config if config is not None else GameConfig()
+        self.cfg = GameConfig(normalized, base.turn_slope, base.turn_intercept_m, base.min_distance_m,
+                              base.exit_memory_s, base.lattice)
+        self.scenario = scenario
+        self.allocation_log: list[tuple[float, str, dict[str, int]]] = []
+        self.frame_ms: list[float] = []
+        self._zones: dict[str, list[tuple[Hashable, float, float, str]]] = {}
+        self._conflicting: dict[str, set[str]] = {}
+        for j in scenario.junctions:
+            for st in j.streams:
+                rows = []
+                for c in j.conflicts_of(st.stream_id):
+                    s_in, s_out = c.interval(st.stream_id)
+                    if np.isfinite(s_in) and np.isfinite(s_out):
+                        rows.append(((j.junction_id, c.area_id), s_in, s_out, c.other(st.stream_id)))
+                self._zones[st.stream_id] = sorted(rows, key=lambda r: r[1])
+                self._conflicting[st.stream_id] = {r[3] for r in rows}
+        self._exits: dict[tuple[str, Hashable], tuple[float, str]] = {}  # (veh, zone) → (exit time, stream)
+        self._maps: dict[tuple[Path, Path], object] = {}
+        self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}
+        self._lane_tables: dict[Path, Path] = {}  # lane-less paths (hand-made scenes) as one-lane tables
+
+    # --- per-frame context -----------------------------------------------------------------
+    def _vehicle(self, world: World, i: int) -> _Veh:
+        info, s = world.info[i], float(world.s_m[i])
+        cur = info.stream_at(s, self.scenario) if s < info.path.length_m else None
+        if cur is None:
+            return _Veh(i, None, (), (), -np.inf)
+        sid, off = cur
+        rows = self._zones.get(sid, [])
+        zones = tuple(Zone(k, s_in + off, s_out + off) for k, s_in, s_out, _ in rows)
+        return _Veh(i, sid, zones, tuple(r[3] for r in rows), self.scenario.stream(sid).junction_out_s_m + off)
+
+    def _remember_exits(self, world: World) -> None:
+        """Record when each vehicle's rear leaves each conflict area on its path (all its
+        streams, so that a merge area left in the frame the junction is cleared counts)."""
+        now = world.time_s
+        for i, info in enumerate(world.info):
+            if info.veh_id not in self._path_zones:
+                self._path_zones[info.veh_id] = [(k, s_out + off, sid) for sid, off in info.streams
+                                                 for k, _, s_out, _ in self._zones.get(sid, [])]
+            rear = float(world.s_m[i]) - info.length_m
+            for k, s_out, sid in self._path_zones[info.veh_id]:
+                key = (info.veh_id, k)
+                if rear >= s_out and key not in self._exits:
+                    late = (rear - s_out) / max(float(world.speed_mps[i]), 0.1)
+                    self._exits[key] = (now - min(late, STEP_S), sid)
+        for key in [k for k, (t, _) in self._exits.items() if t < now - self.cfg.exit_memory_s]:
+            del self._exits[key]
+        if len(self._path_zones) > 2 * world.n + 64:  # forget vehicles that left
+            present = set(world.ids)
+            self._path_zones = {v: z for v, z in self._path_zones.items() if v in present}
+
+    def _static(self, world: World, vehs: list[_Veh], mask: np.ndarray) -> dict[tuple[Hashable, str], list]:
+        """Rows (veh, t_enter, t_exit, gap) per (zone, stream of the occupant): predicted HVs and
+        recent exits of everybody."""
+        lat = self.cfg.lattice
+        rows: dict[tuple[Hashable, str], list] = {}
+        for (vid, key), (t_exit, sid) in self._exits.items():
+            rows.setdefault((key, sid), []).append((vid, -np.inf, t_exit - world.time_s, None))
+        for vh in vehs:
+            if mask[vh.i] or vh.stream is None:
+                continue
+            s, v, L = float(world.s_m[vh.i]), max(float(world.speed_mps[vh.i]), 0.0), world.info[vh.i].length_m
+            for z in vh.zones:
+                lo, hi = z.s_in_m - lat.hv_margin_m, z.s_out_m + lat.hv_margin_m + L  # front enters / rear leaves
+                if s >= hi:
+                    continue
+                if v > 1e-3:
+                    te, tx = ((lo - s) / v if s < lo else -np.inf), (hi - s) / v
+                else:
+                    te, tx = (-np.inf, np.inf) if s >= lo else (np.inf, np.inf)
+                rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s))
+        return rows
+
+    def _static_for(self, vid: str, s_m: float, vh: _Veh, rows: dict, mask_cav: dict[str, bool]) -> Reservations:
+        """The static rows that concern vehicle ``vid`` at ``s_m``. Zones it has entered are
+        skipped: the gap to whoever left before was checked when it entered."""
+        lat = self.cfg.lattice
+        z_idx, te, tx, gap = [], [], [], []
+        for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
+            if s_m >= z.s_in_m:
+                continue
+            for owner, a, b, g in rows.get((z.key, other), ()):
+                if owner == vid:
+                    continue
+                z_idx.append(k)
+                te.append(a)
+                tx.append(b)
+                gap.append(g if g is not None else (lat.cav_gap_s if mask_cav.get(owner, False) else lat.hv_gap_s))
+        return Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
+
+    def _prediction(self, world: World, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """A non-planned leader: constant speed, or its current braking until it stops."""
+        t = self.cfg.lattice.t_s
+        v0, a0 = max(float(world.speed_mps[j]), 0.0), min(float(world.accel_mps2[j]), 0.0)
+        tt = np.minimum(t, v0 / -a0) if a0 < 0 else t
+        return float(world.s_m[j]) + v0 * tt + 0.5 * a0 * tt**2, np.maximum(v0 + a0 * tt, 0.0)
+
+    def _track(self, world: World, i: int, j: int, front_s: np.ndarray, speed: np.ndarray) -> LeaderTrack | None:
+        a, b = world.info[i].path, world.info[j].path
+        key = (a, b)  # Paths hash by identity; the key keeps them alive, so ids cannot be reused
+        if key not in self._maps:
+            self._maps[key] = _path_map(a, b)
+        f = self._maps[key]
+        if f is None:
+            return None
+        return LeaderTrack(f(front_s - world.info[j].length_m), speed)
+
+    # --- the frame -------------------------------------------------------------------------
+    def decide(self, world: World, mask: np.ndarray) -> Commands:
+        tic = time.perf_counter()
+        cmd = _Frame(self, world, np.asarray(mask, dtype=bool)).run()
+        self.frame_ms.append((time.perf_counter() - tic) * 1e3)
+        return cmd
+
+
+class _Frame:
+    """Everything computed for one :meth:`NCLController.decide` call."""
+
+    def __init__(self, ctrl: NCLController, world: World, mask: np.ndarray):
+        self.c, self.w, self.mask = ctrl, world, mask
+        self.lat = ctrl.cfg.lattice
+        self.vehs = [ctrl._vehicle(world, i) for i in range(world.n)]
+        ctrl._remember_exits(world)
+        self.leader = self._leaders()
+        rows = ctrl._static(world, self.vehs, mask)
+        mask_cav = {world.ids[i]: bool(mask[i]) for i in range(world.n)}
+        self.planned = [i for i in np.flatnonzero(mask) if world.s_m[i] < world.info[i].path.length_m]
+        egos, statics = [], []
+        for i in self.planned:
+            egos.append(self._ego(i))
+            statics.append(ctrl._static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav))
+        self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
+        self.final: dict[int, Plan] = {}
+        self.level: dict[int, int] = {}
+        self.memo: dict[tuple, Plan] = {}
+        self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
+
+    def _leaders(self) -> np.ndarray:
+        w = self.w
+        if len(w.leader_idx) == w.n:
+            return np.asarray(w.leader_idx, dtype=int)
+        # A hand-made world without the loop's leader table: lanes from the paths' lane tables,
+        # or, for paths without lanes, the same path object.
+        paths = [inf.path for inf in w.info]
+        lanes, pos = [], np.zeros(w.n)
+        for i, p in enumerate(paths):
+            if p.lane_ids:
+                k = int(np.clip(np.searchsorted(p.lane_start_s_m, w.s_m[i], side="right") - 1, 0, len(p.lane_ids) - 1))
+                lanes.append(p.lane_ids[k])
+                pos[i] = (w.s_m[i] - p.lane_start_s_m[k]) / p.lane_scale[k]
+            else:
+                lanes.append(f"path:{id(p)}")
+                pos[i] = w.s_m[i]
+        tables = []
+        for p in paths:
+            if not p.lane_ids and p not in self.c._lane_tables:
+                self.c._lane_tables[p] = Path(p.s_m, p.xy_m, p.heading_rad, p.curvature_1pm, (f"path:{id(p)}",),
+                                              np.zeros(1), np.ones(1))
+            tables.append(p if p.lane_ids else self.c._lane_tables[p])
+        return find_leaders(tables, np.asarray(w.s_m, dtype=float), lanes, pos,
+                            np.array([inf.length_m for inf in w.info]))[0]
+
+    def _ego(self, i: int) -> Ego:
+        w, vh, info = self.w, self.vehs[i], self.w.info[i]
+        s, v = float(w.s_m[i]), max(float(w.speed_mps[i]), 0.0)
+        stops: tuple[float, ...] = ()
+        j = self.leader[i]
+        if j >= 0:  # behind the leader where it is now and where braking would leave it
+            s_pred, _ = self.c._prediction(w, j)
+            tr = self.c._track(w, i, j, np.array([w.s_m[j], s_pred[-1]]), np.zeros(2))
+            if tr is not None:
+                stops = tuple(float(x) - self.lat.min_gap_m for x in tr.rear_s_m if np.isfinite(x))
+        dd = v * float(np.sin(wrap_angle(w.yaw_rad[i] - info.path.heading(s))))
+        return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, 0.0, info.driver.vstar_mps,
+                   info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops)
+
+    def leader_track(self, i: int, plans: dict[int, Plan] | None) -> LeaderTrack | None:
+        """Leader of i: its plan in this allocation, else its final plan, else a prediction."""
+        j = int(self.leader[i])
+        if j < 0:
+            return None
+        p = (plans or {}).get(j) or self.final.get(j)
+        key = (i, id(p) if p is not None else -1)
+        if key not in self.tracks:
+            front, speed = (p.s_m, p.v_mps) if p is not None else self.c._prediction(self.w, j)
+            self.tracks[key] = self.c._track(self.w, i, j, front, speed)
+        return self.tracks[key]
+
+    def plan(self, i: int, lead: LeaderTrack | None, avoid: list[tuple[int, Plan]]) -> Plan:
+        """i's lattice plan behind ``lead`` keeping the CAV gap to the windows of ``avoid``."""
+        vh = self.vehs[i]
+        z_idx, te, tx = [], [], []
+        used = []
+        for j, p in avoid:
+            sj = self.vehs[j].stream
+            for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
+                if other != sj:
+                    continue
+                win = p.window(z.key)
+                if win is not None and win[0] < np.inf and win[1] > -np.inf:
+                    z_idx.append(k)
+                    te.append(win[0])
+                    tx.append(win[1])
+                    used.append(id(p))
+        key = (i, id(lead), tuple(sorted(set(used))))
+        if key not in self.memo:
+            res = Reservations.of(z_idx, te, tx, self.lat.cav_gap_s) if z_idx else Reservations()
+            self.memo[key] = self.planners[i].plan(Occupancy(res, lead))
+        return self.memo[key]
+
+    def run(self) -> Commands:
+        w = self.w
+        by_junction: dict[str, dict[str, list[int]]] = {}
+        free = []
+        for i in self.planned:
+            sid = self.vehs[i].stream
+            if sid is None:
+                free.append(i)
+            else:
+                by_junction.setdefault(sid.split(":", 1)[0], {}).setdefault(sid, []).append(i)
+        for i in sorted(free, key=lambda i: -w.s_m[i]):  # cleared every junction: follow the leader
+            self.final[i] = self.plan(i, self.leader_track(i, None), [])
+            self.level[i] = -1
+        events = {"fallback": 0}
+        for jid in sorted(by_junction):
+            streams = {s: sorted(v, key=lambda i: -w.s_m[i]) for s, v in by_junction[jid].items()}
+            alloc, plans = self._play(self.c.scenario.junction(jid), streams)
+            self.c.allocation_log.append((w.time_s, jid, alloc))
+            for s, members in streams.items():
+                for i in members:
+                    self.final[i], self.level[i] = plans[i], alloc[s]
+        events["fallback"] = sum(1 for i in self.planned if self.final[i].fallback)
+        return self._commands(events)
+
+    def _play(self, junction: Junction, streams: dict[str, list[int]]) -> tuple[dict[str, int], dict[int, Plan]]:
+        ids = sorted(streams)
+        conflicting = self.c._conflicting
+        # Level-0 plans (allocation independent) give the first-come order of level 2 [D10].
+        level0 = self._plans_for({s: 0 for s in ids}, streams, {})
+        arrival = {}
+        for s in ids:
+            win = level0[streams[s][0]].windows_s
+            arrival[s] = float(win[:, 0].min()) if win.size else np.inf
+        rank = {s: r for r, s in enumerate(sorted(ids, key=lambda s: (arrival[s], s)))}
+        h = self.lat.n_horizon
+        is_turn = {s: junction.stream(s).is_turn for s in ids}
+        best = None
+        for alloc in allocations(ids):
+            avoid = {}
+            for s in ids:
+                k = alloc[s]
+                ahead = [o for o in ids if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
+                avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
+            plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
+            d_mean = {s: float(np.mean([self.w.info[i].path.length_m - float(np.mean(plans[i].s_m[: h + 1]))
+                                        for i in streams[s]])) for s in ids}
+            score = (sum(plans[i].fallback for s in ids for i in streams[s]), -objective(d_mean, is_turn, self.c.cfg))
+            if best is None or score < best[0]:
+                best = (score, alloc, plans)
+        return best[1], best[2]
+
+    def _plans_for(self, alloc: dict[str, int], streams: dict[str, list[int]], avoid: dict[str, list[str]]) -> dict[int, Plan]:
+        plans: dict[int, Plan] = {}
+        busy: set[int] = set()
+        member = {i: s for s, v in streams.items() for i in v}
+
+        def get(i: int) -> Plan:
+            if i in plans:
+                return plans[i]
+            if i in busy:  # a dependency cycle (rare): fall back to the free plan
+                return self.plan(i, self.leader_track(i, None), [])
+            busy.add(i)
+            j = int(self.leader[i])
+            if j >= 0 and j in member:
+                get(j)
+            lead = self.leader_track(i, plans)
+            others = [(o_i, get(o_i)) for o in avoid.get(member[i], ()) for o_i in streams[o]]
+            plans[i] = self.plan(i, lead, others)
+            busy.discard(i)
+            return plans[i]
+
+        for s in sorted(streams, key=lambda s: alloc[s]):
+            for i in streams[s]:
+                get(i)
+        return plans
+
+    def _commands(self, events: dict[str, int]) -> Commands:
+        w = self.w
+        idx = np.flatnonzero(self.mask)
+        m = idx.size
+        x, y, yaw, v, a, s, d = (np.zeros(m) for _ in range(7))
+        level = np.full(m, -1, dtype=int)
+        for k, i in enumerate(idx):
+            p = self.final.get(i)
+            if p is None:  # released: straight on at the current speed
+                v[k] = w.speed_mps[i]
+                x[k] = w.x_m[i] + v[k] * np.cos(w.yaw_rad[i]) * STEP_S
+                y[k] = w.y_m[i] + v[k] * np.sin(w.yaw_rad[i]) * STEP_S
+                yaw[k], s[k], d[k] = w.yaw_rad[i], w.s_m[i] + v[k] * STEP_S, w.d_m[i]
+                continue
+            s[k], d[k] = p.s_m[1], p.d_m[1]
+            v[k], a[k] = max(float(p.v_mps[1]), 0.0), p.a_mps2[1]
+            xy, heading = w.info[i].path.to_cartesian(s[k], d[k])
+            x[k], y[k] = xy[0], xy[1]
+            yaw[k] = float(heading) + (float(np.arctan2(p.dd_mps[1], v[k])) if v[k] > 0.1 else 0.0)
+            level[k] = self.level.get(i, -1)
+        return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events)
