@@ -16,8 +16,10 @@ Decisions made here:
   the decision time are considered.
 - The rollouts clamp speed to ``max(v*, current speed)``: v* is the expert's cluster max
   speed; a driver recorded above it would otherwise be forced to slow down by every action.
-- A rollout that coincides with the expert's own trajectory (every sample within
-  ``duplicate_tol_m``) is the same choice, not a second one: it is dropped from the set.
+- The rollout closest to the expert's own trajectory, if every sample is within
+  ``duplicate_tol_m`` of it, is the expert's choice itself, not a second option: it is
+  dropped from the set. Only that one: two actions with the same outcome (accelerate and
+  maintain at v*) are still two options of the driver, as in the HV model's game.
 """
 from __future__ import annotations
 
@@ -156,7 +158,9 @@ def build_demonstrations(
     features = np.empty((n, EXPERT_INDEX + 1, 3))
     valid = np.ones((n, EXPERT_INDEX + 1), bool)
     gap = np.hypot(*(roll_xy - own[:, None, :, :2]).transpose(3, 0, 1, 2)).max(axis=2)  # (P, 6)
-    valid[:, :EXPERT_INDEX] = gap > settings.duplicate_tol_m
+    closest = np.argmin(gap, axis=1)
+    rows_dup = np.flatnonzero(gap[np.arange(n), closest] <= settings.duplicate_tol_m)
+    valid[rows_dup, closest[rows_dup]] = False
     for i, (e, _) in enumerate(rows):
         cat = lambda rolled, mine: np.concatenate([rolled, mine[None]], axis=0)  # noqa: E731  (6 actions + expert)
         oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], times[i], settings.neighbour_radius_m)

@@ -120,19 +120,19 @@ def read_table(path: FsPath | str, layout: str = "interaction",
 
 def tracks_from_table(df: pd.DataFrame, source: int = 0, prefix: str = "") -> list[Track]:
     """Canonical rows → tracks; tracks with fewer than two samples are dropped (no speed history)."""
+    cols = {c: df[c].to_numpy(float) for c in ("timestamp_ms", "x", "y", "vx", "vy", "psi_rad", "length", "width")}
     tracks: list[Track] = []
-    for track_id, g in df.groupby("track_id", sort=False):
-        if len(g) < 2:
+    for track_id, rows in df.groupby("track_id", sort=False).indices.items():
+        if len(rows) < 2:
             continue
-        t = g["timestamp_ms"].to_numpy(float) / 1000.0
-        yaw = np.unwrap(g["psi_rad"].to_numpy(float))
-        length = float(g["length"].median())
-        centre = g[["x", "y"]].to_numpy(float)
-        front = centre + 0.5 * length * np.column_stack([np.cos(yaw), np.sin(yaw)])
-        speed = np.hypot(g["vx"].to_numpy(float), g["vy"].to_numpy(float))
+        t = cols["timestamp_ms"][rows] / 1000.0
+        yaw = np.unwrap(cols["psi_rad"][rows])
+        length = float(np.median(cols["length"][rows]))
+        front = np.column_stack([cols["x"][rows] + 0.5 * length * np.cos(yaw), cols["y"][rows] + 0.5 * length * np.sin(yaw)])
+        speed = np.hypot(cols["vx"][rows], cols["vy"][rows])
         tracks.append(Track(
             track_id=f"{prefix}{track_id}", source=source, t_s=t, xy_m=front, yaw_rad=yaw, speed_mps=speed,
-            accel_mps2=_smoothed_accel(t, speed), length_m=length, width_m=float(g["width"].median())))
+            accel_mps2=_smoothed_accel(t, speed), length_m=length, width_m=float(np.median(cols["width"][rows]))))
     return tracks
 
 
