@@ -29,7 +29,8 @@ from ncl_sumo.geometry import Path, wrap_angle
 
 ARM_GAP_RAD = np.radians(20.0)
 MEDIAN_POINTS = 200
-MAX_FIT_OFFSET_M = 3.0  # a path farther than this from a track (at any sample) does not fit it
+MAX_FIT_OFFSET_M = 3.0  # samples farther than this from a path are "off" it
+MAX_FAR_SHARE = 0.2  # a path with more of a track's samples off it does not fit that track
 MAX_FIT_HEADING_RAD = np.radians(45.0)
 
 Movement = tuple[int, int]
@@ -116,28 +117,41 @@ def median_path(tracks: Sequence[Track], n_points: int = MEDIAN_POINTS) -> Path:
     return Path.from_polyline(np.median(np.stack(samples), axis=0))
 
 
-def fit_error(track: Track, path: Path) -> float:
-    """Mean absolute lateral offset [m] of ``track`` from ``path``; inf if it does not fit.
+def fit_error(track: Track, path: Path, stride: int = 1) -> float:
+    """Mean distance [m] of ``track`` (every ``stride``-th sample) from ``path``; inf if it does not fit.
 
-    It does not fit if any sample is farther than ``MAX_FIT_OFFSET_M`` from the path (beyond
-    the path's ends counts as far), or the mean heading difference exceeds ``MAX_FIT_HEADING_RAD``.
+    A sample's distance is its lateral offset, or its distance beyond the path's ends, capped
+    at ``MAX_FIT_OFFSET_M`` (so a path that covers more of the track fits better). The path
+    does not fit if more than ``MAX_FAR_SHARE`` of the samples are farther than that, or if
+    the mean heading difference at the others exceeds ``MAX_FIT_HEADING_RAD``.
     """
-    s, d = path.to_frenet(track.xy_m)
+    xy, yaw = track.xy_m[::stride], track.yaw_rad[::stride]
+    s, d = path.to_frenet(xy)
     beyond = np.clip(-s, 0.0, None) + np.clip(s - path.length_m, 0.0, None)
     dist = np.hypot(d, beyond)
-    heading_err = np.abs(wrap_angle(track.yaw_rad - path.heading(s)))
-    if dist.max() > MAX_FIT_OFFSET_M or heading_err.mean() > MAX_FIT_HEADING_RAD:
+    near = dist <= MAX_FIT_OFFSET_M
+    if near.mean() < 1.0 - MAX_FAR_SHARE:
         return float("inf")
-    return float(np.abs(d).mean())
+    if np.abs(wrap_angle(yaw[near] - path.heading(s[near]))).mean() > MAX_FIT_HEADING_RAD:
+        return float("inf")
+    return float(np.minimum(dist, MAX_FIT_OFFSET_M).mean())
 
 
 def best_path(track: Track, candidates: Sequence[Path]) -> int | None:
-    """Index of the candidate path that fits ``track`` best (:func:`fit_error`), or None."""
+    """Index of the candidate path that fits ``track`` best (:func:`fit_error`), or None.
+
+    A coarse pass on about 12 samples screens the candidates first (maps have many lane sequences).
+    """
     if not candidates:
         return None
-    errors = [fit_error(track, p) for p in candidates]
-    i = int(np.argmin(errors))
-    return i if np.isfinite(errors[i]) else None
+    stride = max(1, len(track.t_s) // 12)
+    coarse = [fit_error(track, p, stride) for p in candidates]
+    keep = [i for i, e in enumerate(coarse) if np.isfinite(e)]
+    if not keep:
+        return None
+    errors = [fit_error(track, candidates[i]) for i in keep]
+    j = int(np.argmin(errors))
+    return keep[j] if np.isfinite(errors[j]) else None
 
 
 def movement_paths(tracks: Sequence[Track], movements: Movements,
