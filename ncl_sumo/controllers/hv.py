@@ -66,9 +66,17 @@ class HVParams:
         min_gap_m: standstill gap the follower keeps to its leader's rear.
         brake_mps2: deceleration both are assumed able to stop with (Table 2's brake).
         max_sweeps: iterated-best-response budget.
+        nearest_first: sweep order of the best responses — nearest to its first conflict area
+            first (SPEC §3). The first player answers the others' "maintain", so of two
+            near-simultaneous arrivals the nearer one tends to yield; ``False`` reverses the
+            order (then the nearer one tends to go first, like first-come-first-served).
         ttc_stride: f_safe and the no-contact rule look at every ``ttc_stride``-th horizon
             sample (first and last always): the risk tables are the frame's biggest cost, and
             TTC changes little over 0.2 s.
+        contact_margin_m: clearance the no-contact rule adds to the disc footprints: a
+            two-disc cover is tight at the box corners, so without it two vehicles may pass
+            corner to corner at a few centimetres. Kept below 3.2 − 2·1.44 = 0.32 m so that
+            vehicles side by side in adjacent lanes do not count as touching.
         assumed_theta: the θ an HV assumes for everybody else [D6].
     """
 
@@ -81,7 +89,9 @@ class HVParams:
     min_gap_m: float = 1.0
     brake_mps2: float = 4.0
     max_sweeps: int = 10
+    nearest_first: bool = True
     ttc_stride: int = 2
+    contact_margin_m: float = 0.25
     assumed_theta: tuple[float, float, float] = NORMAL.theta
     features: FeatureParams = field(default_factory=FeatureParams)
     tracking: TrackingParams = field(default_factory=TrackingParams)
@@ -91,8 +101,8 @@ class HVParams:
                      "leader_lateral_m", "brake_mps2"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"HVParams.{name} must be > 0, got {getattr(self, name)}")
-        if self.interaction_distance_m < 0.0 or self.min_gap_m < 0.0:
-            raise ValueError("HVParams: interaction_distance_m and min_gap_m must be >= 0")
+        if min(self.interaction_distance_m, self.min_gap_m, self.contact_margin_m) < 0.0:
+            raise ValueError("HVParams: interaction_distance_m, min_gap_m and contact_margin_m must be >= 0")
         if self.ttc_stride < 1:
             raise ValueError(f"HVParams.ttc_stride must be >= 1, got {self.ttc_stride}")
         if self.max_sweeps < 1:
@@ -326,7 +336,8 @@ class HVController:
             hv = members[deciding[members]]
             if len(hv) == 0:
                 continue
-            order = members[np.lexsort((members, dist[members]))]
+            key = dist[members] if self.params.nearest_first else -dist[members]
+            order = members[np.lexsort((members, key))]
             own = {int(k): variants[int(k)] for k in hv if int(k) in variants}
             res, own_res = game.solve(CAUTION_RANK, order=order, max_sweeps=self.params.max_sweeps, fixed=fixed,
                                       variants=own)
@@ -351,4 +362,5 @@ class HVController:
                         pick(ro.speed_mps, u)[:, :, None], sz(length, u), sz(width, u))
         fb = Footprints(pick(ro.x_m, v)[:, None], pick(ro.y_m, v)[:, None], pick(ro.yaw_rad, v)[:, None],
                         pick(ro.speed_mps, v)[:, None], sz(length, v), sz(width, v))
-        return risk_and_contact(fa, fb, self.params.features)
+        return risk_and_contact(fa, fb, self.params.features, self.params.contact_margin_m,
+                                sample_dt_s=self.params.ttc_stride * ro.dt_s)

@@ -99,8 +99,10 @@ def _kernel_inputs(fp: Footprints, shape: tuple[int, ...]) -> list[np.ndarray]:
     return [np.broadcast_to(np.asarray(p_, dtype=float), shape).ravel() for p_ in parts]
 
 
-def _contact_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per sample (broadcast shape of a and b): 1/TTC [1/s] and disc penetration depth [m]."""
+def _contact_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float,
+                    margin_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample (broadcast shape of a and b): 1/TTC [1/s], and how deep the discs grown by
+    ``margin_m`` overlap [m] (0 when apart)."""
     shape = np.broadcast_shapes(np.shape(a.x_m), np.shape(b.x_m), np.shape(a.yaw_rad), np.shape(b.yaw_rad),
                                 np.shape(a.speed_mps), np.shape(b.speed_mps), np.shape(a.length_m),
                                 np.shape(b.length_m))
@@ -126,7 +128,7 @@ def _contact_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float) -> tuple
                 this = np.where(c <= 0.0, np.inf, np.where(reach, this, 0.0))
                 np.fmax(inv, this, out=inv)
     inv[inv * ttc_horizon_s < 1.0] = 0.0  # contact only beyond the extrapolation horizon
-    depth = np.maximum(np.sqrt(R2) - np.sqrt(r2_min), 0.0)
+    depth = np.maximum(np.sqrt(R2) + margin_m - np.sqrt(r2_min), 0.0)
     depth[~np.isfinite(depth)] = 0.0  # absent (NaN) samples never touch
     return inv.reshape(shape), depth.reshape(shape)
 
@@ -152,11 +154,18 @@ def max_risk(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams
     return risk_and_contact(a, b, params)[0]
 
 
-def risk_and_contact(a: Footprints, b: Footprints,
-                     params: FeatureParams = FeatureParams()) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`max_risk` and, from the same pass, the deepest disc penetration over the samples
-    [m] (0 when the footprints never touch) — what a hard no-contact rule needs."""
-    inv, depth = _contact_kernel(a, b, params.ttc_horizon_s)
+def risk_and_contact(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams(),
+                     margin_m: float = 0.0, sample_dt_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`max_risk` and, from the same pass, the deepest contact over the samples [m]
+    (0 when the footprints never touch) — what a hard no-contact rule needs.
+
+    Contact is counted with the discs grown by ``margin_m``; with ``sample_dt_s`` (the time
+    between samples) a sample whose TTC is shorter than that also counts (depth ``margin_m``
+    at least): the footprints would touch before the next sample, which sampling alone misses.
+    """
+    inv, depth = _contact_kernel(a, b, params.ttc_horizon_s, margin_m)
+    if sample_dt_s is not None:
+        depth = np.where(inv * sample_dt_s >= 1.0, np.maximum(depth, max(margin_m, 1e-3)), depth)
     return np.minimum(inv * params.tau_min_s, 1.0).max(axis=-1), depth.max(axis=-1)
 
 
