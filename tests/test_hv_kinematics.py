@@ -63,9 +63,9 @@ def test_path_table_projection_inverts_frenet(s: float, d: float, ds: float) -> 
     table = PathTable([CURVE])
     idx = np.array([0])
     x, y, _ = table.to_cartesian(idx, np.array([s]), np.array([d]))
-    s2, d2 = table.project(idx, x, y, np.array([s + ds]), iterations=1)
-    assert s2[0] == pytest.approx(s, abs=2e-3)
-    assert d2[0] == pytest.approx(d, abs=2e-3)
+    s2, d2 = table.project(idx, x, y, np.array([s + ds]), iterations=2)
+    assert s2[0] == pytest.approx(s, abs=1e-3)
+    assert d2[0] == pytest.approx(d, abs=1e-3)
 
 
 def _roll(path, s: float, v: float, vstar: float, d: float = 0.0, horizon_s: float = 1.0):
