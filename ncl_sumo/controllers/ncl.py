@@ -136,6 +136,7 @@ class NCLController:
         self._maps: dict[tuple[Path, Path], object] = {}
         self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}
         self._lane_tables: dict[Path, Path] = {}  # lane-less paths (hand-made scenes) as one-lane tables
+        self._lateral_acc: dict[str, float] = {}  # last commanded lateral acceleration (not in World)
 
     # --- per-frame context -----------------------------------------------------------------
     def _vehicle(self, world: World, i: int) -> _Veh:
@@ -283,15 +284,18 @@ class _Frame:
         w, vh, info = self.w, self.vehs[i], self.w.info[i]
         s, v = float(w.s_m[i]), max(float(w.speed_mps[i]), 0.0)
         stops: tuple[float, ...] = ()
+        follow: tuple[float, ...] = ()
         j = self.leader[i]
-        if j >= 0:  # behind the leader where it is now and where braking would leave it
+        if j >= 0:  # behind the leader where it is now and where braking would leave it; its speed
             s_pred, _ = self.c._prediction(w, j)
             tr = self.c._track(w, i, j, np.array([w.s_m[j], s_pred[-1]]), np.zeros(2))
             if tr is not None:
                 stops = tuple(float(x) - self.lat.min_gap_m for x in tr.rear_s_m if np.isfinite(x))
+                follow = (max(float(w.speed_mps[j]), 0.0),)
         dd = v * float(np.sin(wrap_angle(w.yaw_rad[i] - info.path.heading(s))))
-        return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, 0.0, info.driver.vstar_mps,
-                   info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops)
+        ddd = self.c._lateral_acc.get(info.veh_id, 0.0)
+        return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, ddd, info.driver.vstar_mps,
+                   info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow)
 
     def leader_track(self, i: int, plans: dict[int, Plan] | None) -> LeaderTrack | None:
         """Leader of i: its plan in this allocation, else its final plan, else a prediction."""
@@ -409,6 +413,7 @@ class _Frame:
         m = idx.size
         x, y, yaw, v, a, s, d = (np.zeros(m) for _ in range(7))
         level = np.full(m, -1, dtype=int)
+        lat_acc: dict[str, float] = {}
         for k, i in enumerate(idx):
             p = self.final.get(i)
             if p is None:  # released: straight on at the current speed
@@ -423,4 +428,6 @@ class _Frame:
             x[k], y[k] = xy[0], xy[1]
             yaw[k] = float(heading) + (float(np.arctan2(p.dd_mps[1], v[k])) if v[k] > 0.1 else 0.0)
             level[k] = self.level.get(i, -1)
+            lat_acc[w.ids[i]] = float(p.ddd_mps2[1])
+        self.c._lateral_acc = lat_acc
         return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events)

@@ -4,20 +4,21 @@ Pipeline, as in the paper: sample end conditions → fit polynomials → reject 
 pick the lowest cost, widening the sampling when nothing survives, and braking at −4 m/s²
 (flagged ``fallback``) when the widened lattice is empty too.
 
-- Longitudinal: quartics to target speeds 0..v* over 1–5 s (velocity keeping) and quintics to
-  stop points (before each conflict area ahead, behind the leader) over 1–10 s (a stop from
-  cruising speed 20 m ahead takes longer than 5 s), all continued at their end speed on one
-  10 s grid at Δt = 0.1 s; the cost looks at the first 5 s. Lateral: quintics from the current
-  offset back to zero.
+- Longitudinal: quartics to target speeds 0..v* (and the leader's speed) over 1–5 s (velocity
+  keeping), braking to rest at 1, 2 and 4 m/s², and quintics to stop points (before each
+  conflict area ahead, behind the leader) over 1–10 s (a stop from cruising speed 20 m ahead
+  takes longer than 5 s); all continue at their end speed on one 10 s grid (Δt = 0.1 s for the
+  first 5 s); the cost looks at the first 5 s. Lateral: quintics from the offset back to zero.
 - Feasible: a ∈ [−4, 2] m/s², v ∈ [0, v*], the curvature limit, no stop inside the junction
-  after the first conflict area ([D12]), the same-lane leader's track kept at a gap
-  ``min_gap + headway·v``, and every conflict-area window separated from the others' windows by
-  their gap (1.5 s between CAVs).
+  after the first conflict area ([D12]), a safe distance to the same-lane leader's track
+  (``min_gap + (v² − v_lead²)⁺ / 8``: it can stop behind a leader braking at −4 m/s²), and
+  every conflict-area window separated from the others' windows by their gap (1.5 s between
+  CAVs).
 - Cost = −R with the vehicle's θ and SPEC §2's features: efficiency −d/D (d the remaining path
   at the horizon end, D the path length), comfort −ō/w, safety −min(1/TTC, 1/τ)·τ against the
-  leader over SPEC's 1 s evaluation horizon; plus a tiny acceleration term that breaks ties. Crossing traffic is a hard constraint
-  (the window gap), not a cost, so an unconstrained optimum that respects the windows is also
-  the constrained optimum: callers may reuse plans whose constraints did not bind.
+  leader over SPEC's 1 s evaluation horizon, plus a tiny acceleration term that breaks ties.
+  Crossing traffic is a hard constraint (the window gap), not a cost, so an unconstrained
+  optimum that respects the windows is also the constrained optimum: it is reused.
 
 "What others occupy" is an :class:`Occupancy`: :class:`Reservations` (per zone of the ego path,
 windows ``(t_enter, t_exit)`` with a required gap) and an optional :class:`LeaderTrack`. A
@@ -58,12 +59,15 @@ class LatticeConfig:
     wide_stop_range_m: float = 25.0  # ... up to this far
     lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
     accel_min_mps2: float = -4.0  # Table 2's "brake"
+    brake_decels_mps2: tuple[float, ...] = (1.0, 2.0, 4.0)  # constant-deceleration stops sampled too
     accel_max_mps2: float = 2.0  # Table 2's "accelerate"
     curvature_max_1pm: float = 0.3
     stop_margin_m: float = 0.3  # stop the front bumper this far before a conflict area
     stop_speed_mps: float = 0.1  # slower than this (and not accelerating) counts as stopped
+    # Gap to the leader's rear >= min_gap + (v² − v_lead²)⁺ / (2 |accel_min|) + headway · v: it
+    # can always stop behind a leader that brakes as hard as it can (Gipps-like safe distance).
     min_gap_m: float = 2.0
-    headway_s: float = 0.5
+    headway_s: float = 0.0
     cav_gap_s: float = 1.5  # SPEC §5: CAV–CAV time gap at every shared conflict area
     hv_gap_s: float = 1.5
     hv_margin_m: float = 1.0  # predicted HV occupancy is widened by this at both ends
@@ -92,6 +96,10 @@ class LatticeConfig:
             raise UserError("lattice: need accel_min < 0 < accel_max")
         if min(self.min_gap_m, self.headway_s, self.cav_gap_s, self.hv_gap_s, self.hv_margin_m, self.stop_margin_m) < 0:
             raise UserError("lattice: gaps and margins must be >= 0")
+        if not self.brake_decels_mps2 or not all(0 < b <= -self.accel_min_mps2 for b in self.brake_decels_mps2):
+            raise UserError(f"lattice: brake_decels_mps2 must lie in (0, {-self.accel_min_mps2}] m/s²")
+        if not 0 < self.safety_horizon_s <= self.horizon_s:
+            raise UserError("lattice: safety_horizon_s must lie in (0, horizon_s]")
 
     @property
     def n_horizon(self) -> int:
@@ -183,8 +191,8 @@ class Ego:
     """The planning vehicle: Frenet state on its own path, preferences, and its zones.
 
     ``junction_out_s_m``: where the junction ends on the ego path; with the first zone's
-    ``s_in`` it bounds where stopping is forbidden ([D12]). ``stop_points_m``: extra stop
-    targets (e.g. behind the leader).
+    ``s_in`` it bounds where stopping is forbidden ([D12]). ``stop_points_m`` and
+    ``follow_speeds_mps``: extra stop targets and target speeds (behind / at the leader's).
     """
 
     path: Path
@@ -200,6 +208,7 @@ class Ego:
     zones: tuple[Zone, ...] = ()
     junction_out_s_m: float = -np.inf
     stop_points_m: tuple[float, ...] = ()
+    follow_speeds_mps: tuple[float, ...] = ()
 
     @property
     def commit_s_m(self) -> float:
@@ -219,6 +228,7 @@ class Plan:
     a_mps2: np.ndarray
     d_m: np.ndarray
     dd_mps: np.ndarray
+    ddd_mps2: np.ndarray
     zone_keys: tuple[Hashable, ...]
     windows_s: np.ndarray
     cost: float
@@ -258,12 +268,15 @@ def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thre
 
 def separated(windows_s: np.ndarray, res: Reservations) -> np.ndarray:
     """(C,) True where a candidate's windows (C, Z, 2) keep every reservation's gap: it enters
-    after the other left plus the gap, or leaves the gap before the other enters."""
+    after the other left plus the gap, or leaves the gap before the other enters. A zone the
+    ego is already in (entry −inf) is not judged against windows that ended before now: that
+    gap was kept, or not, when it entered."""
     if not res.size:
         return np.ones(windows_s.shape[0], dtype=bool)
     e = windows_s[:, res.zone, 0]
     x = windows_s[:, res.zone, 1]
-    return ((e >= res.t_exit_s + res.gap_s) | (x + res.gap_s <= res.t_enter_s)).all(axis=1)
+    ok = (e >= res.t_exit_s + res.gap_s) | (x + res.gap_s <= res.t_enter_s) | ((e == -np.inf) & (res.t_exit_s <= 0.0))
+    return ok.all(axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -271,8 +284,9 @@ class _Candidates:
     s: np.ndarray  # (C, N) longitudinal
     v: np.ndarray
     a: np.ndarray
-    d: np.ndarray  # (C, N) lateral
+    d: np.ndarray  # (C, N) lateral offset, rate, acceleration
     dd: np.ndarray
+    ddd: np.ndarray
     windows: np.ndarray  # (C, Z, 2)
     ok: np.ndarray  # (C,) feasible before the per-query constraints
     cost: np.ndarray  # (C,) cost without the leader term
@@ -292,21 +306,33 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     Tstop = np.asarray(cfg.wide_stop_horizons_s if wide else cfg.stop_horizons_s)
     unit = np.linspace(0.0, 1.0, cfg.wide_n_speeds if wide else cfg.n_speeds)
     s0, v0, vstar = (np.array([getattr(e, f) for e in egos], dtype=float) for f in ("s_m", "v_mps", "vstar_mps"))
+    speeds = [np.unique(np.concatenate([unit * e.vstar_mps, np.clip(e.follow_speeds_mps, 0.0, e.vstar_mps)]))
+              for e in egos]
     # A nearly stopped vehicle's braking is not carried into the plan (it would drive every
     # polynomial below zero speed): the initial deceleration may stop it in no less than 0.5 s.
     a0 = np.clip([max(e.a_mps2, -2.0 * max(e.v_mps, 0.0)) for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
     stops = [_stop_points(e, cfg, wide) for e in egos]
-    n_q = Ts.size * unit.size
-    n_rows = n_q + Tstop.size * np.array([x.size for x in stops], dtype=int)
+    # Per ego: quartics (duration-major, then target speed), quintics (stop-major, then
+    # duration), and constant-deceleration stops (a quadratic ending at rest, its duration on
+    # the grid so that the evaluation basis is cached across frames).
+    brakes = np.asarray(cfg.brake_decels_mps2)
+    T_brake = np.maximum(np.ceil(np.maximum(v0, 0.0)[:, None] / brakes[None, :] / cfg.step_s - 1e-9), 1.0) * cfg.step_s
+    n_q = Ts.size * np.array([v.size for v in speeds], dtype=int)
+    n_p = Tstop.size * np.array([x.size for x in stops], dtype=int)
+    n_rows = n_q + n_p + brakes.size
     owner = np.repeat(np.arange(E), n_rows)
-    # Per ego: quartics (duration-major, then target speed), then quintics (stop-major, then duration).
-    is_q = np.concatenate([np.arange(n) < n_q for n in n_rows])
-    T_all = np.concatenate([np.concatenate([np.repeat(Ts, unit.size), np.tile(Tstop, x.size)]) for x in stops])
-    target = np.concatenate([np.concatenate([vs * np.tile(unit, Ts.size), np.repeat(x, Tstop.size)])
-                             for vs, x in zip(vstar, stops)])
-    coeffs = np.where(is_q[:, None],
-                      quartic(s0[owner], v0[owner], a0[owner], np.where(is_q, target, 0.0), T_all),
-                      quintic(s0[owner], v0[owner], a0[owner], np.where(is_q, s0[owner] + 1.0, target), 0.0, 0.0, T_all))
+    kind = np.concatenate([np.repeat([0, 1, 2], [q, p_, brakes.size]) for q, p_ in zip(n_q, n_p)])
+    T_all = np.concatenate([np.concatenate([np.repeat(Ts, v.size), np.tile(Tstop, x.size), tb])
+                            for v, x, tb in zip(speeds, stops, T_brake)])
+    target = np.concatenate([np.concatenate([np.tile(v, Ts.size), np.repeat(x, Tstop.size), np.zeros(brakes.size)])
+                             for v, x in zip(speeds, stops)])
+    x0, vv0, aa0 = s0[owner], v0[owner], a0[owner]
+    coeffs = np.where((kind == 0)[:, None], quartic(x0, vv0, aa0, np.where(kind == 0, target, 0.0), T_all),
+                      quintic(x0, vv0, aa0, np.where(kind == 1, target, x0 + 1.0), 0.0, 0.0, T_all))
+    brake = kind == 2
+    coeffs[brake] = 0.0
+    coeffs[brake, 0], coeffs[brake, 1] = x0[brake], np.maximum(vv0[brake], 0.0)
+    coeffs[brake, 2] = -0.5 * np.maximum(vv0[brake], 0.0) / T_all[brake]
     s, v, a = evaluate(coeffs, t, T_all)
     vmax = np.maximum(vstar, v0)[owner]
     ok = ((a >= cfg.accel_min_mps2 - _TOL) & (a <= cfg.accel_max_mps2 + _TOL) & (v >= -_TOL)
@@ -349,6 +375,7 @@ def _lateral(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.n
     t = cfg.t_s
     if max(abs(ego.d_m), abs(ego.dd_mps), abs(ego.ddd_mps2)) < _TOL:
         z = np.zeros((1, t.size))
+        z.setflags(write=False)
         return z, z, z
     T = np.asarray(cfg.lateral_horizons_s)
     d, dd, ddd = evaluate(quintic(ego.d_m, ego.dd_mps, ego.ddd_mps2, 0.0, 0.0, 0.0, T), t, T)
@@ -359,7 +386,8 @@ def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost) -> _
     """Combine longitudinal candidates (C, N) with the lateral ones: C × L candidates."""
     d, dd, ddd = _lateral(ego, cfg)
     if d.shape[0] == 1:
-        return _Candidates(s, v, a, np.broadcast_to(d, s.shape), np.broadcast_to(dd, s.shape), windows, ok, cost)
+        z = np.broadcast_to(d, s.shape)
+        return _Candidates(s, v, a, z, z, z, windows, ok, cost)
     C, L, h = s.shape[0], d.shape[0], cfg.n_horizon
     # Curvature ≈ path curvature + d''/v² (v floored at 1 m/s); only what the offset adds is limited.
     kappa_path = ego.path.curvature(s)[:, None, :]
@@ -372,7 +400,8 @@ def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost) -> _
     def rep(x: np.ndarray) -> np.ndarray:
         return np.repeat(x, L, axis=0)
 
-    return _Candidates(rep(s), rep(v), rep(a), np.tile(d, (C, 1)), np.tile(dd, (C, 1)), rep(windows), ok, cost)
+    return _Candidates(rep(s), rep(v), rep(a), np.tile(d, (C, 1)), np.tile(dd, (C, 1)), np.tile(ddd, (C, 1)),
+                       rep(windows), ok, cost)
 
 
 class EgoPlanner:
@@ -423,12 +452,10 @@ class EgoPlanner:
         if lead is not None and ok.any():
             cfg, ego = self.cfg, self.ego
             gap = lead.rear_s_m[None, :] - c.s
-            gap0 = float(lead.rear_s_m[0] - ego.s_m)
-            req = cfg.min_gap_m + cfg.headway_s * c.v
-            if np.isfinite(gap0):  # after a cut-in (already closer): "no closer than now"
-                req = np.minimum(req, max(gap0 - 0.1, 0.0))
-            ok = ok & ~(gap < req).any(1)  # NaN (leader off the ego path) compares False
-            closing = c.v - lead.speed_mps[None, :]
+            v_lead = lead.speed_mps[None, :]
+            req = cfg.min_gap_m + cfg.headway_s * c.v + np.maximum(c.v**2 - v_lead**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
+            ok = ok & ~(gap < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
+            closing = c.v - v_lead
             inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(gap > 0.01, gap, np.inf)
             n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
             f_safe = np.minimum(inv_ttc[:, :n_safe].max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
@@ -436,7 +463,10 @@ class EgoPlanner:
         if not ok.any():
             return None
         k = int(np.argmin(np.where(ok, cost, np.inf)))
-        return Plan(self.cfg.t_s, c.s[k], c.v[k], c.a[k], c.d[k], c.dd[k], tuple(z.key for z in self.ego.zones),
+        # Speeds within the feasibility tolerance are clamped to [0, v*] [D2], so that it cannot
+        # accumulate over receding-horizon steps.
+        v = np.clip(c.v[k], 0.0, max(self.ego.vstar_mps, self.ego.v_mps))
+        return Plan(self.cfg.t_s, c.s[k], v, c.a[k], c.d[k], c.dd[k], c.ddd[k], tuple(z.key for z in self.ego.zones),
                     c.windows[k], float(cost[k]))
 
     def fallback(self) -> Plan:
@@ -449,12 +479,12 @@ class EgoPlanner:
             s = ego.s_m + v0 * tt - 0.5 * b * tt**2
             v = np.maximum(v0 - b * t, 0.0)
             a = np.where(t < v0 / b, -b, 0.0)
-            d, dd, _ = _lateral(ego, cfg)
+            d, dd, ddd = _lateral(ego, cfg)
             thr = np.array([[z.s_in_m for z in ego.zones] + [z.s_out_m + ego.length_m for z in ego.zones]])
             tc = crossing_times(s[None, :], v[-1:], t, thr)[0] if ego.zones else np.zeros(0)
             Z = len(ego.zones)
             win = np.stack([np.where(tc[Z:] == -np.inf, -np.inf, tc[:Z]), tc[Z:]], axis=-1)
-            self._fallback = Plan(t, s, v, a, d[-1], dd[-1], tuple(z.key for z in ego.zones), win, np.inf,
+            self._fallback = Plan(t, s, v, a, d[-1], dd[-1], ddd[-1], tuple(z.key for z in ego.zones), win, np.inf,
                                   fallback=True)
         return self._fallback
 

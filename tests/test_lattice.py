@@ -1,0 +1,257 @@
+"""Frenet lattice planner (SPEC §5): polynomials, feasibility, reservations, leaders, fallback.
+
+Closed loops here execute each plan's first step and replan, as the controller does; windows
+of scripted obstacles are shifted by Δt every step.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ncl_sumo.config import CAV
+from ncl_sumo.geometry import Path
+from ncl_sumo.models.lattice import (Ego, EgoPlanner, LatticeConfig, LeaderTrack, Occupancy, Reservations, Zone,
+                                     crossing_times, make_planners, plan_to_arrive, plan_trajectory)
+from ncl_sumo.models.polynomials import evaluate, quartic, quintic
+
+CFG = LatticeConfig()
+DT = CFG.step_s
+VSTAR = CAV.vstar_mps
+ROAD = Path.from_polyline(np.array([[0.0, 0.0], [120.0, 0.0]]))
+ZONE = Zone("X", 30.0, 33.0)
+LENGTH = 4.5  # Ego's default vehicle length [m]
+BLOCKED = Reservations.of([0], [-np.inf], [np.inf], [CFG.cav_gap_s])  # somebody stays in the zone
+
+
+def drive(ego: Ego, steps: int, windows=None, leader=None):
+    """Execute first steps for ``steps`` frames. ``windows(k)`` / ``leader(k)`` give the
+    occupancy at frame k. Returns arrays t, s, v, a, d and the plans."""
+    s, v, a, d, dd, ddd = ego.s_m, ego.v_mps, ego.a_mps2, ego.d_m, ego.dd_mps, ego.ddd_mps2
+    out, plans = [(0.0, s, v, a, d)], []
+    for k in range(steps):
+        e = Ego(ego.path, s, v, a, d, dd, ddd, ego.vstar_mps, ego.theta, ego.length_m, ego.zones, ego.junction_out_s_m,
+                ego.stop_points_m, ego.follow_speeds_mps)
+        occ = Occupancy(windows(k) if windows else Reservations(), leader(k) if leader else None)
+        p = plan_trajectory(e, occ)
+        plans.append(p)
+        s, v, a, d, dd, ddd = p.s_m[1], p.v_mps[1], p.a_mps2[1], p.d_m[1], p.dd_mps[1], p.ddd_mps2[1]
+        out.append(((k + 1) * DT, s, v, a, d))
+    t, s, v, a, d = (np.array(x) for x in zip(*out))
+    return t, s, v, a, d, plans
+
+
+def first_time(t: np.ndarray, s: np.ndarray, threshold: float) -> float:
+    hit = np.flatnonzero(s >= threshold)
+    return float(t[hit[0]]) if hit.size else np.inf
+
+
+# --- polynomials -------------------------------------------------------------------------
+@given(st.floats(0, 50), st.floats(0, 6), st.floats(-4, 2), st.floats(0, 6), st.floats(0.5, 10))
+def test_quartic_meets_its_end_conditions(x0: float, v0: float, a0: float, v1: float, T: float) -> None:
+    t = np.array([0.0, T, T + 2.0])
+    x, v, a = evaluate(quartic(x0, v0, a0, np.array([v1]), np.array([T])), t, np.array([T]))
+    assert x[0, 0] == pytest.approx(x0) and v[0, 0] == pytest.approx(v0) and a[0, 0] == pytest.approx(a0)
+    assert v[0, 1] == pytest.approx(v1, abs=1e-7) and a[0, 1] == pytest.approx(0.0, abs=1e-7)
+    assert x[0, 2] - x[0, 1] == pytest.approx(2.0 * v1, abs=1e-6)  # continued at the end rate
+
+
+@given(st.floats(0, 50), st.floats(0, 6), st.floats(-4, 2), st.floats(-5, 40), st.floats(0.5, 10))
+def test_quintic_meets_its_end_conditions(x0: float, v0: float, a0: float, h: float, T: float) -> None:
+    t = np.array([0.0, T, T + 1.0])
+    x, v, a = evaluate(quintic(x0, v0, a0, np.array([x0 + h]), 0.0, 0.0, np.array([T])), t, np.array([T]))
+    assert x[0, 0] == pytest.approx(x0) and v[0, 0] == pytest.approx(v0) and a[0, 0] == pytest.approx(a0)
+    assert x[0, 1] == pytest.approx(x0 + h, abs=1e-6) and v[0, 1] == pytest.approx(0.0, abs=1e-6)
+    assert a[0, 1] == pytest.approx(0.0, abs=1e-6) and x[0, 2] == pytest.approx(x0 + h, abs=1e-6)
+
+
+def test_crossing_times_interpolate_extrapolate_and_mark_past_and_never() -> None:
+    t = np.array([0.0, 1.0, 2.0])
+    s = np.array([[0.0, 2.0, 4.0], [5.0, 5.0, 5.0]])
+    got = crossing_times(s, np.array([2.0, 0.0]), t, np.array([1.0, 7.0, 0.0]))
+    assert got[0].tolist() == pytest.approx([0.5, 3.5, -np.inf])
+    assert got[1].tolist() == [-np.inf, np.inf, -np.inf]
+
+
+# --- free road, blocked area, crossing obstacle ---------------------------------------------
+def test_free_road_reaches_vstar_within_limits() -> None:
+    t, s, v, a, d, plans = drive(Ego(ROAD, 0.0, CAV.v0_mps), 60)
+    assert v[-1] == pytest.approx(VSTAR, abs=0.02)
+    assert v.max() <= VSTAR + 1e-6 and a.max() <= CFG.accel_max_mps2 + 1e-6 and a.min() >= CFG.accel_min_mps2 - 1e-6
+    assert not any(p.fallback for p in plans) and np.all(d == 0.0)
+    # It accelerates at once (no dawdling): v* is 1.1 m/s above v0 and a <= 2 m/s², so >= 0.55 s.
+    assert first_time(t, v, VSTAR - 0.05) <= 2.5
+
+
+def test_stops_before_a_blocked_conflict_area_and_close_to_it() -> None:
+    t, s, v, a, d, plans = drive(Ego(ROAD, 5.0, VSTAR, zones=(ZONE,)), 150, windows=lambda k: BLOCKED)
+    assert s.max() < ZONE.s_in_m  # never enters
+    assert v[-1] < 0.05
+    assert s[-1] > ZONE.s_in_m - 1.5  # and waits at the area, not far upstream
+    assert a.min() >= CFG.accel_min_mps2 - 1e-6 and not any(p.fallback for p in plans)
+
+
+def test_yields_to_a_crossing_obstacle_and_passes_behind_it_with_the_gap() -> None:
+    # Alone, the ego would reach the area at ~3.4 s; the obstacle occupies it over [3, 4.5] s.
+    def windows(k: int) -> Reservations:
+        return Reservations.of([0], [3.0 - k * DT], [4.5 - k * DT], [CFG.cav_gap_s])
+
+    t, s, v, a, d, plans = drive(Ego(ROAD, 15.0, VSTAR, zones=(ZONE,)), 150, windows=windows)
+    enter = first_time(t, s, ZONE.s_in_m)
+    leave = first_time(t, s - LENGTH, ZONE.s_out_m)
+    assert enter >= 4.5 + CFG.cav_gap_s - 1e-6  # behind it, with the 1.5 s gap
+    assert enter <= 4.5 + CFG.cav_gap_s + 1.5  # and without waiting much longer
+    assert leave < 15.0 and not any(p.fallback for p in plans)
+
+
+def test_passes_in_front_when_the_obstacle_comes_late() -> None:
+    def windows(k: int) -> Reservations:
+        return Reservations.of([0], [9.0 - k * DT], [10.0 - k * DT], [CFG.cav_gap_s])
+
+    t, s, v, a, d, _ = drive(Ego(ROAD, 15.0, VSTAR, zones=(ZONE,)), 80, windows=windows)
+    assert first_time(t, s - LENGTH, ZONE.s_out_m) <= 9.0 - CFG.cav_gap_s
+    assert v.min() > VSTAR - 0.05  # no need to slow down
+
+
+def test_plan_windows_match_its_trajectory() -> None:
+    p = plan_trajectory(Ego(ROAD, 10.0, 3.0, zones=(ZONE, Zone("Y", 36.0, 37.0))))
+    for k, z in enumerate((ZONE, Zone("Y", 36.0, 37.0))):
+        te, tx = p.windows_s[k]
+        assert np.interp(te, p.t_s, p.s_m) == pytest.approx(z.s_in_m, abs=1e-6)
+        assert np.interp(tx, p.t_s, p.s_m) - LENGTH == pytest.approx(z.s_out_m, abs=1e-6)
+    assert p.window("Y") == tuple(p.windows_s[1]) and p.window("nope") is None
+
+
+# --- feasibility invariants -----------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0, 25), st.floats(0, VSTAR), st.floats(-4, 2), st.floats(-5, 12), st.floats(0.2, 6))
+def test_plans_respect_limits_and_windows(s0: float, v0: float, a0: float, t_enter: float, dur: float) -> None:
+    res = Reservations.of([0], [t_enter], [t_enter + dur], [CFG.cav_gap_s])
+    p = plan_trajectory(Ego(ROAD, s0, v0, a0, zones=(ZONE,)), Occupancy(res))
+    if p.fallback:
+        assert np.all(np.diff(p.v_mps) <= 1e-9) and p.a_mps2.min() >= CFG.accel_min_mps2 - 1e-9
+        return
+    assert p.a_mps2.min() >= CFG.accel_min_mps2 - 1e-3 and p.a_mps2.max() <= CFG.accel_max_mps2 + 1e-3
+    assert p.v_mps.min() >= -1e-3 and p.v_mps.max() <= VSTAR + 1e-3
+    te, tx = p.windows_s[0]
+    assert te >= t_enter + dur + CFG.cav_gap_s - 1e-9 or tx + CFG.cav_gap_s <= t_enter + 1e-9
+
+
+JUNCTION_OUT = 45.0
+IN_JUNCTION = (Zone("A", 30.0, 33.0), Zone("B", 36.0, 39.0))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(30.5, 40.0), st.floats(0, VSTAR), st.floats(-2, 2), st.floats(-1, 8), st.floats(0.5, 20))
+def test_a_committed_vehicle_is_never_planned_to_stop_inside_the_junction(s0, v0, a0, t_enter, dur) -> None:
+    """[D12]: past the first area's entry, plans either clear the junction or are the fallback."""
+    res = Reservations.of([1], [t_enter], [t_enter + dur], [CFG.cav_gap_s])
+    ego = Ego(ROAD, s0, v0, a0, zones=IN_JUNCTION, junction_out_s_m=JUNCTION_OUT)
+    p = plan_trajectory(ego, Occupancy(res))
+    if p.fallback:
+        return
+    inside = (p.s_m > ego.commit_s_m) & (p.s_m - LENGTH < JUNCTION_OUT)
+    stopped = (p.v_mps < CFG.stop_speed_mps) & (p.a_mps2 <= 0)
+    assert not np.any((stopped & inside)[1:])  # t = 0 is the given state
+    assert p.s_m[-1] - LENGTH >= JUNCTION_OUT or p.v_mps[-1] > CFG.stop_speed_mps
+
+
+def test_committed_vehicle_facing_a_blocked_area_falls_back_rather_than_stopping_inside() -> None:
+    ego = Ego(ROAD, 31.0, 2.0, zones=IN_JUNCTION, junction_out_s_m=JUNCTION_OUT)
+    blocked_b = Reservations.of([1], [-np.inf], [np.inf], [CFG.cav_gap_s])
+    assert plan_trajectory(ego, Occupancy(blocked_b)).fallback
+    uncommitted = Ego(ROAD, 20.0, 2.0, zones=IN_JUNCTION, junction_out_s_m=JUNCTION_OUT)
+    p = plan_trajectory(uncommitted, Occupancy(blocked_b))
+    assert not p.fallback and p.s_m.max() < IN_JUNCTION[0].s_in_m  # waits before the first area
+
+
+def test_no_stopping_distance_left_gives_emergency_braking() -> None:
+    p = plan_trajectory(Ego(ROAD, 29.0, VSTAR, zones=(ZONE,)), Occupancy(BLOCKED))
+    assert p.fallback and p.a_mps2[0] == CFG.accel_min_mps2 and p.v_mps[-1] == 0.0
+    assert p.s_m[-1] == pytest.approx(29.0 + VSTAR**2 / 8.0)
+
+
+def test_sampling_is_widened_before_falling_back() -> None:
+    # A lattice of only 5 s speed keeping, 10 s stops and 0.5 m/s² braking cannot stop 10 m
+    # ahead from v*; the widened one can.
+    narrow = LatticeConfig(horizons_s=(5.0,), stop_horizons_s=(10.0,), n_speeds=2, brake_decels_mps2=(0.5,))
+    ego = Ego(ROAD, 20.0, VSTAR, zones=(ZONE,))
+    planner = EgoPlanner(ego, BLOCKED, narrow)
+    assert not planner._candidates(False).ok.any()
+    p = planner.plan()
+    assert not p.fallback and p.s_m.max() < ZONE.s_in_m
+
+
+# --- leader, lateral, reuse, arrival ---------------------------------------------------------
+def test_stops_behind_a_stopped_leader_at_the_minimum_gap() -> None:
+    rear = 50.0
+    track = LeaderTrack(np.full(CFG.t_s.size, rear), np.zeros(CFG.t_s.size))
+    t, s, v, a, d, plans = drive(Ego(ROAD, 10.0, VSTAR, stop_points_m=(rear - CFG.min_gap_m,)), 200,
+                                 leader=lambda k: track)
+    # Safe distance to a stopped leader: min gap + v² / (2 · 4 m/s²).
+    assert (rear - s - v**2 / 8.0).min() >= CFG.min_gap_m - 1e-3
+    assert rear - s[-1] == pytest.approx(CFG.min_gap_m, abs=0.2) and v[-1] < 0.05
+    assert not any(p.fallback for p in plans)
+
+
+def test_follows_a_slower_leader_at_its_speed() -> None:
+    def leader(k: int) -> LeaderTrack:
+        return LeaderTrack(30.0 + 2.0 * (k * DT + CFG.t_s), np.full(CFG.t_s.size, 2.0))
+
+    t, s, v, a, d, plans = drive(Ego(ROAD, 20.0, VSTAR, follow_speeds_mps=(2.0,)), 200, leader=leader)
+    gap = 30.0 + 2.0 * t - s
+    assert (gap - np.maximum(v**2 - 4.0, 0.0) / 8.0).min() >= CFG.min_gap_m - 1e-3
+    assert v[-20:] == pytest.approx(2.0, abs=0.05) and gap[-1] == pytest.approx(CFG.min_gap_m, abs=0.5)
+    assert not any(p.fallback for p in plans)
+
+
+def test_lateral_offset_returns_to_the_centre_line() -> None:
+    t, s, v, a, d, _ = drive(Ego(ROAD, 0.0, 3.0, d_m=0.6), 50)
+    assert abs(d[-1]) < 0.02 and np.all(np.abs(d) <= 0.6 + 1e-9)
+
+
+def test_plan_reuses_the_free_plan_when_windows_do_not_bind_and_batches_agree() -> None:
+    ego = Ego(ROAD, 10.0, 3.0, zones=(ZONE,))
+    planner = EgoPlanner(ego)
+    free = planner.plan()
+    far = Reservations.of([0], [30.0], [31.0], [1.5])
+    assert planner.plan(Occupancy(far)) is free
+    egos = [ego, Ego(ROAD, 12.0, 1.0, zones=(ZONE, Zone("Y", 40.0, 41.0)))]
+    batch = make_planners(egos)
+    for e, b in zip(egos, batch):
+        single = EgoPlanner(e).plan(Occupancy(BLOCKED))
+        assert np.allclose(b.plan(Occupancy(BLOCKED)).s_m, single.s_m)
+
+
+def test_reservations_key_ignores_row_order_and_drops_inert_windows() -> None:
+    a = Reservations.of([0, 1, 0], [1.0, 2.0, np.inf], [2.0, 3.0, np.inf], 1.5)
+    b = Reservations.of([1, 0], [2.0, 1.0], [3.0, 2.0], 1.5)
+    assert a.size == 2 and a.key() == b.key()
+
+
+def test_plan_to_arrive_does_not_reach_the_target_early() -> None:
+    target, earliest = 40.0, 9.0
+
+    t, s, v = [0.0], [10.0], [VSTAR]
+    a = 0.0
+    for k in range(120):
+        p = plan_to_arrive(ROAD, s[-1], v[-1], a, target, earliest - k * DT, VSTAR)
+        assert not p.fallback
+        s.append(p.s_m[1])
+        v.append(p.v_mps[1])
+        a = p.a_mps2[1]
+        t.append((k + 1) * DT)
+    arrive = first_time(np.array(t), np.array(s), target)
+    assert earliest - 1e-6 <= arrive <= earliest + 1.0
+    assert np.array(v)[np.array(t) >= arrive].min() > 1.0  # it arrives moving, not from a stop
+
+
+def test_config_checks() -> None:
+    from ncl_sumo.errors import UserError
+    with pytest.raises(UserError):
+        LatticeConfig(horizon_s=5.05)
+    with pytest.raises(UserError):
+        LatticeConfig(horizons_s=(12.0,))
+    with pytest.raises(UserError):
+        LatticeConfig(accel_min_mps2=1.0)
