@@ -37,7 +37,7 @@ import pandas as pd
 
 from ncl_sumo.calibration import clustering
 from ncl_sumo.calibration.demonstrations import DemoSettings, build_demonstrations
-from ncl_sumo.calibration.events import PET_THRESHOLD_S, event_vehicles, find_events
+from ncl_sumo.calibration.events import PET_THRESHOLD_S, InteractionEvent, event_vehicles, find_events
 from ncl_sumo.calibration.irl import DEFAULT_L2, Demonstrations, IrlResult, fit_theta
 from ncl_sumo.calibration.loader import DEFAULT_AGENT_TYPES, load_tracks
 from ncl_sumo.calibration.paths import expected_paths, find_movements
@@ -165,7 +165,7 @@ def calibrate(files: Sequence[FsPath | str] | FsPath | str, out_dir: FsPath | st
         DriverType(name, float(result.centres[c, 0]), float(result.centres[c, 1]),
                    tuple(float(x) for x in fits[name].theta), _color(name, c))
         for c, name in enumerate(result.names)), cav=CAV)
-    _publish(out_dir, lambda tmp: _write_outputs(tmp, result, fits, sources, demos, demo_ids, events, by_id,
+    _publish(out_dir, lambda tmp: _write_outputs(tmp, result, fits, sources, demos, demo_ids, events,
                                                  population, settings, files, map_file, timings, len(tracks)))
     say(f"calibrate: wrote {out_dir}")
     return CalibrationResult(out_dir, population, result, fits, sources, len(tracks), len(events), timings)
@@ -208,9 +208,9 @@ def irl_table(result: clustering.ClusterResult, fits: dict[str, IrlResult], sour
 
 
 def _write_outputs(tmp: FsPath, result: clustering.ClusterResult, fits: dict[str, IrlResult], sources: dict[str, str],
-                   demos: Demonstrations, demo_ids: np.ndarray, events: list, by_id: dict, population: DriverPopulation,
-                   settings: CalibrationSettings, files: list, map_file: object, timings: dict[str, float],
-                   n_tracks: int) -> None:
+                   demos: Demonstrations, demo_ids: np.ndarray, events: Sequence[InteractionEvent],
+                   population: DriverPopulation, settings: CalibrationSettings, files: Sequence[FsPath | str],
+                   map_file: FsPath | str | None, timings: dict[str, float], n_tracks: int) -> None:
     table1 = clustering.cluster_table(result)
     table1.to_csv(tmp / "clusters.csv", index=False, float_format="%.4f")
     (tmp / "clusters.md").write_text("# Clustering centres (Table 1)\n\n" + clustering.table_markdown(table1))
