@@ -1,0 +1,378 @@
+"""Reservation baselines: the shared controller, and FCFS (Dresner & Stone 2008; SPEC §6).
+
+Every CAV entering a junction's control zone (on departure, or on leaving the previous
+junction) *requests*: its earliest reachable gate time (full acceleration to v* from its current
+speed) whose windows at its conflict areas overlap no window already granted to another stream
+(± ``buffer_s``) — :func:`ncl_sumo.models.reservation.earliest_grant`. It then drives the
+closed-form profile of :mod:`ncl_sumo.models.arrival` that reaches the gate exactly then, never
+earlier. A window is ``(t_in, t_out)`` per conflict area: front reaches ``s_in`` → rear clears
+``s_out``, from the planned crossing speed and the vehicle length.
+
+Rules around the grant, every frame:
+
+- **Order**: requests are (re)granted in their sequencer's order — FCFS: request order, each
+  request may use any gap; Batch (:mod:`ncl_sumo.controllers.batch`): batch order, whole batches.
+- **Same lane**: a follower is bounded by its same-entry-lane predecessor: FCFS enters an area
+  only after the predecessor left it; its profile keeps the predecessor's braking-distance gap.
+- **HVs cannot reserve**: their occupancy, predicted at constant speed along their path (areas
+  widened by ``hv_margin_m``), is treated as reserved (``hv_buffer_s`` when planning). A grant
+  closer than ``hv_check_buffer_s`` to a fresh prediction is re-planned; it keeps its place.
+- **Commitment** (deadlock-free by construction, [D12]): a CAV that cannot stop comfortably
+  before its gate any more keeps its window; everyone not committed is re-planned around it.
+- **Re-planning**: a new, stale (pushed off its profile by the safety filter), ungranted or
+  HV-clashing request is re-granted, and with it every later uncommitted request, in order.
+- **Safety filter**: the next step of the profile is checked against the actual same-lane
+  leader (braking-distance gap at 4 m/s²); if it must brake harder than planned the plan is
+  stale, and braking harder than ``decel_mps2`` counts a ``fallback`` event.
+- A request without an admissible window within the horizon stops before its gate and asks again.
+
+Tuning (FCFS): the paper's 1 s buffer is kept as the default. In a 120 s sweep at 300 veh/h,
+ROP 1 (seeds 0–1) ... [filled in from the sweep, see module end].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ncl_sumo.config import STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+from ncl_sumo.models.arrival import Profiles, SpeedLimits, free_profile, stop_profile
+from ncl_sumo.models.reservation import (HV_RANK, FCFSSequencer, GrantRule, LeaderTrack, Request, Sequencer,
+                                         WindowTable, conflicts, constant_speed_windows, earliest_grant, footprint_zones)
+from ncl_sumo.world import Commands, Scenario, VehicleInfo, World
+
+
+@dataclass(frozen=True)
+class ReservationParams:
+    """Settings shared by FCFS and Batch.
+
+    Attributes:
+        grant: window separations and search (buffer_s = 1 s: SPEC §6).
+        hv_margin_m: predicted HV occupancy widened by this at both ends of each area [m].
+        hv_check_buffer_s: a granted window closer than this to a predicted HV window is re-planned.
+        accel_mps2 / decel_mps2: planning limits (Table 2's accelerate / decelerate).
+        brake_mps2: emergency braking of the safety filter (Table 2's brake).
+        min_gap_m: bumper gap the safety filter keeps beyond the braking-distance difference.
+        stop_margin_m: an ungranted CAV stops its front this far before its gate.
+        leader_track_s / leader_step_s: span and step of the predecessor track checked by plans.
+        deviation_m: a vehicle off its profile by more than this is re-planned.
+        vehicle_length_m / vehicle_width_m / zone_margin_m: footprints that define the zones
+            (:func:`~ncl_sumo.models.reservation.footprint_zones`), each grown by the margin.
+    """
+
+    grant: GrantRule = field(default_factory=GrantRule)
+    hv_margin_m: float = 1.0
+    hv_check_buffer_s: float = 1.0
+    accel_mps2: float = 2.0
+    decel_mps2: float = 2.0
+    brake_mps2: float = 4.0
+    min_gap_m: float = 2.0
+    stop_margin_m: float = 0.5
+    leader_track_s: float = 40.0
+    leader_step_s: float = 0.2
+    deviation_m: float = 0.05
+    vehicle_length_m: float = VEHICLE_LENGTH_M
+    vehicle_width_m: float = VEHICLE_WIDTH_M
+    zone_margin_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        if not (0 < self.decel_mps2 <= self.brake_mps2 and self.accel_mps2 > 0):
+            raise ValueError("need accel > 0 and 0 < decel <= brake")
+        if self.grant.min_gap_m < self.min_gap_m:
+            raise ValueError("the planning gap (grant.min_gap_m) must not be below the safety filter's min_gap_m")
+        if min(self.hv_margin_m, self.hv_check_buffer_s, self.stop_margin_m, self.deviation_m) < 0:
+            raise ValueError("margins must be >= 0")
+        if not (self.leader_track_s > 0 and self.leader_step_s > 0):
+            raise ValueError("leader track span and step must be > 0")
+
+
+@dataclass
+class _Rec:
+    """One CAV's request at its current junction stream and its plan."""
+
+    key: tuple[int, int]
+    stream_id: str
+    lane: str
+    area: np.ndarray  # (Z,) zone codes
+    s_in_m: np.ndarray  # (Z,) front position entering each zone, on the vehicle's path
+    s_clear_m: np.ndarray  # (Z,) front position leaving it (the body is clear)
+    gate_m: float
+    stream_code: int
+    plan: Profiles | None = None
+    t0_s: float = 0.0
+    s0_m: float = 0.0
+    windows: np.ndarray | None = None  # (Z, 2); None: ungranted
+    committed: bool = False
+    stale: bool = True
+    v_mps: float = 0.0
+
+
+class ReservationController:
+    """The reservation machinery; ``sequencer`` makes it FCFS or Batch."""
+
+    def __init__(self, scenario: Scenario, sequencer: Sequencer, params: ReservationParams = ReservationParams()):
+        self.scenario, self.seq, self.params = scenario, sequencer, params
+        self.rule = replace(params.grant, strict_groups=sequencer.strict_groups)
+        self._stream_code = {st.stream_id: k for k, st in enumerate(st for j in scenario.junctions for st in j.streams)}
+        # per stream: zone codes (Z,), front position entering / leaving each zone (Z,) on its path
+        rows: dict[str, list[tuple[int, float, float]]] = {sid: [] for sid in self._stream_code}
+        self.zones = [(j, z) for j in scenario.junctions
+                      for z in footprint_zones(j, params.vehicle_length_m, params.vehicle_width_m, params.zone_margin_m)]
+        for code, (j, z) in enumerate(self.zones):
+            for sid, (lo, hi) in ((z.stream_a, z.front_a_m), (z.stream_b, z.front_b_m)):
+                if z.area_id is not None:  # never narrower than the scenario's conflict area
+                    s_in, s_out = next(c for c in j.conflicts if c.area_id == z.area_id).interval(sid)
+                    lo, hi = min(lo, s_in), max(hi, s_out + params.vehicle_length_m)
+                rows[sid].append((code, lo, hi))
+        self._areas = {}
+        for sid, rs in rows.items():
+            rs.sort(key=lambda r: r[1])
+            self._areas[sid] = (np.array([r[0] for r in rs], dtype=int), np.array([r[1] for r in rs]),
+                                np.array([r[2] for r in rs]))
+        self._rec: dict[str, _Rec] = {}
+        self._lane_seq: dict[str, list[str]] = {}
+        self._lane_of: dict[str, str] = {}
+
+    # --- bookkeeping ------------------------------------------------------------------------
+    def _limits(self, info: VehicleInfo) -> SpeedLimits:
+        return SpeedLimits(info.driver.vstar_mps, self.params.accel_mps2, self.params.decel_mps2)
+
+    def _current(self, info: VehicleInfo, s_m: float):
+        cur = info.stream_at(s_m, self.scenario)
+        return (cur[0], cur[1], self.scenario.stream(cur[0]).from_lane) if cur is not None else None
+
+    def _update_lanes(self, world: World, cur: list) -> None:
+        present = set(world.ids)
+        for lane in list(self._lane_seq):
+            self._lane_seq[lane] = [v for v in self._lane_seq[lane] if v in present]
+        for i in np.argsort(-world.s_m, kind="stable"):
+            vid = world.ids[i]
+            if cur[i] is not None and self._lane_of.get(vid) != cur[i][2]:
+                self._lane_of[vid] = cur[i][2]
+                self._lane_seq.setdefault(cur[i][2], []).append(vid)
+        for vid in list(self._lane_of):
+            if vid not in present:
+                del self._lane_of[vid]
+
+    def _new_request(self, vid: str, stream_id: str, offset: float, lane: str, info: VehicleInfo, now: float) -> _Rec:
+        area, s_in, s_out = self._areas[stream_id]
+        can_join = lambda rank: not any(r.committed and r.key[0] > rank for r in self._rec.values())  # noqa: E731
+        key = self.seq.enqueue(vid, lane, now, can_join)
+        st = self.scenario.stream(stream_id)
+        gate = float(s_in.min()) if s_in.size else st.junction_in_s_m
+        return _Rec(key, stream_id, lane, area, s_in + offset, s_out + offset, gate + offset,
+                    self._stream_code[stream_id])
+
+    def _hv_table(self, world: World, cur: list, cav: np.ndarray) -> WindowTable:
+        parts = []
+        for i in np.flatnonzero(~cav):
+            if cur[i] is None:
+                continue
+            sid, off, _ = cur[i]
+            area, s_in, s_out = self._areas[sid]
+            if not area.size:
+                continue
+            t_in, t_out = constant_speed_windows(world.s_m[i] - off, world.speed_mps[i], s_in, s_out,
+                                                 self.params.hv_margin_m, world.time_s)
+            keep = ~np.isnan(t_in)
+            parts.append(WindowTable.of(area[keep], self._stream_code[sid], t_in[keep], t_out[keep], HV_RANK))
+        return WindowTable.concat(parts)
+
+    @staticmethod
+    def _state(rec: _Rec, t_s: float) -> tuple[float, float, float]:
+        d, v, a = rec.plan.state_at(t_s - rec.t0_s)
+        return rec.s0_m + float(d[0, 0]), float(v[0, 0]), float(a[0, 0])
+
+    # --- granting ---------------------------------------------------------------------------
+    def _predecessor(self, world: World, index: dict[str, int], vid: str, lane: str) -> int:
+        seq = self._lane_seq.get(lane, [])
+        k = seq.index(vid) if vid in seq else 0
+        return index[seq[k - 1]] if k > 0 else -1
+
+    def _leader_inputs(self, world: World, index: dict[str, int], i: int, rec: _Rec, hv: WindowTable):
+        """Same-lane bounds (in, out) (Z,) and the predecessor's track for vehicle i."""
+        p = self.params
+        z = rec.area.size
+        lo_in, lo_out = np.full(z, -np.inf), np.full(z, -np.inf)
+        j = self._predecessor(world, index, world.ids[i], rec.lane)
+        if j < 0:
+            return lo_in, lo_out, None
+        now, s_i = world.time_s, float(world.s_m[i])
+        lead = self._rec.get(world.ids[j])
+        if world.info[j].is_cav and lead is not None and lead.stream_id == rec.stream_id:
+            if lead.windows is None:
+                return np.full(z, np.inf), lo_out, None  # it has no window yet: neither can its follower
+            bi, bo = self.seq.same_lane_bounds(lead.windows)
+            lo_in, lo_out = bi, bo
+        elif not world.info[j].is_cav and self._lane_of.get(world.ids[j]) == rec.lane:
+            cur_j = self._current(world.info[j], float(world.s_m[j]))
+            if cur_j is not None and cur_j[0] == rec.stream_id:  # an HV ahead on the same stream
+                area, s_in, s_out = self._areas[rec.stream_id]
+                d_j = float(world.s_m[j]) - cur_j[1]
+                t_in, t_out = constant_speed_windows(d_j, float(world.speed_mps[j]), s_in, s_out, p.hv_margin_m, now)
+                not_left = d_j <= s_out + p.hv_margin_m
+                lo_in = np.where(np.isnan(t_out), np.where(not_left, np.inf, -np.inf), t_out)
+        s_j = _on_path(world.info[j], float(world.s_m[j]), world.info[i].path)
+        if np.isnan(s_j):
+            return lo_in, lo_out, None
+        t = np.arange(1, int(round(p.leader_track_s / p.leader_step_s)) + 1) * p.leader_step_s
+        if lead is not None and lead.plan is not None and world.info[j].is_cav:
+            d, v, _ = lead.plan.state_at(now + t - lead.t0_s)
+            front = s_j + (lead.s0_m + d[0] - float(world.s_m[j]))
+            v = v[0]
+        else:
+            v = np.full(t.size, float(world.speed_mps[j]))
+            front = s_j + v * t
+        return lo_in, lo_out, LeaderTrack(t, front - world.info[j].length_m - s_i, v)
+
+    def _grant(self, world: World, index: dict[str, int], i: int, rec: _Rec, table: list[WindowTable],
+               hv: WindowTable) -> None:
+        now, s = world.time_s, float(world.s_m[i])
+        lim = self._limits(world.info[i])
+        rec.t0_s, rec.s0_m, rec.stale = now, s, False
+        if rec.committed:  # keeps going: fastest profile, windows updated from it
+            rec.plan = free_profile(rec.v_mps, lim)
+            rec.windows = np.column_stack([now + rec.plan.time_at(rec.s_in_m - s)[0],
+                                           now + rec.plan.time_at(rec.s_clear_m - s)[0]])
+            return
+        lo_in, lo_out, track = self._leader_inputs(world, index, i, rec, hv)
+        req = Request(now, rec.gate_m - s, rec.v_mps, lim, rec.area, rec.s_in_m - s, rec.s_clear_m - s,
+                      rec.stream_code, rec.key[0], lo_in, lo_out, track)
+        g = None if np.isposinf(lo_in).any() else earliest_grant(req, WindowTable.concat(table), hv, self.rule)
+        if g is None:
+            rec.plan, _ = stop_profile(rec.gate_m - self.params.stop_margin_m - s, rec.v_mps, lim, self.params.brake_mps2)
+            rec.windows = None
+            return
+        rec.plan, rec.windows = g.profile, g.windows_s
+
+    def _table_of(self, rec: _Rec) -> WindowTable:
+        if rec.windows is None or not rec.area.size:
+            return WindowTable()
+        return WindowTable.of(rec.area, rec.stream_code, rec.windows[:, 0], rec.windows[:, 1], rec.key[0])
+
+    # --- the frame --------------------------------------------------------------------------
+    def decide(self, world: World, mask: np.ndarray) -> Commands:
+        idx = np.flatnonzero(mask)
+        if idx.size == 0:
+            self._rec.clear()
+            return Commands.empty()
+        p, now = self.params, world.time_s
+        index = world.index()
+        ctl = {world.ids[i] for i in idx}
+        for vid in [v for v in self._rec if v not in ctl]:
+            del self._rec[vid]
+        cur = [self._current(world.info[i], float(world.s_m[i])) for i in range(world.n)]
+        self._update_lanes(world, cur)
+        cav = np.zeros(world.n, dtype=bool)
+        cav[idx] = True
+        hv = self._hv_table(world, cur, np.array([inf.is_cav for inf in world.info]) | cav)
+
+        need: list[_Rec] = []
+        for i in idx:
+            vid, info, s = world.ids[i], world.info[i], float(world.s_m[i])
+            rec = self._rec.get(vid)
+            if cur[i] is not None and (rec is None or rec.stream_id != cur[i][0]):
+                v = rec.v_mps if rec is not None else min(float(world.speed_mps[i]), info.driver.vstar_mps)
+                rec = self._rec[vid] = self._new_request(vid, cur[i][0], cur[i][1], cur[i][2], info, now)
+                rec.v_mps = v
+            elif rec is None:  # past its last junction without a request: drive on freely
+                rec = self._rec[vid] = _Rec((-1, 0), "", "", np.zeros(0, int), np.zeros(0), np.zeros(0), -np.inf, -1,
+                                            committed=True, v_mps=min(float(world.speed_mps[i]), info.driver.vstar_mps))
+            if rec.plan is not None and abs(self._state(rec, now)[0] - s) > p.deviation_m:
+                rec.stale = True
+            d_gate = rec.gate_m - s
+            if not rec.committed and (d_gate <= 0.0 or (rec.windows is not None and
+                                                          d_gate < rec.v_mps ** 2 / (2 * p.decel_mps2) + 1e-3)):
+                rec.committed = True
+                rec.stale = rec.stale or rec.windows is None  # forced in without a window: plan it through
+            if rec.windows is not None and not rec.committed and rec.area.size:
+                if _clash(rec, hv, p.hv_check_buffer_s):
+                    rec.stale = True
+            if rec.stale or rec.windows is None and not rec.committed:
+                need.append(rec)
+        if need:
+            loose = [r for r in need if not r.committed]
+            first = min(r.key for r in loose) if loose else None
+            redo = [r for r in self._rec.values() if (r.stale and r.committed)
+                    or (first is not None and not r.committed and r.key >= first)]
+            redo_ids = {id(r) for r in redo}
+            table = [self._table_of(r) for r in self._rec.values() if id(r) not in redo_ids]
+            by_rec = {id(self._rec[world.ids[i]]): i for i in idx}
+            for r in sorted(redo, key=lambda r: (not r.committed, r.key)):
+                self._grant(world, index, by_rec[id(r)], r, table, hv)
+                table.append(self._table_of(r))
+        for i in idx:
+            rec = self._rec[world.ids[i]]
+            if rec.plan is None:
+                rec.plan, rec.t0_s, rec.s0_m, rec.stale = free_profile(rec.v_mps, self._limits(world.info[i])), now, float(world.s_m[i]), False
+        return self._commands(world, idx)
+
+    def _commands(self, world: World, idx: np.ndarray) -> Commands:
+        p, now, dt = self.params, world.time_s, STEP_S
+        nxt: dict[int, tuple[float, float]] = {}
+        out_s, out_v, out_a = np.empty(idx.size), np.empty(idx.size), np.empty(idx.size)
+        fallbacks = 0
+        for k in _leaders_first(world, idx):
+            i = idx[k]
+            rec = self._rec[world.ids[i]]
+            s, v = float(world.s_m[i]), rec.v_mps
+            s1, v1, _ = self._state(rec, now + dt)
+            a_plan = (v1 - v) / dt
+            j = int(world.leader_idx[i]) if world.leader_idx.size else -1
+            if j >= 0 and np.isfinite(world.leader_gap_m[i]):
+                ds_j, v_j = nxt.get(j, (float(world.speed_mps[j]) * dt, float(world.speed_mps[j])))
+                vstar = world.info[i].driver.vstar_mps
+                acc = np.linspace(min(a_plan, p.accel_mps2), -p.brake_mps2, 25)
+                v_try = np.clip(v + acc * dt, 0.0, vstar)
+                gap1 = world.leader_gap_m[i] + ds_j - 0.5 * (v + v_try) * dt
+                ok = gap1 >= p.min_gap_m + np.maximum(v_try ** 2 - v_j ** 2, 0.0) / (2 * p.brake_mps2)
+                if not ok[0]:
+                    m = int(np.argmax(ok)) if ok.any() else acc.size - 1
+                    v1 = float(v_try[m])
+                    s1 = s + 0.5 * (v + v1) * dt
+                    rec.stale = True
+                    if (v - v1) / dt > p.decel_mps2 + 1e-6:
+                        fallbacks += 1
+            nxt[i] = (s1 - s, v1)
+            out_s[k], out_v[k], out_a[k] = s1, v1, (v1 - v) / dt
+            rec.v_mps = v1
+        xs, ys, yaws = np.empty(idx.size), np.empty(idx.size), np.empty(idx.size)
+        for k, i in enumerate(idx):
+            xy, yaw = world.info[i].path.to_cartesian(out_s[k], 0.0)
+            xs[k], ys[k], yaws[k] = xy[0], xy[1], yaw
+        return Commands([world.ids[i] for i in idx], xs, ys, yaws, out_v, out_a, out_s, np.zeros(idx.size),
+                        np.full(idx.size, -1, dtype=int), {"fallback": fallbacks} if fallbacks else {})
+
+
+def _clash(rec: _Rec, hv: WindowTable, buffer_s: float) -> bool:
+    return bool(conflicts(rec.windows[None, :, 0], rec.windows[None, :, 1], rec.area, rec.stream_code, hv, buffer_s)[0])
+
+
+def _on_path(info: VehicleInfo, s_m: float, path) -> float:
+    """Arc length on ``path`` of the point at ``s_m`` on ``info``'s path, via the shared lane (NaN if none)."""
+    own = info.path
+    k = int(np.searchsorted(own.lane_start_s_m, s_m, side="right")) - 1
+    if k < 0 or not own.lane_ids:
+        return float("nan")
+    pos = (s_m - own.lane_start_s_m[k]) / max(own.lane_scale[k], 1e-9)
+    return path.s_from_lane(own.lane_ids[k], pos)
+
+
+def _leaders_first(world: World, idx: np.ndarray) -> list[int]:
+    """Positions in ``idx`` ordered so that each vehicle's same-lane leader comes before it."""
+    depth = np.zeros(world.n, dtype=int)
+    lead = world.leader_idx if world.leader_idx.size else np.full(world.n, -1)
+    for _ in range(world.n):
+        new = np.where(lead >= 0, depth[np.maximum(lead, 0)] + 1, 0)
+        new = np.minimum(new, world.n)
+        if np.array_equal(new, depth):
+            break
+        depth = new
+    return sorted(range(idx.size), key=lambda k: depth[idx[k]])
+
+
+class FCFSController(ReservationController):
+    """FCFS reservation (Dresner & Stone AIM), ``level_k = -1`` for every CAV."""
+
+    def __init__(self, scenario: Scenario, params: ReservationParams = ReservationParams()):
+        super().__init__(scenario, FCFSSequencer(), params)

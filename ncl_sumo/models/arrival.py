@@ -1,0 +1,246 @@
+"""Longitudinal "arrive at the gate at time T, not earlier" profiles for reservation methods.
+
+A reservation controller (FCFS, Batch; SPEC §6) grants a vehicle a time at which its front
+bumper may reach its *gate* (the entry of its first conflict area), and the vehicle must meet
+it exactly: early would invade the windows granted before it, late would overrun its own.
+This module gives, in closed form and vectorised over candidate arrival times ``T`` (K,), the
+profile that reaches the gate, ``d`` metres ahead, exactly at ``T`` and crosses it as fast as
+the limits allow (a short occupancy of the conflict areas), then accelerates to v* and cruises.
+
+Every profile is four constant-acceleration segments followed by a cruise at the final speed,
+with ``a ∈ [−b, a_max]`` and ``v ∈ [0, v*]`` [D2]:
+
+1. ``v0 → v_m`` (rate ``+a`` up or ``−b`` down), 2. cruise at ``v_m`` for ``c`` s,
+3. ``v_m → v_T`` at ``+a``, ending at the gate at ``T``, 4. ``v_T → v*`` at ``+a`` past it.
+
+The free segment values come from the first regime that fits (``a`` = accel, ``b`` = decel):
+
+- **R1 accelerate-cruise-accelerate** (``v0 ≤ v_m ≤ v*``, ``v_T = v*``):
+  ``c = T − (v* − v0)/a``, ``v_m = (d − (v*² − v0²)/(2a)) / c``.
+- **R2 slow down-creep-accelerate** (``0 ≤ v_m ≤ v0``, ``v_T = v*``): eliminating ``c`` from
+  the distance and time equations gives ``α v_m² + β v_m + γ = 0`` with
+  ``α = (1/a + 1/b)/2``, ``β = T − v0/b − v*/a``, ``γ = v0²/(2b) + v*²/(2a) − d``; the distance
+  grows with ``v_m`` at rate ``c``, so the admissible root is the larger one (``c = √disc``).
+- **R3 slow down-accelerate** (``c = 0``, ``v_T < v*``: too close to the gate to regain v*):
+  with ``q = a(T − v0/b)``, ``v_T = v_m (1 + a/b) + q`` and
+  ``a(a+b)/b · v_m² + 2(a+b)q · v_m + b q² + a v0² − 2abd = 0``.
+- **R4 stop-wait-accelerate** (``v_m = 0``, wait ``c``, ``v_T = √(2a(d − v0²/(2b)))``).
+
+``T`` below the earliest arrival (full acceleration to v*, then cruise) is not reachable.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_EPS = 1e-9
+_TOL_MPS = 1e-6
+N_SEGMENTS = 4
+
+
+@dataclass(frozen=True)
+class SpeedLimits:
+    """Speed and acceleration limits of the planned profiles.
+
+    Attributes:
+        vstar_mps: target (and maximum) speed v* [m/s].
+        accel_mps2: acceleration used by plans (Table 2's "accelerate").
+        decel_mps2: deceleration used by plans (Table 2's "decelerate"); harder braking
+            (up to Table 2's "brake", 4 m/s²) is left to emergencies.
+    """
+
+    vstar_mps: float
+    accel_mps2: float = 2.0
+    decel_mps2: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (self.vstar_mps > 0 and self.accel_mps2 > 0 and self.decel_mps2 > 0):
+            raise ValueError(f"speed limits must be positive, got {self}")
+
+
+@dataclass(frozen=True, eq=False)
+class Profiles:
+    """K piecewise-constant-acceleration profiles starting now at distance 0.
+
+    Attributes:
+        dur_s: (K, 4) segment durations [s] (≥ 0; the cruise at ``v_final`` follows).
+        v_mps: (K, 4) speed at the start of each segment [m/s].
+        acc_mps2: (K, 4) acceleration in each segment [m/s²].
+        valid: (K,) whether the profile exists (e.g. T reachable).
+    """
+
+    dur_s: np.ndarray
+    v_mps: np.ndarray
+    acc_mps2: np.ndarray
+    valid: np.ndarray
+
+    @property
+    def k(self) -> int:
+        return int(self.dur_s.shape[0])
+
+    @property
+    def t_start_s(self) -> np.ndarray:
+        """(K, 5) start time of each segment, the final cruise included."""
+        return np.concatenate([np.zeros((self.k, 1)), np.cumsum(self.dur_s, axis=1)], axis=1)
+
+    @property
+    def s_start_m(self) -> np.ndarray:
+        """(K, 5) distance travelled at the start of each segment."""
+        d = self.v_mps * self.dur_s + 0.5 * self.acc_mps2 * self.dur_s ** 2
+        return np.concatenate([np.zeros((self.k, 1)), np.cumsum(d, axis=1)], axis=1)
+
+    @property
+    def v_final_mps(self) -> np.ndarray:
+        """(K,) speed of the final cruise."""
+        return np.maximum(self.v_mps[:, -1] + self.acc_mps2[:, -1] * self.dur_s[:, -1], 0.0)
+
+    def _all_segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        v = np.concatenate([self.v_mps, self.v_final_mps[:, None]], axis=1)
+        a = np.concatenate([self.acc_mps2, np.zeros((self.k, 1))], axis=1)
+        return self.t_start_s, self.s_start_m, v, a
+
+    def state_at(self, t_s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Distance, speed and acceleration at times ``t_s`` (N,) from now: three (K, N) arrays."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        t0, s0, v0, a0 = self._all_segments()
+        seg = np.count_nonzero(t0[:, None, 1:] <= t[None, :, None], axis=-1)  # (K, N)
+        rows = np.arange(self.k)[:, None]
+        tau = np.maximum(t[None, :] - t0[rows, seg], 0.0)
+        v_seg, a_seg = v0[rows, seg], a0[rows, seg]
+        return s0[rows, seg] + v_seg * tau + 0.5 * a_seg * tau ** 2, np.maximum(v_seg + a_seg * tau, 0.0), a_seg
+
+    def time_at(self, d_m: np.ndarray) -> np.ndarray:
+        """First time each profile has travelled ``d_m`` ((Z,) or (K, Z)) metres: (K, Z) [s].
+
+        0 for targets at or behind the start, +inf for targets never reached.
+        """
+        t0, s0, v0, a0 = self._all_segments()
+        d = np.broadcast_to(np.asarray(d_m, dtype=float), (self.k, np.shape(d_m)[-1]))
+        # the segment in which the target is passed: the last one starting strictly before it
+        seg = np.count_nonzero(s0[:, None, 1:] < d[:, :, None] - _EPS, axis=-1)  # (K, Z)
+        rows = np.arange(self.k)[:, None]
+        v, a = v0[rows, seg], a0[rows, seg]
+        rem = np.maximum(d - s0[rows, seg], 0.0)
+        root = np.sqrt(np.maximum(v * v + 2.0 * a * rem, 0.0))
+        denom = v + root
+        # tau = 2·rem / (v + √(v² + 2a·rem)) solves s0 + v·tau + a·tau²/2 = d for any sign of a
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = np.where(rem <= _EPS, 0.0, np.where(denom > _EPS, 2.0 * rem / denom, np.inf))
+        return np.where(d <= _EPS, 0.0, t0[rows, seg] + tau)
+
+
+def _empty(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.zeros((k, N_SEGMENTS)), np.zeros((k, N_SEGMENTS)), np.zeros((k, N_SEGMENTS))
+
+
+def earliest_arrival_s(d_m: float, v0_mps: float, lim: SpeedLimits) -> float:
+    """Time to cover ``d_m`` accelerating at ``a`` to v* and cruising [s] (0 if ``d_m ≤ 0``)."""
+    if d_m <= 0.0:
+        return 0.0
+    a, vs = lim.accel_mps2, lim.vstar_mps
+    v0 = min(max(v0_mps, 0.0), vs)
+    d_acc = (vs * vs - v0 * v0) / (2.0 * a)
+    if d_m >= d_acc:
+        return (vs - v0) / a + (d_m - d_acc) / vs
+    return (np.sqrt(v0 * v0 + 2.0 * a * d_m) - v0) / a
+
+
+def free_profile(v0_mps: float, lim: SpeedLimits) -> Profiles:
+    """Accelerate to v* at once, then cruise (one profile)."""
+    dur, v, acc = _empty(1)
+    v0 = min(max(v0_mps, 0.0), lim.vstar_mps)
+    v[0, :] = v0
+    dur[0, 3], acc[0, 3] = (lim.vstar_mps - v0) / lim.accel_mps2, lim.accel_mps2
+    return Profiles(dur, v, acc, np.ones(1, dtype=bool))
+
+
+def stop_profile(d_stop_m: float, v0_mps: float, lim: SpeedLimits, brake_max_mps2: float = 4.0) -> tuple[Profiles, float]:
+    """Keep the current speed, then brake at ``b`` to stand still ``d_stop_m`` ahead.
+
+    If that needs more than ``b``, brake at once at the rate that stops there (at most
+    ``brake_max_mps2``). Returns (profile, deceleration used [m/s², positive]).
+    """
+    dur, v, acc = _empty(1)
+    v0 = min(max(v0_mps, 0.0), lim.vstar_mps)
+    d = max(d_stop_m, 0.0)
+    v[0, :2] = v0
+    if v0 <= _TOL_MPS:
+        return Profiles(dur, np.zeros_like(v), acc, np.ones(1, dtype=bool)), 0.0
+    need = v0 * v0 / (2.0 * max(d, _EPS))
+    rate = lim.decel_mps2 if need <= lim.decel_mps2 else min(need, brake_max_mps2)
+    dur[0, 0] = max(d - v0 * v0 / (2.0 * rate), 0.0) / v0
+    dur[0, 1], acc[0, 1] = v0 / rate, -rate
+    return Profiles(dur, v, acc, np.ones(1, dtype=bool)), rate
+
+
+def arrival_profiles(d_m: float, v0_mps: float, t_arrive_s: np.ndarray, lim: SpeedLimits) -> Profiles:
+    """Profiles reaching ``d_m`` ahead exactly at each ``t_arrive_s`` (K,) [s from now].
+
+    ``valid`` is False where ``T`` is earlier than :func:`earliest_arrival_s` or cannot be met
+    with the planning deceleration (the vehicle is too close to slow down that much).
+    """
+    T = np.atleast_1d(np.asarray(t_arrive_s, dtype=float))
+    k = T.size
+    a, b, vs = lim.accel_mps2, lim.decel_mps2, lim.vstar_mps
+    v0 = min(max(v0_mps, 0.0), vs)
+    D = float(d_m)
+    dur, v, acc = _empty(k)
+    done = np.zeros(k, dtype=bool)
+    if D <= 0.0:  # at or past the gate: only "go now" exists
+        p = free_profile(v0, lim)
+        return Profiles(np.repeat(p.dur_s, k, 0), np.repeat(p.v_mps, k, 0), np.repeat(p.acc_mps2, k, 0),
+                        T <= 1e-6)
+    reachable = T >= earliest_arrival_s(D, v0, lim) - 1e-6
+    d_acc = (vs * vs - v0 * v0) / (2.0 * a)
+
+    def put(mask: np.ndarray, vm, rate1, c, vt) -> None:
+        m = mask & ~done & reachable
+        if not m.any():
+            return
+        vm, rate1, c, vt = (np.broadcast_to(np.asarray(x, dtype=float), (k,))[m] for x in (vm, rate1, c, vt))
+        dur[m, 0] = np.abs(vm - v0) / rate1
+        v[m, 0], acc[m, 0] = v0, np.where(vm >= v0, rate1, -rate1)
+        dur[m, 1], v[m, 1] = c, vm
+        dur[m, 2], v[m, 2], acc[m, 2] = (vt - vm) / a, vm, a
+        dur[m, 3], v[m, 3], acc[m, 3] = (vs - vt) / a, vt, a
+        done[m] = True
+
+    # R1: accelerate to v_m ≥ v0, cruise, accelerate to v* at the gate
+    if D >= d_acc:
+        c1 = T - (vs - v0) / a
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vm1 = np.where(c1 > _EPS, (D - d_acc) / np.where(c1 > _EPS, c1, 1.0), np.inf)
+        ok1 = (vm1 >= v0 - _TOL_MPS) & (vm1 <= vs + _TOL_MPS)
+        vm1 = np.clip(vm1, v0, vs)
+        put(ok1, vm1, a, np.maximum(c1, 0.0), vs)
+    # R2: slow down to v_m ≤ v0, creep, accelerate to v* at the gate
+    alpha = 0.5 * (1.0 / a + 1.0 / b)
+    beta = T - v0 / b - vs / a
+    gamma = v0 * v0 / (2.0 * b) + vs * vs / (2.0 * a) - D
+    disc = beta * beta - 4.0 * alpha * gamma
+    vm2 = (-beta + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * alpha)
+    ok2 = (disc >= 0.0) & (vm2 >= -_TOL_MPS) & (vm2 <= v0 + _TOL_MPS)
+    vm2 = np.clip(vm2, 0.0, v0)
+    c2 = T - (v0 - vm2) / b - (vs - vm2) / a
+    put(ok2 & (c2 >= -1e-6), vm2, b, np.maximum(c2, 0.0), vs)
+    # R3: slow down to v_m, accelerate to v_T < v* at the gate (no cruise)
+    q = a * (T - v0 / b)
+    A = a * (a + b) / b
+    B = 2.0 * (a + b) * q
+    C = b * q * q + a * v0 * v0 - 2.0 * a * b * D
+    disc3 = B * B - 4.0 * A * C
+    for sign in (1.0, -1.0):
+        vm3 = (-B + sign * np.sqrt(np.maximum(disc3, 0.0))) / (2.0 * A)
+        vt3 = vm3 * (1.0 + a / b) + q
+        ok3 = ((disc3 >= 0.0) & (vm3 >= -_TOL_MPS) & (vm3 <= v0 + _TOL_MPS) & (vt3 >= vm3 - _TOL_MPS)
+               & (vt3 <= vs + _TOL_MPS))
+        vm3c = np.clip(vm3, 0.0, v0)
+        put(ok3, vm3c, b, 0.0, np.clip(vt3, vm3c, vs))
+    # R4: stop, wait, accelerate from standstill through the gate
+    d_stop = v0 * v0 / (2.0 * b)
+    if d_stop <= D < d_stop + vs * vs / (2.0 * a):  # farther out R2 covers every T
+        vt4 = np.sqrt(2.0 * a * (D - d_stop))
+        w = T - v0 / b - vt4 / a
+        put(w >= -1e-6, 0.0, b, np.maximum(w, 0.0), vt4)
+    return Profiles(dur, v, acc, done)
