@@ -113,19 +113,26 @@ def interacting_pairs(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, len
                       width_m: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Pairs (i < j) whose disc footprints come within ``distance_m`` at some common sample.
 
-    Args: (n, S) predicted front-bumper positions / yaw at S common times; (n,) sizes.
+    Args: (n, S) predicted front-bumper positions / yaw at S common times (sample 0 = now);
+        (n,) sizes.
     Returns: two (E,) index arrays.
     """
     n = x_m.shape[0]
-    back = length_m[:, None, None] * np.array([0.25, 0.75])          # (n, 1, 2)
-    cx = x_m[:, :, None] - back * np.cos(yaw_rad)[:, :, None]         # (n, S, 2)
-    cy = y_m[:, :, None] - back * np.sin(yaw_rad)[:, :, None]
     i, j = np.triu_indices(n, k=1)
-    dx = cx[j][:, :, None, :] - cx[i][:, :, :, None]                  # (E, S, 2, 2)
-    dy = cy[j][:, :, None, :] - cy[i][:, :, :, None]
-    centre = np.sqrt((dx * dx + dy * dy).min(axis=(1, 2, 3)))
+    # Cheap exact pre-filter: pairs farther apart now than both can move, plus their lengths.
+    disp = np.hypot(x_m - x_m[:, :1], y_m - y_m[:, :1]).max(axis=1)
+    reach = disp[i] + disp[j] + length_m[i] + length_m[j] + distance_m
+    cand = (x_m[i, 0] - x_m[j, 0]) ** 2 + (y_m[i, 0] - y_m[j, 0]) ** 2 < reach ** 2
+    i, j = i[cand], j[cand]
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    d2 = np.full(len(i), np.inf)
+    for p in (0.25, 0.75):
+        for q in (0.25, 0.75):
+            dx = (x_m[j] - q * length_m[j, None] * c[j]) - (x_m[i] - p * length_m[i, None] * c[i])
+            dy = (y_m[j] - q * length_m[j, None] * s[j]) - (y_m[i] - p * length_m[i, None] * s[i])
+            d2 = np.minimum(d2, (dx * dx + dy * dy).min(axis=1))
     radius = disc_radius_m(length_m, width_m)
-    near = centre - radius[i] - radius[j] < distance_m
+    near = np.sqrt(d2) - radius[i] - radius[j] < distance_m
     return i[near], j[near]
 
 
@@ -142,7 +149,9 @@ def find_leaders(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: n
         return leader, s_on
     f, l = np.nonzero(~np.eye(n, dtype=bool))
     dx, dy = x_m[l] - x_m[f], y_m[l] - y_m[f]
-    close = dx * dx + dy * dy < lookahead_m ** 2
+    # Pre-filter: near, roughly ahead and roughly the same way (the projection decides).
+    close = ((dx * dx + dy * dy < lookahead_m ** 2) & (dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f]) > -5.0)
+             & (np.cos(yaw_rad[l] - yaw_rad[f]) > 0.0))
     f, l, dx, dy = f[close], l[close], dx[close], dy[close]
     guess = s_m[f] + dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f])
     s_l, d_l = table.project(path_idx[f], x_m[l], y_m[l], guess, iterations=3)

@@ -92,30 +92,31 @@ class PathTable:
         self.length_m = np.array([p.length_m for p in self.paths])
         # Path stations are uniform (linspace), so the spacing is length / (n - 1) exactly.
         self.ds_m = self.length_m / (counts - 1)
-        self._x = np.concatenate([p.xy_m[:, 0] for p in self.paths])
-        self._y = np.concatenate([p.xy_m[:, 1] for p in self.paths])
-        self._h = np.concatenate([p.heading_rad for p in self.paths])
-        self._k = np.concatenate([p.curvature_1pm for p in self.paths])
+        # One (stations, 4) table [x, y, heading, curvature] plus its forward differences: a
+        # look-up is two gathers and one multiply-add, whatever the number of fields.
+        tab = np.concatenate([np.column_stack([p.xy_m, p.heading_rad, p.curvature_1pm]) for p in self.paths])
+        self._tab = tab
+        self._dtab = np.vstack([np.diff(tab, axis=0), np.zeros((1, 4))])
         self._index = {id(p): i for i, p in enumerate(self.paths)}
 
     def index_of(self, path: Path) -> int:
         return self._index[id(path)]
 
-    def _locate(self, path_idx: np.ndarray, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Station index k, weight w of station k+1, and the distance beyond the ends."""
+    def frame(self, path_idx: np.ndarray, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Centre-line x [m], y [m], heading [rad] and curvature [1/m] at ``s``."""
+        path_idx = np.asarray(path_idx)
+        s_m = np.asarray(s_m, dtype=float)
         length = self.length_m[path_idx]
         sc = np.clip(s_m, 0.0, length)
         u = sc / self.ds_m[path_idx]
         i0 = np.minimum(u.astype(np.int64), self.n_stations[path_idx] - 2)
-        return self.start[path_idx] + i0, u - i0, s_m - sc
-
-    def frame(self, path_idx: np.ndarray, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Centre-line x [m], y [m], heading [rad] and curvature [1/m] at ``s``."""
-        k, w, over = self._locate(np.asarray(path_idx), np.asarray(s_m, dtype=float))
-        h = self._h[k] + w * (self._h[k + 1] - self._h[k])
-        x = self._x[k] + w * (self._x[k + 1] - self._x[k]) + over * np.cos(h)
-        y = self._y[k] + w * (self._y[k + 1] - self._y[k]) + over * np.sin(h)
-        kappa = self._k[k] + w * (self._k[k + 1] - self._k[k])
+        k = self.start[path_idx] + i0
+        out = self._tab[k] + (u - i0)[..., None] * self._dtab[k]
+        x, y, h, kappa = out[..., 0], out[..., 1], out[..., 2], out[..., 3]
+        over = s_m - sc
+        if over.any():
+            x = x + over * np.cos(h)
+            y = y + over * np.sin(h)
         return x, y, h, kappa
 
     def to_cartesian(self, path_idx: np.ndarray, s_m: np.ndarray, d_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
