@@ -86,7 +86,7 @@ def test_free_road_reaches_vstar_within_limits() -> None:
 
 def test_stops_before_a_blocked_conflict_area_and_close_to_it() -> None:
     t, s, v, a, d, plans = drive(Ego(ROAD, 5.0, VSTAR, zones=(ZONE,)), 150, windows=lambda k: BLOCKED)
-    assert s.max() < ZONE.s_in_m  # never enters
+    assert s.max() < ZONE.s_in_m - CFG.zone_margin_m  # never enters, margin included
     assert v[-1] < 0.05
     assert s[-1] > ZONE.s_in_m - 1.5  # and waits at the area, not far upstream
     assert a.min() >= CFG.accel_min_mps2 - 1e-6 and not any(p.fallback for p in plans)
@@ -98,8 +98,8 @@ def test_yields_to_a_crossing_obstacle_and_passes_behind_it_with_the_gap() -> No
         return Reservations.of([0], [3.0 - k * DT], [4.5 - k * DT], [CFG.cav_gap_s])
 
     t, s, v, a, d, plans = drive(Ego(ROAD, 15.0, VSTAR, zones=(ZONE,)), 150, windows=windows)
-    enter = first_time(t, s, ZONE.s_in_m)
-    leave = first_time(t, s - LENGTH, ZONE.s_out_m)
+    enter = first_time(t, s, ZONE.s_in_m - CFG.zone_margin_m)
+    leave = first_time(t, s - LENGTH, ZONE.s_out_m + CFG.zone_margin_m)
     assert enter >= 4.5 + CFG.cav_gap_s - 1e-6  # behind it, with the 1.5 s gap
     assert enter <= 4.5 + CFG.cav_gap_s + 1.5  # and without waiting much longer
     assert leave < 15.0 and not any(p.fallback for p in plans)
@@ -110,7 +110,7 @@ def test_passes_in_front_when_the_obstacle_comes_late() -> None:
         return Reservations.of([0], [9.0 - k * DT], [10.0 - k * DT], [CFG.cav_gap_s])
 
     t, s, v, a, d, _ = drive(Ego(ROAD, 15.0, VSTAR, zones=(ZONE,)), 80, windows=windows)
-    assert first_time(t, s - LENGTH, ZONE.s_out_m) <= 9.0 - CFG.cav_gap_s
+    assert first_time(t, s - LENGTH, ZONE.s_out_m + CFG.zone_margin_m) <= 9.0 - CFG.cav_gap_s
     assert v.min() > VSTAR - 0.05  # no need to slow down
 
 
@@ -118,8 +118,8 @@ def test_plan_windows_match_its_trajectory() -> None:
     p = plan_trajectory(Ego(ROAD, 10.0, 3.0, zones=(ZONE, Zone("Y", 36.0, 37.0))))
     for k, z in enumerate((ZONE, Zone("Y", 36.0, 37.0))):
         te, tx = p.windows_s[k]
-        assert np.interp(te, p.t_s, p.s_m) == pytest.approx(z.s_in_m, abs=1e-6)
-        assert np.interp(tx, p.t_s, p.s_m) - LENGTH == pytest.approx(z.s_out_m, abs=1e-6)
+        assert np.interp(te, p.t_s, p.s_m) == pytest.approx(z.s_in_m - CFG.zone_margin_m, abs=1e-6)
+        assert np.interp(tx, p.t_s, p.s_m) - LENGTH == pytest.approx(z.s_out_m + CFG.zone_margin_m, abs=1e-6)
     assert p.window("Y") == tuple(p.windows_s[1]) and p.window("nope") is None
 
 

@@ -62,7 +62,10 @@ class LatticeConfig:
     brake_decels_mps2: tuple[float, ...] = (1.0, 2.0, 4.0)  # constant-deceleration stops sampled too
     accel_max_mps2: float = 2.0  # Table 2's "accelerate"
     curvature_max_1pm: float = 0.3
-    stop_margin_m: float = 0.3  # stop the front bumper this far before a conflict area
+    # A zone counts as entered this far before s_in and as left this far after s_out (station
+    # spacing and oblique footprints); stop points sit a little further back still.
+    zone_margin_m: float = 0.25
+    stop_margin_m: float = 0.35
     stop_speed_mps: float = 0.1  # slower than this (and not accelerating) counts as stopped
     # Gap to the leader's rear >= min_gap + (v² − v_lead²)⁺ / (2 |accel_min|) + headway · v: it
     # can always stop behind a leader that brakes as hard as it can (Gipps-like safe distance).
@@ -94,8 +97,10 @@ class LatticeConfig:
             raise UserError("lattice: need at least two sampled target speeds")
         if not self.accel_min_mps2 < 0 < self.accel_max_mps2:
             raise UserError("lattice: need accel_min < 0 < accel_max")
-        if min(self.min_gap_m, self.headway_s, self.cav_gap_s, self.hv_gap_s, self.hv_margin_m, self.stop_margin_m) < 0:
+        if min(self.min_gap_m, self.headway_s, self.cav_gap_s, self.hv_gap_s, self.hv_margin_m, self.zone_margin_m) < 0:
             raise UserError("lattice: gaps and margins must be >= 0")
+        if self.stop_margin_m <= self.zone_margin_m:
+            raise UserError("lattice: stop_margin_m must exceed zone_margin_m (stop points must lie outside the zones)")
         if not self.brake_decels_mps2 or not all(0 < b <= -self.accel_min_mps2 for b in self.brake_decels_mps2):
             raise UserError(f"lattice: brake_decels_mps2 must lie in (0, {-self.accel_min_mps2}] m/s²")
         if not 0 < self.safety_horizon_s <= self.horizon_s:
@@ -219,8 +224,9 @@ class Ego:
 @dataclass(frozen=True, eq=False)
 class Plan:
     """One trajectory on the grid ``t_s`` (N,) from now; ``windows_s`` (Z, 2) its
-    ``(t_enter, t_exit)`` at each of ``zone_keys`` (front reaches ``s_in`` / rear passes
-    ``s_out``; −inf in the past, +inf never; beyond the horizon at the end speed)."""
+    ``(t_enter, t_exit)`` at each of ``zone_keys`` (front reaches ``s_in − zone_margin`` / rear
+    passes ``s_out + zone_margin``; −inf in the past, +inf never; beyond the grid at the end
+    speed)."""
 
     t_s: np.ndarray
     s_m: np.ndarray
@@ -349,8 +355,8 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     thr = np.full((E, 2 * Zmax), np.inf)  # padded zones are never reached
     for i, e in enumerate(egos):
         Z = len(e.zones)
-        thr[i, :Z] = [z.s_in_m for z in e.zones]
-        thr[i, Zmax:Zmax + Z] = [z.s_out_m + e.length_m for z in e.zones]
+        thr[i, :Z] = [z.s_in_m - cfg.zone_margin_m for z in e.zones]
+        thr[i, Zmax:Zmax + Z] = [z.s_out_m + e.length_m + cfg.zone_margin_m for z in e.zones]
     if Zmax:
         tc = crossing_times(s, v[:, -1], t, thr[owner])
         enter, leave = tc[:, :Zmax], tc[:, Zmax:]
@@ -480,7 +486,8 @@ class EgoPlanner:
             v = np.maximum(v0 - b * t, 0.0)
             a = np.where(t < v0 / b, -b, 0.0)
             d, dd, ddd = _lateral(ego, cfg)
-            thr = np.array([[z.s_in_m for z in ego.zones] + [z.s_out_m + ego.length_m for z in ego.zones]])
+            m = cfg.zone_margin_m
+            thr = np.array([[z.s_in_m - m for z in ego.zones] + [z.s_out_m + ego.length_m + m for z in ego.zones]])
             tc = crossing_times(s[None, :], v[-1:], t, thr)[0] if ego.zones else np.zeros(0)
             Z = len(ego.zones)
             win = np.stack([np.where(tc[Z:] == -np.inf, -np.inf, tc[:Z]), tc[Z:]], axis=-1)

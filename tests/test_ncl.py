@@ -1,0 +1,232 @@
+"""The NCL / CL game (SPEC §5, Algorithm 2) on hand-built junctions, stepped frame by frame."""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scenes import JUNCTION_ID, any_overlap, conflict_area, make_stream
+
+from ncl_sumo.config import CAV, NORMAL
+from ncl_sumo.controllers.ncl import GameConfig, NCLController, allocations, objective, straight_equivalent_m
+from ncl_sumo.geometry import Path
+from ncl_sumo.metrics.pet import pet_pairs
+from ncl_sumo.world import Junction, Scenario, Stream, VehicleInfo, World
+
+DT = 0.1
+L = 4.5
+
+
+def line(x0: float, y0: float, x1: float, y1: float) -> Path:
+    return Path.from_polyline(np.array([[x0, y0], [x1, y1]]))
+
+
+def scenario(streams: Sequence[Stream], pairs: Sequence[tuple[int, int]]) -> Scenario:
+    areas = tuple(conflict_area(k, streams[i], streams[j]) for k, (i, j) in enumerate(pairs))
+    return Scenario("hand-built", (Junction(JUNCTION_ID, tuple(streams), areas),))
+
+
+# Two straight streams crossing at the origin, 40 m from their starts; a 6.4 m junction box.
+A = make_stream("a", line(-40, 0, 40, 0), 36.8, 43.2)
+B = make_stream("b", line(0, -40, 0, 40), 36.8, 43.2)
+CROSS = scenario([A, B], [(0, 1)])
+
+
+class Sim:
+    """Vehicles take their commanded state exactly; HVs drive at constant speed. Vehicles
+    appear at their spawn time at s = 0 and leave at their path's end."""
+
+    def __init__(self, scen: Scenario, controller: NCLController):
+        self.scen, self.ctrl = scen, controller
+        self.info: dict[str, VehicleInfo] = {}
+        self.state: dict[str, list[float]] = {}  # s, v, a, x, y, yaw
+        self.rows: list[tuple] = []
+        self.worlds: list[World] = []
+        self.events: dict[str, int] = {}
+        self.levels: dict[str, set[int]] = {}
+
+    def add(self, veh_id: str, stream: Stream, s_m: float = 0.0, v_mps: float = CAV.v0_mps, cav: bool = True) -> None:
+        self.info[veh_id] = VehicleInfo(veh_id, CAV if cav else NORMAL, cav, stream.path, ((stream.stream_id, 0.0),),
+                                        0.0, L, 1.8)
+        xy, h = stream.path.to_cartesian(s_m, 0.0)
+        self.state[veh_id] = [s_m, v_mps, 0.0, float(xy[0]), float(xy[1]), float(h)]
+
+    def step(self, t: float) -> None:
+        ids = [v for v in self.state if self.state[v][0] < self.info[v].path.length_m]
+        self.state = {v: self.state[v] for v in ids}
+        if not ids:
+            return
+        S = np.array([self.state[v] for v in ids])
+        w = World(t, ids, [self.info[v] for v in ids], S[:, 3], S[:, 4], S[:, 5], S[:, 1], S[:, 2], S[:, 0], np.zeros(len(ids)))
+        self.worlds.append(w)
+        for v, row in zip(ids, S):
+            self.rows.append((round(t, 3), v, "cav" if self.info[v].is_cav else "normal", row[0], row[1]))
+        mask = np.array([self.info[v].is_cav for v in ids])
+        cmd = self.ctrl.decide(w, mask)
+        for k, n in cmd.events.items():
+            self.events[k] = self.events.get(k, 0) + n
+        for m, v in enumerate(cmd.ids):
+            self.state[v] = [cmd.s_m[m], cmd.speed_mps[m], cmd.accel_mps2[m], cmd.x_m[m], cmd.y_m[m], cmd.yaw_rad[m]]
+            self.levels.setdefault(v, set()).add(int(cmd.level_k[m]))
+        for v in ids:
+            if not self.info[v].is_cav:
+                s, sp = self.state[v][0] + self.state[v][1] * DT, self.state[v][1]
+                xy, h = self.info[v].path.to_cartesian(s, 0.0)
+                self.state[v] = [s, sp, 0.0, float(xy[0]), float(xy[1]), float(h)]
+
+    def run(self, seconds: float, spawns: Sequence[tuple[float, str, Stream]] = ()) -> "Sim":
+        todo = sorted(spawns, key=lambda r: r[0])
+        for k in range(int(round(seconds / DT))):
+            t = k * DT
+            while todo and todo[0][0] <= t + 1e-9:
+                _, vid, stream = todo.pop(0)
+                self.add(vid, stream)
+            self.step(t)
+        return self
+
+    def pets(self) -> pd.DataFrame:
+        traj = pd.DataFrame(self.rows, columns=["time_s", "veh_id", "vtype", "s_m", "speed_mps"])
+        veh = pd.DataFrame([{"veh_id": v, "stream": i.streams[0][0], "s_offset_m": 0.0, "length_m": L}
+                            for v, i in self.info.items()])
+        return pet_pairs(traj, veh, list(self.scen.junctions[0].conflicts))
+
+    def trajectory(self, veh_id: str) -> pd.DataFrame:
+        """The recorded frames of one vehicle, indexed by time."""
+        df = pd.DataFrame(self.rows, columns=["time_s", "veh_id", "vtype", "s_m", "speed_mps"])
+        return df[df.veh_id == veh_id].set_index("time_s")
+
+
+def first_time(traj: pd.DataFrame, s_m: float) -> float:
+    """First recorded time at which the front reaches ``s_m`` (inf if never)."""
+    hit = traj.index[traj.s_m >= s_m]
+    return float(hit[0]) if len(hit) else np.inf
+
+
+# --- allocations and the objective -------------------------------------------------------------
+@given(st.integers(1, 7))
+def test_allocation_count_is_m_times_m_minus_one(m: int) -> None:
+    ids = [f"s{i}" for i in range(m)]
+    allocs = allocations(ids)
+    assert len(allocs) == (m * (m - 1) if m > 1 else 1)
+    assert len({tuple(sorted(a.items())) for a in allocs}) == len(allocs)
+    for a in allocs:
+        levels = sorted(a.values())
+        assert set(a) == set(ids)
+        assert levels == ([0] if m == 1 else [0, 1] + [2] * (m - 2))
+    assert allocations([]) == []
+
+
+def test_turning_streams_are_normalised_to_a_straight_equivalent() -> None:
+    ncl, cl = GameConfig(normalized=True), GameConfig(normalized=False)
+    assert straight_equivalent_m(50.0, True, ncl) == pytest.approx((50.0 + 25.4) / 1.44)
+    assert straight_equivalent_m(50.0, False, ncl) == 50.0 and straight_equivalent_m(50.0, True, cl) == 50.0
+    # [D11] keeps short turning distances positive (the printed Eq. 17 would go negative).
+    assert straight_equivalent_m(5.0, True, ncl) > 5.0
+    assert objective({"x": 0.2, "y": 50.0}, {"x": False, "y": True}, ncl) == pytest.approx(1.0 + 1.44 / 75.4)
+
+
+# --- the game's choices ------------------------------------------------------------------------
+S_PATH = line(-40, 0, 42, 0)
+_phi = np.linspace(0, np.pi / 2, 40)
+T_PATH = Path.from_polyline(np.vstack([[0, -40], np.column_stack([-8 + 8 * np.cos(_phi), 5 + 8 * np.sin(_phi)]),
+                                        [-25.4, 13]]))
+STRAIGHT = make_stream("s", S_PATH, 34.0, 46.0, "s")
+LEFT = make_stream("t", T_PATH, 34.0, 57.6, "l")
+TURN_SCENE = scenario([STRAIGHT, LEFT], [(0, 1)])
+
+
+@pytest.mark.parametrize("gap_m", [8.0, 12.0, 20.0])
+def test_normalisation_gives_the_straight_stream_priority(gap_m: float) -> None:
+    """Equal distance to the crossing; the left turn has the shorter remaining path, so CL
+    (1/d̄ alone) lets it go first and NCL's straight-equivalent distance lets the straight go."""
+    chosen = {}
+    for normalized in (True, False):
+        sim = Sim(TURN_SCENE, NCLController(TURN_SCENE, normalized=normalized))
+        sim.add("s0", STRAIGHT, 40.0 - gap_m, CAV.vstar_mps)
+        sim.add("t0", LEFT, 40.0 - gap_m, CAV.vstar_mps)
+        sim.step(0.0)
+        (_, _, alloc), = sim.ctrl.allocation_log
+        chosen[normalized] = alloc
+    assert chosen[True] == {STRAIGHT.stream_id: 0, LEFT.stream_id: 1}
+    assert chosen[False] == {STRAIGHT.stream_id: 1, LEFT.stream_id: 0}
+
+
+def test_a_committed_vehicle_keeps_priority_and_never_stops_in_the_junction() -> None:
+    """The left-turner has entered the conflict area slowly; normalisation alone would give the
+    straight stream level 0, but then the committed vehicle could only stop inside [D12]."""
+    area = TURN_SCENE.junctions[0].conflicts[0]
+    sim = Sim(TURN_SCENE, NCLController(TURN_SCENE))
+    sim.add("t0", LEFT, area.s_in_b_m + 0.5, 1.0)
+    sim.add("s0", STRAIGHT, area.s_in_a_m - 7.0, CAV.vstar_mps)
+    sim.run(15.0)
+    first = sim.ctrl.allocation_log[0][2]
+    assert first[LEFT.stream_id] == 0
+    t0 = sim.trajectory("t0")
+    inside = (t0.s_m > area.s_in_b_m) & (t0.s_m - L < LEFT.junction_out_s_m)
+    assert (t0.speed_mps[inside] > 0.1).all()
+    assert sim.events.get("fallback", 0) == 0
+    # t0 started inside the area (no entry time, so no PET row): compare exit and entry directly.
+    t0_exit = first_time(t0, area.s_out_b_m + L)
+    s0_entry = first_time(sim.trajectory("s0"), area.s_in_a_m)
+    assert s0_entry - t0_exit >= 1.5 - DT
+
+
+def test_cav_yields_to_a_predicted_hv_and_keeps_the_gap() -> None:
+    sim = Sim(CROSS, NCLController(CROSS))
+    sim.add("hv", B, 30.0, 3.0, cav=False)  # reaches the area in ~3 s and never yields
+    sim.add("cav", A, 25.0, CAV.vstar_mps)  # alone it would be first, at ~3 s
+    sim.run(12.0)
+    pets = sim.pets()
+    assert len(pets) == 1 and pets.first_id.iloc[0] == "hv"
+    assert pets.pet_s.iloc[0] >= NCLController(CROSS).cfg.lattice.hv_gap_s - 0.05
+    assert not any(any_overlap(w) for w in sim.worlds)
+    assert sim.levels["cav"] <= {0, -1}  # alone in the game; -1 once past the junction
+
+
+def test_released_vehicle_goes_straight_on_and_free_vehicle_follows_its_path() -> None:
+    ctrl = NCLController(CROSS)
+    info = VehicleInfo("r", CAV, True, A.path, ((A.stream_id, 0.0),), 0.0, L, 1.8)
+    s_end = A.path.length_m
+    w = World(0.0, ["r", "f"], [info, VehicleInfo("f", CAV, True, A.path, ((A.stream_id, 0.0),), 0.0, L, 1.8)],
+              np.array([40.0, 20.0]), np.zeros(2), np.zeros(2), np.array([3.0, 3.0]), np.zeros(2),
+              np.array([s_end, 60.0]), np.zeros(2))
+    cmd = ctrl.decide(w, np.array([True, True]))
+    assert cmd.ids == ["r", "f"]
+    assert cmd.x_m[0] == pytest.approx(40.3) and cmd.speed_mps[0] == 3.0 and cmd.level_k[0] == -1
+    assert cmd.level_k[1] == -1 and cmd.s_m[1] > 60.0  # past the junction: not in any game
+    assert ctrl.allocation_log == []
+
+
+# --- closed loops ------------------------------------------------------------------------------
+def check_safe(sim: Sim, min_pet_s: float = 1.31) -> pd.DataFrame:
+    assert not any(any_overlap(w) for w in sim.worlds)
+    pets = sim.pets()
+    assert (pets.pet_s >= min_pet_s).all(), pets
+    return pets
+
+
+def test_two_crossing_cav_streams_never_overlap_and_keep_pet_above_1_31_s() -> None:
+    # Alternating arrivals, 3 s apart in each stream.
+    spawns = [(3.0 * k + 0.5 * (name == "b"), f"{name}{k}", stream) for k in range(4) for name, stream in (("a", A), ("b", B))]
+    sim = Sim(CROSS, NCLController(CROSS)).run(40.0, spawns)
+    pets = check_safe(sim)
+    assert len(pets) >= 2  # the streams met at the crossing (pairs closer than 5 s)
+    assert sim.events.get("fallback", 0) == 0
+    assert not sim.state  # everybody reached the end of its path: no deadlock
+    assert set().union(*sim.levels.values()) == {-1, 0, 1}
+    assert all(len(a) in (1, 2) for _, _, a in sim.ctrl.allocation_log)
+
+
+def test_three_mutually_crossing_streams_with_level_2() -> None:
+    c = make_stream("c", line(-28.28, -28.28, 28.28, 28.28), 36.0, 44.0)
+    scen = scenario([A, B, c], [(0, 1), (0, 2), (1, 2)])
+    spawns = [(0.0, "a0", A), (0.0, "b0", B), (0.0, "c0", c), (2.5, "a1", A), (3.0, "b1", B), (3.5, "c1", c)]
+    sim = Sim(scen, NCLController(scen)).run(40.0, spawns)
+    pets = check_safe(sim)
+    assert len(pets) >= 3
+    assert not sim.state and sim.events.get("fallback", 0) == 0
+    assert set().union(*sim.levels.values()) == {-1, 0, 1, 2}
+    assert max(len(a) for _, _, a in sim.ctrl.allocation_log) == 3
