@@ -180,8 +180,8 @@ class ReservationController:
 
     @staticmethod
     def _state(rec: _Rec, t_s: float) -> tuple[float, float, float]:
-        d, v, a = rec.plan.state_at(t_s - rec.t0_s)
-        return rec.s0_m + float(d[0, 0]), float(v[0, 0]), float(a[0, 0])
+        d, v, a = rec.plan.state_of_first(t_s - rec.t0_s)
+        return rec.s0_m + d, v, a
 
     # --- granting ---------------------------------------------------------------------------
     def _predecessor(self, world: World, index: dict[str, int], vid: str, lane: str) -> int:
@@ -337,9 +337,12 @@ class ReservationController:
             out_s[k], out_v[k], out_a[k] = s1, v1, (v1 - v) / dt
             rec.v_mps = v1
         xs, ys, yaws = np.empty(idx.size), np.empty(idx.size), np.empty(idx.size)
-        for k, i in enumerate(idx):
-            xy, yaw = world.info[i].path.to_cartesian(out_s[k], 0.0)
-            xs[k], ys[k], yaws[k] = xy[0], xy[1], yaw
+        groups: dict[int, list[int]] = {}
+        for k, i in enumerate(idx):  # vehicles of one route share their Path object
+            groups.setdefault(id(world.info[i].path), []).append(k)
+        for ks in groups.values():
+            xy, yaw = world.info[idx[ks[0]]].path.to_cartesian(out_s[ks], np.zeros(len(ks)))
+            xs[ks], ys[ks], yaws[ks] = xy[:, 0], xy[:, 1], yaw
         return Commands([world.ids[i] for i in idx], xs, ys, yaws, out_v, out_a, out_s, np.zeros(idx.size),
                         np.full(idx.size, -1, dtype=int), {"fallback": fallbacks} if fallbacks else {})
 

@@ -30,12 +30,15 @@ The free segment values come from the first regime that fits (``a`` = accel, ``b
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 _EPS = 1e-9
 _TOL_MPS = 1e-6
+# R3/R4 must still be moving at the gate: one standing on it would be "there" before T
+_V_GATE_MIN_MPS = 0.05
 N_SEGMENTS = 4
 
 
@@ -109,6 +112,21 @@ class Profiles:
         tau = np.maximum(t[None, :] - t0[rows, seg], 0.0)
         v_seg, a_seg = v0[rows, seg], a0[rows, seg]
         return s0[rows, seg] + v_seg * tau + 0.5 * a_seg * tau ** 2, np.maximum(v_seg + a_seg * tau, 0.0), a_seg
+
+    @functools.cached_property
+    def _first(self) -> list[tuple[float, float, float, float]]:
+        t0, s0, v0, a0 = self._all_segments()
+        return [(float(t0[0, k]), float(s0[0, k]), float(v0[0, k]), float(a0[0, k])) for k in range(t0.shape[1])]
+
+    def state_of_first(self, t_s: float) -> tuple[float, float, float]:
+        """:meth:`state_at` of the first profile at one time, in plain floats (the per-frame step)."""
+        segs = self._first
+        k = 0
+        while k + 1 < len(segs) and segs[k + 1][0] <= t_s:
+            k += 1
+        t0, s0, v0, a0 = segs[k]
+        tau = max(t_s - t0, 0.0)
+        return s0 + v0 * tau + 0.5 * a0 * tau * tau, max(v0 + a0 * tau, 0.0), a0
 
     def time_at(self, d_m: np.ndarray) -> np.ndarray:
         """First time each profile has travelled ``d_m`` ((Z,) or (K, Z)) metres: (K, Z) [s].
@@ -234,13 +252,13 @@ def arrival_profiles(d_m: float, v0_mps: float, t_arrive_s: np.ndarray, lim: Spe
         vm3 = (-B + sign * np.sqrt(np.maximum(disc3, 0.0))) / (2.0 * A)
         vt3 = vm3 * (1.0 + a / b) + q
         ok3 = ((disc3 >= 0.0) & (vm3 >= -_TOL_MPS) & (vm3 <= v0 + _TOL_MPS) & (vt3 >= vm3 - _TOL_MPS)
-               & (vt3 <= vs + _TOL_MPS))
+               & (vt3 <= vs + _TOL_MPS) & (vt3 >= _V_GATE_MIN_MPS))
         vm3c = np.clip(vm3, 0.0, v0)
         put(ok3, vm3c, b, 0.0, np.clip(vt3, vm3c, vs))
     # R4: stop, wait, accelerate from standstill through the gate
     d_stop = v0 * v0 / (2.0 * b)
-    if d_stop <= D < d_stop + vs * vs / (2.0 * a):  # farther out R2 covers every T
-        vt4 = np.sqrt(2.0 * a * (D - d_stop))
+    vt4 = np.sqrt(2.0 * a * max(D - d_stop, 0.0))
+    if _V_GATE_MIN_MPS <= vt4 < vs:  # farther out R2 covers every T
         w = T - v0 / b - vt4 / a
         put(w >= -1e-6, 0.0, b, np.maximum(w, 0.0), vt4)
     return Profiles(dur, v, acc, done)

@@ -192,12 +192,13 @@ def earliest_grant(req: Request, table: WindowTable, hv_table: WindowTable, rule
     if rule.strict_groups:
         floor_in = np.maximum(floor_in, group_floor(req.area, req.stream, req.rank, table, rule.buffer_s))
     floor_out = np.full(req.area.size, -np.inf) if req.out_not_before_s is None else req.out_not_before_s
-    block = 600
     n_total = int(np.ceil(rule.horizon_s / rule.step_s)) + 1
-    for start in range(0, n_total, block):
-        T = t_min + rule.step_s * np.arange(start, min(start + block, n_total))
-        if req.d_gate_m <= 0.0:
-            T = np.zeros(1)  # at the gate already: now or never
+    # small blocks first: at low demand the first few candidates usually pass
+    edges = [0, 40, 200, n_total] if req.d_gate_m > 0.0 else [0, 1]
+    for start, stop in zip(edges[:-1], edges[1:]):
+        if start >= min(stop, n_total):
+            continue
+        T = t_min + rule.step_s * np.arange(start, min(stop, n_total)) if req.d_gate_m > 0.0 else np.zeros(1)
         prof = arrival_profiles(req.d_gate_m, req.v_mps, T, req.limits)
         t_in = req.now_s + prof.time_at(req.d_in_m)
         t_out = req.now_s + prof.time_at(req.d_out_m)
@@ -213,8 +214,6 @@ def earliest_grant(req: Request, table: WindowTable, hv_table: WindowTable, rule
             k = int(hit[0])
             one = Profiles(prof.dur_s[k:k + 1], prof.v_mps[k:k + 1], prof.acc_mps2[k:k + 1], prof.valid[k:k + 1])
             return Grant(req.now_s + float(T[k]), one, np.column_stack([t_in[k], t_out[k]]))
-        if req.d_gate_m <= 0.0:
-            return None
     return None
 
 
