@@ -254,6 +254,7 @@ class _Frame:
         self.level: dict[int, int] = {}
         self.memo: dict[tuple, Plan] = {}
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
+        self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
 
     def _leaders(self) -> np.ndarray:
         w = self.w
@@ -375,12 +376,18 @@ class _Frame:
                 ahead = [o for o in ids if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
                 avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
             plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
-            d_mean = {s: float(np.mean([self.w.info[i].path.length_m - float(np.mean(plans[i].s_m[: h + 1]))
-                                        for i in streams[s]])) for s in ids}
+            d_mean = {s: sum(self._remaining(i, plans[i], h) for i in streams[s]) / len(streams[s]) for s in ids}
             score = (sum(plans[i].fallback for s in ids for i in streams[s]), -objective(d_mean, is_turn, self.c.cfg))
             if best is None or score < best[0]:
                 best = (score, alloc, plans)
         return best[1], best[2]
+
+    def _remaining(self, i: int, p: Plan, h: int) -> float:
+        """Mean remaining path of plan p over the cost horizon's samples [m] (cached per plan)."""
+        key = id(p)
+        if key not in self.remain:
+            self.remain[key] = (p, self.w.info[i].path.length_m - float(p.s_m[: h + 1].mean()))
+        return self.remain[key][1]
 
     def _plans_for(self, alloc: dict[str, int], streams: dict[str, list[int]], avoid: dict[str, list[str]]) -> dict[int, Plan]:
         plans: dict[int, Plan] = {}

@@ -54,9 +54,9 @@ class LatticeConfig:
     n_speeds: int = 7
     wide_horizons_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0)
     wide_stop_horizons_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0)
-    wide_n_speeds: int = 23
-    wide_stop_step_m: float = 1.0  # widened lattice: extra stop points every metre ahead ...
-    wide_stop_range_m: float = 25.0  # ... up to this far
+    wide_n_speeds: int = 13
+    wide_stop_step_m: float = 2.0  # widened lattice: extra stop points every 2 m ahead ...
+    wide_stop_range_m: float = 24.0  # ... up to this far
     lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
     accel_min_mps2: float = -4.0  # Table 2's "brake"
     brake_decels_mps2: tuple[float, ...] = (1.0, 2.0, 4.0)  # constant-deceleration stops sampled too
@@ -153,8 +153,11 @@ class Reservations:
         """From row lists/arrays; windows that impose nothing (never entered, or entered and
         left in the past without a gap) are dropped."""
         z = np.asarray(zone, dtype=int).ravel()
-        te, tx, g = (np.broadcast_to(np.asarray(a, dtype=float), z.shape).ravel() for a in (t_enter_s, t_exit_s, gap_s))
+        te, tx = np.asarray(t_enter_s, dtype=float).ravel(), np.asarray(t_exit_s, dtype=float).ravel()
+        g = np.full(z.shape, float(gap_s)) if np.ndim(gap_s) == 0 else np.asarray(gap_s, dtype=float).ravel()
         keep = (te < np.inf) & (tx > -np.inf)
+        if keep.all():
+            return Reservations(z, te, tx, g)
         return Reservations(z[keep], te[keep], tx[keep], g[keep])
 
     @staticmethod
@@ -257,10 +260,18 @@ def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thre
     """
     C, N = s_m.shape
     thr = np.broadcast_to(np.asarray(thresholds_m, dtype=float), (C, np.shape(thresholds_m)[-1]))
-    n_below = np.count_nonzero(s_m[:, None, :] < thr[:, :, None], axis=-1)  # (C, Z)
+    # One searchsorted over all rows: each row is shifted by row · span, so that the rows are
+    # sorted one after another (a running maximum absorbs tolerance-sized dips in s).
+    s_m = np.maximum.accumulate(s_m, axis=1)
+    finite = thr[np.isfinite(thr)]
+    lo = min(float(s_m.min()), float(finite.min(initial=np.inf)))
+    span = max(float(s_m.max()), float(finite.max(initial=-np.inf))) - lo + 1.0
+    base = (np.arange(C) * N)[:, None]
+    shift = (np.arange(C) * span)[:, None]
+    j = np.searchsorted((s_m - lo + shift).ravel(), (thr - lo + shift).ravel(), side="left").reshape(thr.shape)
+    n_below = np.minimum(j - base, N)  # samples of the row below the threshold; (C, Z)
     i1 = np.clip(n_below, 1, N - 1)
     flat = s_m.ravel()
-    base = (np.arange(C) * N)[:, None]
     s0, s1 = flat[base + i1 - 1], flat[base + i1]
     ds = s1 - s0
     safe = ds > 1e-12
@@ -301,8 +312,9 @@ class _Candidates:
 def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
     stops = [z.s_in_m - cfg.stop_margin_m for z in ego.zones] + list(ego.stop_points_m)
     if wide:
-        stops += list(ego.s_m + np.arange(cfg.wide_stop_step_m, cfg.wide_stop_range_m + 1e-9, cfg.wide_stop_step_m))
-    return np.unique(np.round([x for x in stops if x > ego.s_m + _TOL], 3))
+        n = int(cfg.wide_stop_range_m / cfg.wide_stop_step_m + 1e-9)
+        stops += [ego.s_m + k * cfg.wide_stop_step_m for k in range(1, n + 1)]
+    return np.array(sorted({round(x, 3) for x in stops if x > ego.s_m + _TOL}), dtype=float)
 
 
 def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfig, wide: bool) -> list[_Candidates]:
@@ -312,7 +324,7 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     Tstop = np.asarray(cfg.wide_stop_horizons_s if wide else cfg.stop_horizons_s)
     unit = np.linspace(0.0, 1.0, cfg.wide_n_speeds if wide else cfg.n_speeds)
     s0, v0, vstar = (np.array([getattr(e, f) for e in egos], dtype=float) for f in ("s_m", "v_mps", "vstar_mps"))
-    speeds = [np.unique(np.concatenate([unit * e.vstar_mps, np.clip(e.follow_speeds_mps, 0.0, e.vstar_mps)]))
+    speeds = [np.concatenate([unit * e.vstar_mps, [min(max(x, 0.0), e.vstar_mps) for x in e.follow_speeds_mps]])
               for e in egos]
     # A nearly stopped vehicle's braking is not carried into the plan (it would drive every
     # polynomial below zero speed): the initial deceleration may stop it in no less than 0.5 s.
@@ -347,10 +359,12 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     commit = np.array([e.commit_s_m if np.isfinite(e.junction_out_s_m) else np.inf for e in egos])[owner]
     j_out = np.array([e.junction_out_s_m for e in egos])[owner]
     length = np.array([e.length_m for e in egos])[owner]
-    if np.isfinite(commit).any():
-        stopped = (v[:, 1:] < cfg.stop_speed_mps) & (a[:, 1:] <= 1e-9)
-        inside = (s[:, 1:] > commit[:, None] + _TOL) & (s[:, 1:] - length[:, None] < j_out[:, None])
-        ok &= ~(stopped & inside).any(1)
+    rows = np.flatnonzero(ok & (s[:, -1] > commit + _TOL))  # only candidates that get past the entry
+    if rows.size:
+        sr, vr, ar = s[rows, 1:], v[rows, 1:], a[rows, 1:]
+        stopped = (vr < cfg.stop_speed_mps) & (ar <= 1e-9)
+        inside = (sr > commit[rows, None] + _TOL) & (sr - length[rows, None] < j_out[rows, None])
+        ok[rows] = ~(stopped & inside).any(1)
     Zmax = max((len(e.zones) for e in egos), default=0)
     thr = np.full((E, 2 * Zmax), np.inf)  # padded zones are never reached
     for i, e in enumerate(egos):
@@ -471,7 +485,7 @@ class EgoPlanner:
         k = int(np.argmin(np.where(ok, cost, np.inf)))
         # Speeds within the feasibility tolerance are clamped to [0, v*] [D2], so that it cannot
         # accumulate over receding-horizon steps.
-        v = np.clip(c.v[k], 0.0, max(self.ego.vstar_mps, self.ego.v_mps))
+        v = np.minimum(np.maximum(c.v[k], 0.0), max(self.ego.vstar_mps, self.ego.v_mps))
         return Plan(self.cfg.t_s, c.s[k], v, c.a[k], c.d[k], c.dd[k], c.ddd[k], tuple(z.key for z in self.ego.zones),
                     c.windows[k], float(cost[k]))
 
