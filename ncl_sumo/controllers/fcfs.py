@@ -354,6 +354,8 @@ def _clash(rec: _Rec, hv: WindowTable, buffer_s: float) -> bool:
 def _on_path(info: VehicleInfo, s_m: float, path) -> float:
     """Arc length on ``path`` of the point at ``s_m`` on ``info``'s path, via the shared lane (NaN if none)."""
     own = info.path
+    if own is path:
+        return s_m
     k = int(np.searchsorted(own.lane_start_s_m, s_m, side="right")) - 1
     if k < 0 or not own.lane_ids:
         return float("nan")

@@ -1,0 +1,141 @@
+"""FCFS controller on hand-built crossings (no SUMO), and one real-SUMO run."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scenes import (any_overlap, apply_commands, crossing_paths, crossing_scenario, events_of, make_world, simulate, stream_offsets,
+                    vehicle)
+
+from ncl_sumo.config import CAV, NORMAL, Method, RunConfig
+from ncl_sumo.controllers.fcfs import FCFSController, ReservationParams
+from ncl_sumo.models.reservation import footprint_zones
+from ncl_sumo.world import World
+
+APPROACH_M = 50.0  # crossing_scenario puts the junction box at the middle of the path
+
+
+def scene(vehicles: list[tuple[str, str, float, float, bool]]):
+    """Streams "a" (west→east) and "b" (south→north) crossing at s = 50 m; vehicles as
+    (id, stream, s, speed, is_cav), listed in order of arrival."""
+    a, b = crossing_paths(APPROACH_M, APPROACH_M)
+    scenario = crossing_scenario(a, b)
+    paths = {"a": a, "b": b}
+    infos = [vehicle(vid, paths[st], CAV if cav else NORMAL, streams=stream_offsets(scenario, st), is_cav=cav)
+             for vid, st, _, _, cav in vehicles]
+    world = make_world(infos, [v[2] for v in vehicles], [v[3] for v in vehicles])
+    return scenario, world
+
+
+def cav_mask(world: World) -> np.ndarray:
+    return np.array([inf.is_cav for inf in world.info])
+
+
+def zone_entries(scenario, worlds: list[World], leave: bool = False) -> dict[str, float]:
+    """First time each vehicle's front enters (``leave``: leaves) its zone of the crossing pair."""
+    (zone,) = footprint_zones(scenario.junctions[0], 4.5, 1.8)
+    k = 1 if leave else 0
+    lo = {zone.stream_a: zone.front_a_m[k], zone.stream_b: zone.front_b_m[k]}
+    out: dict[str, float] = {}
+    for w in worlds:
+        for i, vid in enumerate(w.ids):
+            st = w.info[i].streams[0][0]
+            if vid not in out and w.s_m[i] >= lo[st]:
+                out[vid] = w.time_s
+    return out
+
+
+def run_scene(ctrl, scenario, world: World, frames: int = 300):
+    events: dict[str, int] = {}
+    worlds = simulate(world, events_of(lambda w: ctrl.decide(w, cav_mask(w)), events), frames)
+    return worlds, events
+
+
+def test_lone_early_vehicle_is_served_first():
+    """Fig. 7's situation: one vehicle alone in its stream arrives first; FCFS lets it pass first."""
+    scenario, world = scene([("a0", "a", 32.0, 3.31, True), ("b0", "b", 30.0, 3.31, True), ("b1", "b", 22.0, 3.31, True),
+                             ("b2", "b", 14.0, 3.31, True)])
+    worlds, events = run_scene(FCFSController(scenario), scenario, world)
+    t = zone_entries(scenario, worlds)
+    assert set(t) == {"a0", "b0", "b1", "b2"}
+    assert t["a0"] < t["b0"] < t["b1"] < t["b2"]
+    out = zone_entries(scenario, worlds, leave=True)
+    assert t["b1"] >= out["b0"] and t["b2"] >= out["b1"]  # same lane: enter after the predecessor left
+    assert not any(any_overlap(w) for w in worlds)
+    assert events.get("fallback", 0) == 0
+
+
+def test_fcfs_interleaves_by_request_order():
+    """Request order b0, a0, b1: FCFS puts a0 between the two b vehicles (Batch would not)."""
+    scenario, world = scene([("b0", "b", 30.0, 3.31, True), ("a0", "a", 26.0, 3.31, True), ("b1", "b", 22.0, 3.31, True)])
+    worlds, _ = run_scene(FCFSController(scenario), scenario, world)
+    t = zone_entries(scenario, worlds)
+    assert t["b0"] < t["a0"] < t["b1"]
+    assert not any(any_overlap(w) for w in worlds)
+
+
+def test_commands_cover_the_mask_with_level_minus_one_and_respect_limits():
+    scenario, world = scene([("a0", "a", 20.0, 3.31, True), ("b0", "b", 21.0, 3.31, True), ("h0", "b", 10.0, 3.0, False)])
+    ctrl = FCFSController(scenario)
+    worlds = simulate(world, lambda w: ctrl.decide(w, cav_mask(w)), 200)
+    cmd = ctrl.decide(worlds[-1], cav_mask(worlds[-1]))
+    assert cmd.ids == ["a0", "b0"] and np.all(cmd.level_k == -1)
+    for w0, w1 in zip(worlds, worlds[1:]):
+        acc = (w1.speed_mps[:2] - w0.speed_mps[:2]) / 0.1
+        assert acc.min() >= -2.0 - 1e-6 and acc.max() <= 2.0 + 1e-6
+        assert w1.speed_mps[:2].max() <= CAV.vstar_mps + 1e-9
+
+
+def test_cav_yields_to_the_predicted_hv_and_keeps_its_place():
+    """An HV cannot reserve: its constant-speed occupancy is avoided, with the HV buffer."""
+    scenario, world = scene([("a0", "a", 30.0, 3.31, True), ("h0", "b", 34.0, 4.0, False)])
+    p = ReservationParams()
+    worlds, _ = run_scene(FCFSController(scenario, p), scenario, world)
+    (zone,) = footprint_zones(scenario.junctions[0], 4.5, 1.8)
+    t_h_out = next(w.time_s for w in worlds if w.s_m[1] >= zone.front_b_m[1])
+    t_a_in = zone_entries(scenario, worlds)["a0"]
+    assert t_a_in >= t_h_out + p.grant.buffer_s - 0.1
+    assert not any(any_overlap(w) for w in worlds)
+
+
+def test_hv_that_speeds_up_makes_the_cav_replan():
+    """Granted while the HV crawls; when it speeds up, its new prediction clashes: the CAV,
+    still able to stop, re-plans behind it."""
+    scenario, world = scene([("a0", "a", 30.0, 3.31, True), ("h0", "b", 32.0, 0.5, False)])
+    ctrl = FCFSController(scenario)
+    worlds = [world]
+    for k in range(250):
+        w = worlds[-1]
+        if k == 20:  # the HV suddenly drives on at 4.4 m/s: its new prediction clashes with the grant
+            w.speed_mps[1] = 4.4
+        from scenes import apply_commands
+        worlds.append(apply_commands(w, ctrl.decide(w, cav_mask(w))))
+    assert not any(any_overlap(w) for w in worlds)
+    (zone,) = footprint_zones(scenario.junctions[0], 4.5, 1.8)
+    t_h_out = next(w.time_s for w in worlds if w.s_m[1] >= zone.front_b_m[1])
+    assert zone_entries(scenario, worlds)["a0"] >= t_h_out + 1.0 - 0.1
+
+
+def test_emergency_braking_behind_a_stopped_leader_counts_a_fallback():
+    scenario, world = scene([("a0", "a", 30.0, 4.42, True), ("h0", "a", 38.0, 0.0, False)])
+    world.leader_idx = np.array([1, -1])
+    world.leader_gap_m = np.array([38.0 - 4.5 - 30.0, np.inf])
+    cmd = FCFSController(scenario).decide(world, cav_mask(world))
+    assert cmd.events.get("fallback", 0) == 1
+    assert cmd.accel_mps2[0] == pytest.approx(-4.0)
+
+
+def test_params_are_checked():
+    with pytest.raises(ValueError):
+        ReservationParams(decel_mps2=5.0)
+    with pytest.raises(ValueError):
+        ReservationParams(min_gap_m=3.0)  # above the planning gap
+
+
+@pytest.mark.sumo
+def test_fcfs_in_sumo_has_no_collision_and_no_deadlock(tmp_path, xxjh_net):
+    from ncl_sumo.run import run
+
+    _, m = run(RunConfig(xxjh_net, tmp_path / "fcfs", Method.FCFS, rop=1.0, volume_veh_h=300.0, duration_s=60.0, seed=0))
+    assert m["vehicles_arrived"] > 5
+    assert m["collisions"] == 0 and m["sumo_collisions"] == 0
+    assert m["deadlocks"] == 0
