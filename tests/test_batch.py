@@ -58,6 +58,16 @@ def test_batch_serves_a_platoon_whole():
     assert not overlap_f
 
 
+def test_no_other_stream_uses_a_gap_inside_a_batch():
+    """b1 is far behind b0 but arrived with it: a0 waits for the whole batch, where FCFS would
+    slip it into the gap."""
+    scenario, world = scene([("b0", "b", 30.0, 3.31), ("a0", "a", 26.0, 3.31), ("b1", "b", 5.0, 3.31)])
+    t_in, t_out, overlap, _ = run_scene(BatchController(scenario), scenario, world)
+    assert t_in["a0"] >= t_out["b1"] + 1.0 - 0.1 and not overlap
+    t_in_f, _, _, _ = run_scene(FCFSController(scenario), scenario, world)
+    assert t_in_f["a0"] < t_in_f["b1"]
+
+
 def test_lone_early_vehicle_is_served_first():
     """Fig. 7: V1, alone in its stream and first to arrive, passes before the fuller approach."""
     scenario, world = scene([("a0", "a", 32.0, 3.31), ("b0", "b", 30.0, 3.31), ("b1", "b", 22.0, 3.31),
