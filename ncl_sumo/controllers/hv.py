@@ -43,7 +43,7 @@ from scipy.sparse.csgraph import connected_components
 from ncl_sumo.config import NORMAL
 from ncl_sumo.geometry import Path, wrap_angle
 from ncl_sumo.models.features import (COMFORT, EFFICIENCY, SAFETY, FeatureParams, Footprints, comfort_feature,
-                                      disc_radius_m, efficiency_feature, risk_and_contact)
+                                      box_contact_depth, disc_radius_m, efficiency_feature, max_risk)
 from ncl_sumo.models.kinematics import (ACTIONS, CAUTION_RANK, MAINTAIN, PathTable, Rollout, TrackingParams,
                                         rollout)
 from ncl_sumo.models.nash import PairwiseGame
@@ -77,6 +77,12 @@ class HVParams:
             two-disc cover is tight at the box corners, so without it two vehicles may pass
             corner to corner at a few centimetres. Kept below 3.2 − 2·1.44 = 0.32 m so that
             vehicles side by side in adjacent lanes do not count as touching.
+        max_offset_m: a detour (turn action) may take a vehicle at most this far from its
+            path (default: the lane half-width, so its centre stays in its lane). Without it,
+            in a crowded junction the contact rule sends HVs metres away sideways.
+        keep_clear: an HV does not enter a conflict area that a vehicle of the other stream
+            occupies. The 1 s game alone lets vehicles creep into the junction until two of
+            them block each other for good (gridlock in dense mixed traffic).
         assumed_theta: the θ an HV assumes for everybody else [D6].
     """
 
@@ -92,6 +98,8 @@ class HVParams:
     nearest_first: bool = True
     ttc_stride: int = 2
     contact_margin_m: float = 0.25
+    max_offset_m: float = 0.7
+    keep_clear: bool = True
     assumed_theta: tuple[float, float, float] = NORMAL.theta
     features: FeatureParams = field(default_factory=FeatureParams)
     tracking: TrackingParams = field(default_factory=TrackingParams)
@@ -101,8 +109,9 @@ class HVParams:
                      "leader_lateral_m", "brake_mps2"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"HVParams.{name} must be > 0, got {getattr(self, name)}")
-        if min(self.interaction_distance_m, self.min_gap_m, self.contact_margin_m) < 0.0:
-            raise ValueError("HVParams: interaction_distance_m, min_gap_m and contact_margin_m must be >= 0")
+        if min(self.interaction_distance_m, self.min_gap_m, self.contact_margin_m, self.max_offset_m) < 0.0:
+            raise ValueError("HVParams: interaction_distance_m, min_gap_m, contact_margin_m and max_offset_m "
+                             "must be >= 0")
         if self.ttc_stride < 1:
             raise ValueError(f"HVParams.ttc_stride must be >= 1, got {self.ttc_stride}")
         if self.max_sweeps < 1:
@@ -182,6 +191,17 @@ def leader_penalty(follower: Rollout, leader: Rollout, leader_s0_m: np.ndarray, 
     return np.where(violation > 0.0, LEADER_PENALTY * (1.0 + violation), 0.0)
 
 
+def off_path_penalty(d_m: np.ndarray, d_now_m: np.ndarray, max_offset_m: float) -> np.ndarray:
+    """(P, A) penalty for turn actions (deliberate detours) that take a vehicle farther than
+    ``max_offset_m`` from its path than it already is; rollout offsets ``d_m`` (P, A, T),
+    current offsets (P,). Actions without a yaw rate of their own only track the path and
+    are never penalised (a vehicle pushed off its path must stay free to move on)."""
+    limit = np.maximum(max_offset_m, np.abs(d_now_m))[:, None]
+    excess = np.abs(d_m).max(axis=-1) - limit
+    turning = ACTIONS[:, 1] != 0.0
+    return np.where((excess > 1e-9) & turning[None], LEADER_PENALTY * (1.0 + excess), 0.0)
+
+
 def _take(r: Rollout, idx: np.ndarray) -> Rollout:
     return Rollout(r.x_m[idx], r.y_m[idx], r.speed_mps[idx], r.yaw_rad[idx], r.s_m[idx], r.d_m[idx],
                    r.accel_mps2[idx], r.dt_s)
@@ -195,6 +215,7 @@ class HVController:
         self.params = params
         self._table: PathTable | None = None
         self._conflicts: dict[str, np.ndarray] = {}
+        self._codes: dict[object, int] = {}
 
     # --- per-vehicle data -------------------------------------------------------------
     def _path_table(self, paths: list[Path]) -> tuple[PathTable, np.ndarray]:
@@ -205,20 +226,24 @@ class HVController:
         return table, np.array([table.index_of(p) for p in paths], dtype=np.int64)
 
     def _conflict_intervals(self, world: World, i: int) -> np.ndarray:
-        """(k, 2) [s_in, s_out] of the conflict areas on vehicle i's path, in its own s."""
+        """(k, 4) [s_in, s_out, area code, stream code] of the conflict areas on vehicle i's
+        path, s in the vehicle's own path; codes identify (junction, area) and the stream."""
         info = world.info[i]
         cached = self._conflicts.get(info.veh_id)
         if cached is None:
             rows = []
             if self.scenario is not None:
                 for stream_id, offset in info.streams:
+                    junction_id = stream_id.split(":", 1)[0]
                     try:
-                        junction = self.scenario.junction(stream_id.split(":", 1)[0])
+                        junction = self.scenario.junction(junction_id)
                     except KeyError:
                         continue
-                    rows += [(a + offset, b + offset) for a, b in
-                             (c.interval(stream_id) for c in junction.conflicts_of(stream_id))]
-            cached = np.array(rows, dtype=float).reshape(-1, 2)
+                    st = self._codes.setdefault(stream_id, len(self._codes))
+                    for c in junction.conflicts_of(stream_id):
+                        a, b = c.interval(stream_id)
+                        rows.append((a + offset, b + offset, self._codes.setdefault((junction_id, c.area_id), len(self._codes)), st))
+            cached = np.array(rows, dtype=float).reshape(-1, 4)
             if len(self._conflicts) > 4096:  # vehicles come and go over a run
                 self._conflicts.clear()
             self._conflicts[info.veh_id] = cached
@@ -230,6 +255,33 @@ class HVController:
         s = world.s_m[i]
         ahead = iv[iv[:, 1] > s - world.info[i].length_m]
         return float(max(ahead[:, 0].min() - s, 0.0)) if len(ahead) else float("inf")
+
+    def _keep_clear(self, world: World, pl: np.ndarray, local: np.ndarray, ro: Rollout,
+                    length: np.ndarray) -> np.ndarray:
+        """(P, A) penalty for entering, within the horizon, a conflict area that a vehicle of
+        the other stream occupies now (front past s_in, rear not yet past s_out)."""
+        penalty = np.zeros(ro.s_m.shape[:2])
+        iv = [self._conflict_intervals(world, i) for i in range(world.n)]
+        if not any(len(x) for x in iv):
+            return penalty
+        owner = np.repeat(np.arange(world.n), [len(x) for x in iv])
+        rows = np.concatenate(iv)
+        s = world.s_m[owner]
+        occupied = (rows[:, 0] < s) & (s - length[owner] < rows[:, 1])
+        if not occupied.any():
+            return penalty
+        reach = world.speed_mps[owner] * self.params.horizon_s + self.params.horizon_s ** 2 + 1.0  # accelerate: +2 m/s²
+        ahead = (local[owner] >= 0) & (s <= rows[:, 0]) & (rows[:, 0] - s < reach)
+        if not ahead.any():
+            return penalty
+        o, c = np.flatnonzero(occupied), np.flatnonzero(ahead)
+        clash = ((rows[o, 2][None] == rows[c, 2][:, None]) & (rows[o, 3][None] != rows[c, 3][:, None])
+                 & (owner[o][None] != owner[c][:, None]))
+        for r in c[clash.any(axis=1)]:
+            k = local[owner[r]]
+            over = ro.s_m[k].max(axis=-1) - rows[r, 0]
+            penalty[k] += np.where(over > 0.0, LEADER_PENALTY * (1.0 + over), 0.0)
+        return penalty
 
     # --- the frame ----------------------------------------------------------------------
     def decide(self, world: World, mask: np.ndarray) -> Commands:
@@ -256,12 +308,15 @@ class HVController:
             ro = rollout(table, pidx[pl], world.x_m[pl], world.y_m[pl], speed[pl], world.yaw_rad[pl],
                          world.s_m[pl], world.d_m[pl], vstar[pl], ACTIONS, p.horizon_s, p.tracking)
             # 3. Payoff pieces: own-action features, pairwise risk tables, hard rules.
-            f_eff = efficiency_feature(ro.s_m[:, :, -1], table.length_m[pidx[pl], None])
+            f_eff = efficiency_feature(ro.s_m[:, :, -1], table.length_m[pidx[pl], None], p.features.efficiency_scale_m)
             f_comf = comfort_feature(ro.d_m, p.features)
             edges, risk, penalty = self._pair_tables(world, ro, und, local, followers, leader, lead_s,
                                                      length, width, pl)
+            rules = off_path_penalty(ro.d_m, world.d_m[pl], p.max_offset_m)
+            if p.keep_clear:
+                rules = rules + self._keep_clear(world, pl, local, ro, length)
             theta_n = np.asarray(p.assumed_theta, dtype=float)
-            own = lambda th: th[EFFICIENCY] * f_eff + th[COMFORT] * f_comf  # noqa: E731
+            own = lambda th: th[EFFICIENCY] * f_eff + th[COMFORT] * f_comf - rules  # noqa: E731
             game = PairwiseGame(own(theta_n), np.full(len(pl), theta_n[SAFETY]), edges, risk, penalty)
             # 4. Equilibria: [D6] variants for HVs whose θ is not the assumed one.
             variants = {}
@@ -269,7 +324,7 @@ class HVController:
                 th = world.info[pl[k]].driver.theta
                 if tuple(th) != tuple(p.assumed_theta):
                     th = np.asarray(th, dtype=float)
-                    variants[int(k)] = (th[EFFICIENCY] * f_eff[k] + th[COMFORT] * f_comf[k], float(th[SAFETY]))
+                    variants[int(k)] = (own(th)[k], float(th[SAFETY]))
             dist = np.array([self.conflict_distance(world, int(k)) for k in pl])
             not_converged = self._equilibria(game, und, deciders[pl], done[pl], dist, variants, choice)
 
@@ -323,7 +378,15 @@ class HVController:
         risk, depth = self._pair_risk(ro, u, v, length[pl], width[pl])
         edges = np.concatenate([und, und[:, ::-1]])
         risk_dir = np.concatenate([risk, risk.transpose(0, 2, 1)])
-        contact = np.where(depth > 0.0, LEADER_PENALTY * (1.0 + depth), 0.0)
+        # Only contact beyond the present one counts: a pair already touching (discs are
+        # generous at the sides) must still be free to move apart.
+        gu, gv = pl[u], pl[v]
+        now = lambda g: (world.x_m[g, None], world.y_m[g, None], world.yaw_rad[g, None], world.speed_mps[g, None])  # noqa: E731
+        depth_now = box_contact_depth(Footprints(*now(gu), length[gu, None], width[gu, None]),
+                                      Footprints(*now(gv), length[gv, None], width[gv, None]),
+                                      self.params.contact_margin_m)[:, 0, None, None]
+        worse = depth - depth_now
+        contact = np.where(worse > 1e-9, LEADER_PENALTY * (1.0 + worse), 0.0)
         penalty = np.concatenate([contact, contact.transpose(0, 2, 1)])
         if len(followers):
             fl, ll = local[followers], local[leader[followers]]
@@ -359,17 +422,23 @@ class HVController:
     def _pair_risk(self, ro: Rollout, u: np.ndarray, v: np.ndarray, length: np.ndarray,
                    width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(E, A, A) tables for each player pair (u, v): risk = max over the horizon samples of
-        min(τ_min/TTC, 1), and the deepest footprint (disc) contact over them [m]."""
+        min(τ_min/TTC, 1) (every ``ttc_stride``-th sample), and the deepest overlap of the
+        boxes grown by the contact margin over all horizon samples [m]."""
         if len(u) == 0:
             empty = np.zeros((0, len(ACTIONS), len(ACTIONS)))
             return empty, empty
         T = ro.n_steps
         ks = np.unique(np.r_[0:T:self.params.ttc_stride, T - 1])  # first and last sample always in
         sz = lambda arr, idx: arr[idx][:, None, None, None]  # noqa: E731
-        pick = lambda arr, idx: arr[idx][:, :, ks]  # noqa: E731
-        fa = Footprints(pick(ro.x_m, u)[:, :, None], pick(ro.y_m, u)[:, :, None], pick(ro.yaw_rad, u)[:, :, None],
-                        pick(ro.speed_mps, u)[:, :, None], sz(length, u), sz(width, u))
-        fb = Footprints(pick(ro.x_m, v)[:, None], pick(ro.y_m, v)[:, None], pick(ro.yaw_rad, v)[:, None],
-                        pick(ro.speed_mps, v)[:, None], sz(length, v), sz(width, v))
-        return risk_and_contact(fa, fb, self.params.features, self.params.contact_margin_m,
-                                sample_dt_s=self.params.ttc_stride * ro.dt_s)
+
+        def pair(k: np.ndarray) -> tuple[Footprints, Footprints]:
+            pick = lambda arr, idx: arr[idx][:, :, k]  # noqa: E731
+            fa = Footprints(pick(ro.x_m, u)[:, :, None], pick(ro.y_m, u)[:, :, None], pick(ro.yaw_rad, u)[:, :, None],
+                            pick(ro.speed_mps, u)[:, :, None], sz(length, u), sz(width, u))
+            fb = Footprints(pick(ro.x_m, v)[:, None], pick(ro.y_m, v)[:, None], pick(ro.yaw_rad, v)[:, None],
+                            pick(ro.speed_mps, v)[:, None], sz(length, v), sz(width, v))
+            return fa, fb
+
+        risk = max_risk(*pair(ks), self.params.features)
+        depth = box_contact_depth(*pair(np.arange(T)), self.params.contact_margin_m).max(axis=-1)
+        return risk, depth

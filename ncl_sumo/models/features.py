@@ -46,18 +46,22 @@ class FeatureParams:
 
     Attributes:
         lane_half_width_m: w, the offset scale of f_comf [m].
+        efficiency_scale_m: the distance scale of f_eff [m]; None = the path's own length D.
         tau_min_s: τ_min, the TTC below which f_safe saturates at −1 [s].
         ttc_horizon_s: how far footprints are extrapolated to look for a collision [s].
         length_m, width_m: default footprint size when a caller gives none [m].
     """
 
     lane_half_width_m: float = 1.6
+    efficiency_scale_m: float | None = None
     tau_min_s: float = 0.5
     ttc_horizon_s: float = 10.0
     length_m: float = VEHICLE_LENGTH_M
     width_m: float = VEHICLE_WIDTH_M
 
     def __post_init__(self) -> None:
+        if self.efficiency_scale_m is not None and not self.efficiency_scale_m > 0.0:
+            raise ValueError(f"FeatureParams.efficiency_scale_m must be > 0 or None, got {self.efficiency_scale_m}")
         for name in ("lane_half_width_m", "tau_min_s", "ttc_horizon_s", "length_m", "width_m"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"FeatureParams.{name} must be > 0, got {getattr(self, name)}")
@@ -155,24 +159,46 @@ def max_risk(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams
 
 
 def risk_and_contact(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams(),
-                     margin_m: float = 0.0, sample_dt_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`max_risk` and, from the same pass, the deepest contact over the samples [m]
-    (0 when the footprints never touch) — what a hard no-contact rule needs.
-
-    Contact is counted with the discs grown by ``margin_m``; with ``sample_dt_s`` (the time
-    between samples) a sample whose TTC is shorter than that also counts (depth ``margin_m``
-    at least): the footprints would touch before the next sample, which sampling alone misses.
-    """
+                     margin_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`max_risk` and, from the same pass, the deepest overlap over the samples of the
+    two-disc footprints grown by ``margin_m`` [m] (0 when they never touch)."""
     inv, depth = _contact_kernel(a, b, params.ttc_horizon_s, margin_m)
-    if sample_dt_s is not None:
-        depth = np.where(inv * sample_dt_s >= 1.0, np.maximum(depth, max(margin_m, 1e-3)), depth)
     return np.minimum(inv * params.tau_min_s, 1.0).max(axis=-1), depth.max(axis=-1)
 
 
-def efficiency_feature(s_end_m: np.ndarray, path_length_m: np.ndarray | float) -> np.ndarray:
-    """f_eff = −(remaining path length at the horizon end) / (path length)."""
+def box_contact_depth(a: Footprints, b: Footprints, margin_m: float = 0.0) -> np.ndarray:
+    """Penetration depth [m] of the two oriented boxes, each grown by ``margin_m / 2`` on
+    every side (so 0 means at least ``margin_m`` of clearance), per sample.
+
+    Separating-axis test on the four box axes: the depth is the smallest overlap of the
+    projections, 0 when some axis separates them. Shapes broadcast; no reduction.
+    """
+    shape = np.broadcast_shapes(np.shape(a.x_m), np.shape(b.x_m), np.shape(a.yaw_rad), np.shape(b.yaw_rad),
+                                np.shape(a.length_m), np.shape(b.length_m))
+    flat = lambda v: np.broadcast_to(np.asarray(v, dtype=float), shape).ravel()  # noqa: E731
+    ca, sa, cb, sb = (flat(f(y)) for f, y in ((np.cos, a.yaw_rad), (np.sin, a.yaw_rad),
+                                              (np.cos, b.yaw_rad), (np.sin, b.yaw_rad)))
+    la, wa, lb, wb = (flat(v) / 2.0 + margin_m / 2.0 for v in (a.length_m, a.width_m, b.length_m, b.width_m))
+    # Box centres sit half a length behind the front bumpers.
+    dx = (flat(b.x_m) - (lb - margin_m / 2.0) * cb) - (flat(a.x_m) - (la - margin_m / 2.0) * ca)
+    dy = (flat(b.y_m) - (lb - margin_m / 2.0) * sb) - (flat(a.y_m) - (la - margin_m / 2.0) * sa)
+    C = np.abs(ca * cb + sa * sb)   # |cos(γb − γa)|
+    S = np.abs(sb * ca - cb * sa)   # |sin(γb − γa)|
+    overlap = np.minimum.reduce([
+        la + lb * C + wb * S - np.abs(dx * ca + dy * sa),     # a's long axis
+        wa + lb * S + wb * C - np.abs(-dx * sa + dy * ca),    # a's short axis
+        lb + la * C + wa * S - np.abs(dx * cb + dy * sb),     # b's long axis
+        wb + la * S + wa * C - np.abs(-dx * sb + dy * cb),    # b's short axis
+    ])
+    return np.nan_to_num(np.maximum(overlap, 0.0)).reshape(shape)
+
+
+def efficiency_feature(s_end_m: np.ndarray, path_length_m: np.ndarray | float,
+                       scale_m: float | None = None) -> np.ndarray:
+    """f_eff = −(remaining path length at the horizon end) / scale, scale = the path length
+    unless ``scale_m`` is given."""
     D = np.asarray(path_length_m, dtype=float)
-    return -np.maximum(D - np.asarray(s_end_m, dtype=float), 0.0) / D
+    return -np.maximum(D - np.asarray(s_end_m, dtype=float), 0.0) / (D if scale_m is None else scale_m)
 
 
 def comfort_feature(d_m: np.ndarray, params: FeatureParams = FeatureParams()) -> np.ndarray:
@@ -217,7 +243,7 @@ def trajectory_features(
     K, T = ego_xy.shape[:2]
     ego_s = np.asarray(ego_s, dtype=float)
     f = np.empty((K, N_FEATURES))
-    f[:, EFFICIENCY] = efficiency_feature(ego_s[:, -1], path_length_m)
+    f[:, EFFICIENCY] = efficiency_feature(ego_s[:, -1], path_length_m, params.efficiency_scale_m)
     f[:, COMFORT] = comfort_feature(ego_d, params)
     if others_xy.shape[0] == 0:
         f[:, SAFETY] = 0.0

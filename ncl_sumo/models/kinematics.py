@@ -5,8 +5,9 @@ Eq. 1, one frame of Δt::
     x' = x + v·cos(γ)·Δt        v' = clip(v + a·Δt, 0, v*)      [D2]
     y' = y + v·sin(γ)·Δt        γ' = γ + ω·Δt
 
-with ``ω = ω_track + ω_u`` [D3]: ``ω_u`` is the action's own yaw rate and ``ω_track`` the yaw
-rate that keeps the vehicle on its expected path::
+with ``ω = ω_track + ω_u`` [D3], capped at ``±v/R_min`` (no turning on the spot): ``ω_u`` is
+the action's own yaw rate and ``ω_track`` the yaw rate that keeps the vehicle on its expected
+path::
 
     ω_track = v·κ(s)·cos ψ / (1 − κ(s)·d)  −  v·(2ψ/L + d/L²)
 
@@ -61,15 +62,21 @@ class TrackingParams:
     Attributes:
         settle_length_m: distance ``L`` over which the feedback brings the vehicle back to its
             path (critically damped). Shorter = stiffer, and a turn action moves less.
+        max_curvature_1pm: the applied yaw rate is capped at ``v · max_curvature`` (a car's
+            turning circle, here R = 4 m): Eq. 1 alone would let a stopped car spin on the spot
+            with a turn action.
         dt_s: integration step Δt [s] (paper: 0.1 s).
     """
 
     settle_length_m: float = 4.0
+    max_curvature_1pm: float = 0.25
     dt_s: float = STEP_S
 
     def __post_init__(self) -> None:
         if not self.settle_length_m > 0.0:
             raise ValueError(f"settle_length_m must be > 0, got {self.settle_length_m}")
+        if not self.max_curvature_1pm > 0.0:
+            raise ValueError(f"max_curvature_1pm must be > 0, got {self.max_curvature_1pm}")
         if not self.dt_s > 0.0:
             raise ValueError(f"dt_s must be > 0, got {self.dt_s}")
 
@@ -184,6 +191,8 @@ def tracked_step(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: n
     _, _, h, kappa = table.frame(path_idx, s_m + v_mps * dt / 2.0)
     psi = wrap_angle(yaw_rad - h)
     omega = tracking_yaw_rate(v_mps, psi, d_m, kappa, params) + omega_u_rps
+    cap = v_mps * params.max_curvature_1pm
+    omega = np.clip(omega, -cap, cap)
     cos_g, sin_g = np.cos(yaw_rad), np.sin(yaw_rad)
     x1 = x_m + v_mps * cos_g * dt
     y1 = y_m + v_mps * sin_g * dt
