@@ -30,12 +30,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ncl_sumo.config import STEP_S
+from ncl_sumo.config import STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import Path, wrap_angle
 from ncl_sumo.models.lattice import (Ego, EgoPlanner, LatticeConfig, LeaderTrack, Occupancy, Plan, Reservations, Zone,
                                      make_planners)
-from ncl_sumo.models.leaders import find_leaders
+from ncl_sumo.models.reservation import footprint_zones
 from ncl_sumo.world import Commands, Junction, Scenario, World
 
 
@@ -75,25 +75,81 @@ def objective(d_mean_m: dict[str, float], is_turn: dict[str, bool], cfg: GameCon
     return sum(1.0 / max(straight_equivalent_m(d, is_turn[j], cfg), cfg.min_distance_m) for j, d in d_mean_m.items())
 
 
-def _path_map(a: Path, b: Path):
-    """s on path b → s on path a over the lanes they share (NaN elsewhere); None if none."""
+def _path_map(a: Path, b: Path, together_m: float = 2.0):
+    """s on path b → s on path a where the two run together (NaN elsewhere); None if nowhere.
+
+    They run together on the lanes they share and, beyond those, for as long as the paths stay
+    within ``together_m`` of each other: just after a diverge (two connections out of one lane)
+    a vehicle whose front has turned onto its own junction lane is still in the other's way.
+    """
     if a is b:
         return lambda s: s
     index = {lane: k for k, lane in enumerate(a.lane_ids)}
     shared = [(k, index[lane]) for k, lane in enumerate(b.lane_ids) if lane in index]
     if not shared:
         return None
-    a_start = np.full(len(b.lane_ids), np.nan)
-    ratio = np.ones(len(b.lane_ids))
+    n = len(b.lane_ids)
+    a_start, ratio = np.full(n, np.nan), np.ones(n)
     for kb, ka in shared:
         a_start[kb] = a.lane_start_s_m[ka]
         ratio[kb] = a.lane_scale[ka] / b.lane_scale[kb]
     b_start = b.lane_start_s_m
+    k0, k1 = shared[0][0], shared[-1][0]
+    for k in range(k1 + 1, n):  # continue the arc-length map past the shared lanes ...
+        a_start[k], ratio[k] = a_start[k1] + (b_start[k] - b_start[k1]) * ratio[k1], ratio[k1]
+    for k in range(k0 - 1, -1, -1):
+        a_start[k], ratio[k] = a_start[k0] - (b_start[k0] - b_start[k]) * ratio[k0], ratio[k0]
+
+    def linear(s: np.ndarray) -> np.ndarray:
+        k = np.clip(np.searchsorted(b_start, s, side="right") - 1, 0, n - 1)
+        return a_start[k] + (s - b_start[k]) * ratio[k]
+
+    # ... while the paths stay together.
+    apart = np.hypot(*(b.xy_m - a.point(linear(b.s_m))).T) >= together_m
+    shared_lo, shared_hi = b_start[k0], (b_start[k1 + 1] if k1 + 1 < n else np.inf)
+    after = np.flatnonzero(apart & (b.s_m >= shared_hi))
+    before = np.flatnonzero(apart & (b.s_m <= shared_lo))
+    hi = b.s_m[after[0]] if after.size else np.inf
+    lo = b.s_m[before[-1]] if before.size else -np.inf
 
     def f(s: np.ndarray) -> np.ndarray:
-        k = np.clip(np.searchsorted(b_start, s, side="right") - 1, 0, len(b_start) - 1)
-        return a_start[k] + (s - b_start[k]) * ratio[k]
+        s = np.asarray(s, dtype=float)
+        return np.where((s > lo) & (s < hi), linear(s), np.nan)
     return f
+
+
+def _stream_zones(scenario: Scenario) -> dict[str, list[tuple[Hashable, float, float, str]]]:
+    """Per stream: (key, s_in, s_out, other stream) of every stream it must keep the gap to.
+
+    Each pair's zone is the hull of the scenario's conflict area (the centre-line definition
+    that PET is measured on, SPEC §7) and the footprint zone of
+    :func:`ncl_sumo.models.reservation.footprint_zones` (a 4.5 m body on a curve swings inside
+    its lane: opposing left turns can touch although their lane bands do not overlap).
+    ``s_out`` is where the rear leaves: a footprint zone's last front position minus the length.
+    """
+    out: dict[str, list[tuple[Hashable, float, float, str]]] = {}
+    for j in scenario.junctions:
+        hull: dict[tuple[str, str], list[float]] = {}  # (a, b) sorted → [in_a, out_a, in_b, out_b]
+
+        def add(a: str, b: str, in_a: float, out_a: float, in_b: float, out_b: float) -> None:
+            if a > b:
+                a, b, in_a, out_a, in_b, out_b = b, a, in_b, out_b, in_a, out_a
+            h = hull.setdefault((a, b), [np.inf, -np.inf, np.inf, -np.inf])
+            h[:] = [min(h[0], in_a), max(h[1], out_a), min(h[2], in_b), max(h[3], out_b)]
+
+        for c in j.conflicts:
+            if all(np.isfinite((c.s_in_a_m, c.s_out_a_m, c.s_in_b_m, c.s_out_b_m))):
+                add(c.stream_a, c.stream_b, c.s_in_a_m, c.s_out_a_m, c.s_in_b_m, c.s_out_b_m)
+        for z in footprint_zones(j, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, margin_m=0.1):
+            add(z.stream_a, z.stream_b, z.front_a_m[0], z.front_a_m[1] - VEHICLE_LENGTH_M,
+                z.front_b_m[0], z.front_b_m[1] - VEHICLE_LENGTH_M)
+        for st in j.streams:
+            out.setdefault(st.stream_id, [])
+        for (a, b), (in_a, out_a, in_b, out_b) in hull.items():
+            key = (j.junction_id, a, b)
+            out[a].append((key, in_a, out_a, b))
+            out[b].append((key, in_b, out_b, a))
+    return out
 
 
 @dataclass
@@ -121,21 +177,11 @@ class NCLController:
         self.scenario = scenario
         self.allocation_log: list[tuple[float, str, dict[str, int]]] = []
         self.frame_ms: list[float] = []
-        self._zones: dict[str, list[tuple[Hashable, float, float, str]]] = {}
-        self._conflicting: dict[str, set[str]] = {}
-        for j in scenario.junctions:
-            for st in j.streams:
-                rows = []
-                for c in j.conflicts_of(st.stream_id):
-                    s_in, s_out = c.interval(st.stream_id)
-                    if np.isfinite(s_in) and np.isfinite(s_out):
-                        rows.append(((j.junction_id, c.area_id), s_in, s_out, c.other(st.stream_id)))
-                self._zones[st.stream_id] = sorted(rows, key=lambda r: r[1])
-                self._conflicting[st.stream_id] = {r[3] for r in rows}
+        self._zones = {sid: sorted(rows, key=lambda r: r[1]) for sid, rows in _stream_zones(scenario).items()}
+        self._conflicting = {sid: {r[3] for r in rows} for sid, rows in self._zones.items()}
         self._exits: dict[tuple[str, Hashable], tuple[float, str]] = {}  # (veh, zone) → (exit time, stream)
         self._maps: dict[tuple[Path, Path], object] = {}
         self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}
-        self._lane_tables: dict[Path, Path] = {}  # lane-less paths (hand-made scenes) as one-lane tables
         self._lateral_acc: dict[str, float] = {}  # last commanded lateral acceleration (not in World)
 
     # --- per-frame context -----------------------------------------------------------------
@@ -215,12 +261,14 @@ class NCLController:
         tt = np.minimum(t, v0 / -a0) if a0 < 0 else t
         return float(world.s_m[j]) + v0 * tt + 0.5 * a0 * tt**2, np.maximum(v0 + a0 * tt, 0.0)
 
-    def _track(self, world: World, i: int, j: int, front_s: np.ndarray, speed: np.ndarray) -> LeaderTrack | None:
-        a, b = world.info[i].path, world.info[j].path
+    def _map(self, a: Path, b: Path):
         key = (a, b)  # Paths hash by identity; the key keeps them alive, so ids cannot be reused
         if key not in self._maps:
             self._maps[key] = _path_map(a, b)
-        f = self._maps[key]
+        return self._maps[key]
+
+    def _track(self, world: World, i: int, j: int, front_s: np.ndarray, speed: np.ndarray) -> LeaderTrack | None:
+        f = self._map(world.info[i].path, world.info[j].path)
         if f is None:
             return None
         return LeaderTrack(f(front_s - world.info[j].length_m), speed)
@@ -241,10 +289,10 @@ class _Frame:
         self.lat = ctrl.cfg.lattice
         self.vehs = [ctrl._vehicle(world, i) for i in range(world.n)]
         ctrl._remember_exits(world)
+        self.planned = [int(i) for i in np.flatnonzero(mask) if world.s_m[i] < world.info[i].path.length_m]
         self.leader = self._leaders()
         rows = ctrl._static(world, self.vehs, mask)
         mask_cav = {world.ids[i]: bool(mask[i]) for i in range(world.n)}
-        self.planned = [i for i in np.flatnonzero(mask) if world.s_m[i] < world.info[i].path.length_m]
         egos, statics = [], []
         for i in self.planned:
             egos.append(self._ego(i))
@@ -257,29 +305,27 @@ class _Frame:
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
 
     def _leaders(self) -> np.ndarray:
+        """The vehicle whose rear is nearest ahead on each planned vehicle's path (-1: none),
+        found through the path maps, so that vehicles on a diverging connection still count
+        until they are clear (SUMO's same-lane leader loses them as soon as the front turns)."""
         w = self.w
-        if len(w.leader_idx) == w.n:
-            return np.asarray(w.leader_idx, dtype=int)
-        # A hand-made world without the loop's leader table: lanes from the paths' lane tables,
-        # or, for paths without lanes, the same path object.
-        paths = [inf.path for inf in w.info]
-        lanes, pos = [], np.zeros(w.n)
-        for i, p in enumerate(paths):
-            if p.lane_ids:
-                k = int(np.clip(np.searchsorted(p.lane_start_s_m, w.s_m[i], side="right") - 1, 0, len(p.lane_ids) - 1))
-                lanes.append(p.lane_ids[k])
-                pos[i] = (w.s_m[i] - p.lane_start_s_m[k]) / p.lane_scale[k]
-            else:
-                lanes.append(f"path:{id(p)}")
-                pos[i] = w.s_m[i]
-        tables = []
-        for p in paths:
-            if not p.lane_ids and p not in self.c._lane_tables:
-                self.c._lane_tables[p] = Path(p.s_m, p.xy_m, p.heading_rad, p.curvature_1pm, (f"path:{id(p)}",),
-                                              np.zeros(1), np.ones(1))
-            tables.append(p if p.lane_ids else self.c._lane_tables[p])
-        return find_leaders(tables, np.asarray(w.s_m, dtype=float), lanes, pos,
-                            np.array([inf.length_m for inf in w.info]))[0]
+        lead = np.full(w.n, -1, dtype=int)
+        groups: dict[Path, list[int]] = {}
+        for j, inf in enumerate(w.info):
+            groups.setdefault(inf.path, []).append(j)
+        rears = {p: np.array([w.s_m[j] - w.info[j].length_m for j in js]) for p, js in groups.items()}
+        for i in self.planned:
+            pa, s_i, rear_i = w.info[i].path, float(w.s_m[i]), float(w.s_m[i]) - w.info[i].length_m
+            best = np.inf
+            for pb, js in groups.items():
+                f = self.c._map(pa, pb)
+                if f is None:
+                    continue
+                r = f(rears[pb])
+                for j, rj in zip(js, r):
+                    if j != i and rj > rear_i and rj - s_i < best:  # NaN compares False
+                        best, lead[i] = rj - s_i, j
+        return lead
 
     def _ego(self, i: int) -> Ego:
         w, vh, info = self.w, self.vehs[i], self.w.info[i]
