@@ -81,7 +81,8 @@ CRITERIA = {
     "F11": "NCL runs: all-normal − half-aggressive and all-normal − half-conservative speed (paired) both have CIs above 0.",
     "F12": "Half-conservative − all-normal low-speed share (paired) has a CI above 0; the means are within ±15 points "
            "of 22 % and 67 %.",
-    "F13": "Per-seed ratio of total delay, half-aggressive/all-normal and half-conservative/all-normal: both means within 1 ± 0.2.",
+    "F13": "Per-seed ratio of total delay, half-aggressive/all-normal and half-conservative/all-normal: both 95 % CIs "
+           "inside 1 ± 0.2 (an equivalence test: a wide interval is not evidence of a small difference).",
     "F14": "Over all Case 3a runs: zero collisions (ours, from footprints, and SUMO's) and zero deadlocks.",
     "F15": "xxjh-cav − xxjh-hv speed (paired): CI above 0 and mean within 0.3 ± 0.15 m/s.",
     "F16": "Per-seed relative change of total delay (xxjh-cav vs xxjh-hv): CI below 0 and mean within −42.5 % ± 15 points.",
@@ -300,7 +301,8 @@ def f13(t):
     base = by_seed(t, DELAY, role="ncl", point="all-normal")
     ests = {p: ratio(by_seed(t, DELAY, role="ncl", point=p), base) for p in A3[1:]}
     text = "; ".join(f"{p}/all-normal delay {e.fmt(2)}" for p, e in ests.items())
-    return _judge(text, list(ests.values()), all(abs(e.mean - 1.0) <= TOLERANCE["F13"] for e in ests.values()))
+    tol = TOLERANCE["F13"]  # equivalence: the whole interval inside 1 ± tol, not just the mean
+    return _judge(text, list(ests.values()), all(e.lo >= 1.0 - tol and e.hi <= 1.0 + tol for e in ests.values()))
 
 
 def f14(t):

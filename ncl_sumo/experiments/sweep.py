@@ -1,9 +1,9 @@
 """Run many simulations in parallel, resumably, into one results table per case.
 
-Each run goes to a worker process (libsumo holds one simulation per process): locally a
-``ProcessPoolExecutor`` with the ``spawn`` context and a fresh process per run, or a Dask
-cluster through ``Client.get_executor()`` (both are ``concurrent.futures`` executors). Only the
-worker imports libsumo. Dask workers are long-lived and run their tasks one after another;
+Each run goes to a worker process (libsumo holds one simulation per process): locally a fresh
+spawned process per run (:class:`~ncl_sumo.experiments.pool.ProcessPerCall`), or a Dask cluster
+through ``Client.get_executor()`` (both are ``concurrent.futures`` executors). Only the worker
+imports libsumo. Dask workers are long-lived and run their tasks one after another;
 a process-wide lock keeps two tasks of one multi-threaded worker from sharing libsumo.
 
 Resuming: a run whose directory already holds ``metrics.json`` is not run again (run() builds
@@ -15,7 +15,7 @@ sweep ends with the same table as an uninterrupted one.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import multiprocessing
+import signal
 import sys
 import threading
 import traceback
@@ -26,6 +26,7 @@ from pathlib import Path as FsPath
 from ncl_sumo.errors import UserError
 from ncl_sumo.experiments import results
 from ncl_sumo.experiments.cases import RunSpec
+from ncl_sumo.experiments.pool import ProcessPerCall
 
 _SUMO_LOCK = threading.Lock()
 
@@ -51,10 +52,13 @@ class SweepResult:
     failed: list[tuple[str, str]] = field(default_factory=list)  # (run key, one-line error)
 
 
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def local_executor(workers: int) -> cf.Executor:
-    """A process per run (``max_tasks_per_child=1``), spawned: no state leaks between runs."""
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                  max_tasks_per_child=1)
+    """``workers`` runs at a time, each in a fresh spawned process (see :mod:`.pool`)."""
+    return ProcessPerCall(workers)
 
 
 def dask_executor(address: str):
@@ -122,6 +126,7 @@ def run_sweep(specs: list[RunSpec], case_dirs: dict[str, FsPath], executor_facto
                disable=not (progress and sys.stderr.isatty()), dynamic_ncols=True)
     executor = executor_factory()
     clean = False
+    on_term = signal.signal(signal.SIGTERM, _raise_interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
         futures = {executor.submit(run_one, spec): spec for spec in todo}
         for fut in cf.as_completed(futures):
@@ -142,13 +147,15 @@ def run_sweep(specs: list[RunSpec], case_dirs: dict[str, FsPath], executor_facto
         clean = True
     finally:
         bar.close()
-        _shutdown(executor, wait=clean)
+        if on_term is not None:
+            signal.signal(signal.SIGTERM, on_term)
+        _shutdown(executor, finished=clean)
     return out
 
 
-def _shutdown(executor: cf.Executor, wait: bool) -> None:
-    """Wait for a finished sweep; on interruption drop queued runs (running ones end or abandon)."""
-    if isinstance(executor, cf.ProcessPoolExecutor):
-        executor.shutdown(wait=wait, cancel_futures=True)
+def _shutdown(executor: cf.Executor, finished: bool) -> None:
+    """Wait for a finished sweep; on interruption cancel queued runs and stop running ones."""
+    if isinstance(executor, ProcessPerCall):
+        executor.shutdown(wait=True, cancel_futures=not finished)
     else:  # distributed's ClientExecutor: wait=False cancels its futures
-        executor.shutdown(wait=wait)
+        executor.shutdown(wait=finished)
