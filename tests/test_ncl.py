@@ -230,3 +230,49 @@ def test_three_mutually_crossing_streams_with_level_2() -> None:
     assert not sim.state and sim.events.get("fallback", 0) == 0
     assert set().union(*sim.levels.values()) == {-1, 0, 1, 2}
     assert max(len(a) for _, _, a in sim.ctrl.allocation_log) == 3
+
+
+# --- geometry the scenario's conflict areas miss ---------------------------------------------
+def _diverge() -> tuple[Stream, Stream]:
+    """One incoming lane (0–40 m) splitting into a straight connection and a left arc (R = 12 m)."""
+    phi = np.linspace(0.0, np.pi / 2, 60)
+    arc = np.column_stack([12.0 * np.sin(phi), 12.0 * (1.0 - np.cos(phi))])
+    s_path = Path.from_polyline(np.array([[-40.0, 0.0], [0.0, 0.0], [12.0, 0.0], [52.0, 0.0]]),
+                                ("in_0", ":J_0_0", "s_out_0"), np.array([0.0, 40.0, 52.0]))
+    l_path = Path.from_polyline(np.vstack([[-40.0, 0.0], arc, [12.0, 52.0]]), ("in_0", ":J_1_0", "l_out_0"),
+                                np.array([0.0, 40.0, 40.0 + 6.0 * np.pi]))
+    straight = Stream("J:in_0->s_out_0", JUNCTION_ID, "in_0", "s_out_0", (":J_0_0",), "s", s_path, 40.0, 52.0)
+    left = Stream("J:in_0->l_out_0", JUNCTION_ID, "in_0", "l_out_0", (":J_1_0",), "l", l_path, 40.0, 40.0 + 6.0 * np.pi)
+    return straight, left
+
+
+def test_path_map_follows_a_diverging_connection_until_the_paths_part() -> None:
+    from ncl_sumo.controllers.ncl import _path_map
+    straight, left = _diverge()
+    f = _path_map(straight.path, left.path)
+    assert f(np.array([30.0]))[0] == pytest.approx(30.0)  # the shared lane
+    assert f(np.array([44.0]))[0] == pytest.approx(44.0, abs=0.05)  # turned, still < 2 m apart
+    assert np.isnan(f(np.array([50.0]))[0])  # 12 (1 − cos(10/12)) ≈ 3.9 m apart
+    assert _path_map(straight.path, line(0, 5, 10, 5)) is None
+
+
+def test_a_cav_stops_behind_a_vehicle_that_turned_off_but_still_blocks_the_lane() -> None:
+    straight, left = _diverge()
+    scen = Scenario("hand-built", (Junction(JUNCTION_ID, (straight, left), ()),))
+    sim = Sim(scen, NCLController(scen))
+    # Front and rear both on its own junction lane (rear 1.5 m past the split, 9 cm off the
+    # straight path): SUMO's same-lane leader no longer sees it, but it is in the way.
+    sim.add("hv", left, 46.0, 0.0, cav=False)
+    sim.add("cav", straight, 20.0, CAV.vstar_mps)
+    sim.run(10.0)
+    s = sim.trajectory("cav").s_m
+    assert s.max() < 46.0 - L - 1.5 and s.iloc[-1] > 46.0 - L - 3.0  # waits close behind, no contact
+    assert not any(any_overlap(w) for w in sim.worlds)
+
+
+def test_streams_crossing_without_a_scenario_conflict_area_are_still_kept_apart() -> None:
+    scen = Scenario("hand-built", (Junction(JUNCTION_ID, (A, B), ()),))  # the areas "missed"
+    spawns = [(0.0, "a0", A), (0.0, "b0", B), (3.0, "a1", A), (3.0, "b1", B)]
+    sim = Sim(scen, NCLController(scen)).run(30.0, spawns)
+    assert not any(any_overlap(w) for w in sim.worlds)
+    assert not sim.state and sim.events.get("fallback", 0) == 0
