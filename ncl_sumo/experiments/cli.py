@@ -160,7 +160,11 @@ def main(argv: list[str]) -> int:
     tables = {c: _load(FsPath(d) / results.TABLE_NAME) for c, d in dirs.items()}
     figs = {c: figures.make_figures(c, tables[c], dirs[c]) for c in names}
     command = "python -m ncl_sumo experiment " + " ".join(argv)
-    ctx = dict(command=command, seeds=plan.seeds, duration_s=plan.duration_s, net_name=net.name,
+    # the header describes the tables as they are (with --report-only they may differ from the options)
+    done = [t for t in tables.values() if not t.empty]
+    seeds = max((int(t["seed"].nunique()) for t in done), default=plan.seeds)
+    duration = float(pd.concat([t["duration_s"] for t in done]).max()) if done else plan.duration_s
+    ctx = dict(command=command, seeds=seeds, duration_s=duration, net_name=net.name,
                unavailable=tuple(sorted(m.value for m in missing)), failed=tuple(failed))
     for c in names:
         fs = findings.evaluate({c: tables[c]}, CASES[c].findings)

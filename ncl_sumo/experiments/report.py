@@ -14,7 +14,8 @@ import pandas as pd
 
 from ncl_sumo import __version__
 from ncl_sumo.experiments.cases import CASES
-from ncl_sumo.experiments.findings import CRITERIA, TOLERANCE, Finding, Verdict
+from ncl_sumo.experiments.findings import CRITERIA, DELAY, SPEED, TOLERANCE, Finding, Verdict
+from ncl_sumo.experiments.stats import NO_DATA, mean_ci
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,20 @@ def _runs_table(tables: dict[str, pd.DataFrame]) -> list[str]:
     return lines
 
 
+def _means_table(case: str, t: pd.DataFrame) -> list[str]:
+    """Mean [95 % CI] per point and method: the numbers behind the figures."""
+    lines = [f"### {case}", "", "| point | method | seeds | speed [m/s] | total delay [s] | low-speed share | min PET [s] |",
+             "|---|---|---|---|---|---|---|"]
+    for (point, role), g in t.groupby(["point", "role"], sort=False):
+        ran = ", ".join(sorted(set(g["method"].astype(str))))
+        name = role.upper() if ran == role else f"{role.upper()} ({ran})"
+        cells = [mean_ci(pd.to_numeric(g[c], errors="coerce")) if c in g.columns else NO_DATA
+                 for c in (SPEED, DELAY, "low_speed_share", "min_pet_s")]
+        lines.append(f"| {point} | {name} | {g['seed'].nunique()} | {cells[0].fmt(2)} | {cells[1].fmt(1)} | "
+                     f"{cells[2].fmt(0, '%', scale=100)} | {cells[3].fmt(2)} |")
+    return lines + [""]
+
+
 def render(findings: list[Finding], tables: dict[str, pd.DataFrame], ctx: ReportContext, report_dir: FsPath) -> str:
     subs = {case: substitutes(t) for case, t in tables.items()}
     counts = {v: sum(f.verdict is v for f in findings) for v in Verdict}
@@ -103,8 +118,13 @@ def render(findings: list[Finding], tables: dict[str, pd.DataFrame], ctx: Report
     lines += ["", "## Runs", "", *_runs_table(tables), ""]
     for case in tables:
         lines.append(f"- **{case}** — {CASES[case].title}")
+    lines += ["", "Speed, delay and low-speed share count completed trips only (SPEC §7); a run that ends with "
+              "vehicles still in the study area leaves them out.", "", "## Means per point", ""]
+    for case, t in tables.items():
+        if not t.empty:
+            lines += _means_table(case, t)
     if ctx.figures:
-        lines += ["", "## Figures", ""]
+        lines += ["## Figures", ""]
         for p in ctx.figures:
             rel = os.path.relpath(p, report_dir)
             lines += [f"![{p.stem}]({rel})", ""]
