@@ -81,8 +81,12 @@ class HVParams:
             path (default: the lane half-width, so its centre stays in its lane). Without it,
             in a crowded junction the contact rule sends HVs metres away sideways.
         keep_clear: an HV does not enter a conflict area that a vehicle of the other stream
-            occupies. The 1 s game alone lets vehicles creep into the junction until two of
-            them block each other for good (gridlock in dense mixed traffic).
+            occupies, nor a junction while such a vehicle occupies any area on its way through.
+            The 1 s game alone lets vehicles creep into the junction until they block each
+            other for good (gridlock in dense traffic).
+        keep_clear_margin_m: where a kept-clear area starts, the waiting vehicle's front stops
+            this far before it: areas are swept at exactly the vehicle width, so a nose right at
+            the area edge still clips vehicles passing along the area's far side.
         assumed_theta: the θ an HV assumes for everybody else [D6].
     """
 
@@ -100,6 +104,7 @@ class HVParams:
     contact_margin_m: float = 0.25
     max_offset_m: float = 0.7
     keep_clear: bool = True
+    keep_clear_margin_m: float = 1.0
     assumed_theta: tuple[float, float, float] = NORMAL.theta
     features: FeatureParams = field(default_factory=FeatureParams)
     tracking: TrackingParams = field(default_factory=TrackingParams)
@@ -109,9 +114,10 @@ class HVParams:
                      "leader_lateral_m", "brake_mps2"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"HVParams.{name} must be > 0, got {getattr(self, name)}")
-        if min(self.interaction_distance_m, self.min_gap_m, self.contact_margin_m, self.max_offset_m) < 0.0:
-            raise ValueError("HVParams: interaction_distance_m, min_gap_m, contact_margin_m and max_offset_m "
-                             "must be >= 0")
+        if min(self.interaction_distance_m, self.min_gap_m, self.contact_margin_m, self.max_offset_m,
+               self.keep_clear_margin_m) < 0.0:
+            raise ValueError("HVParams: interaction_distance_m, min_gap_m, contact_margin_m, max_offset_m and "
+                             "keep_clear_margin_m must be >= 0")
         if self.ttc_stride < 1:
             raise ValueError(f"HVParams.ttc_stride must be >= 1, got {self.ttc_stride}")
         if self.max_sweeps < 1:
@@ -258,8 +264,11 @@ class HVController:
 
     def _keep_clear(self, world: World, pl: np.ndarray, local: np.ndarray, ro: Rollout,
                     length: np.ndarray) -> np.ndarray:
-        """(P, A) penalty for entering, within the horizon, a conflict area that a vehicle of
-        the other stream occupies now (front past s_in, rear not yet past s_out)."""
+        """(P, A) penalty for entering, within the horizon, a conflict area that must be left
+        clear: one that a vehicle of another stream occupies now (front past s_in, rear not yet
+        past s_out) or — before the vehicle has entered any conflict area of a junction — any
+        of that junction's areas on its path occupied so (do not enter the box when the way
+        through is taken)."""
         penalty = np.zeros(ro.s_m.shape[:2])
         iv = [self._conflict_intervals(world, i) for i in range(world.n)]
         if not any(len(x) for x in iv):
@@ -267,19 +276,30 @@ class HVController:
         owner = np.repeat(np.arange(world.n), [len(x) for x in iv])
         rows = np.concatenate(iv)
         s = world.s_m[owner]
-        occupied = (rows[:, 0] < s) & (s - length[owner] < rows[:, 1])
+        entered = rows[:, 0] < s
+        occupied = entered & (s - length[owner] < rows[:, 1])
         if not occupied.any():
             return penalty
-        reach = world.speed_mps[owner] * self.params.horizon_s + self.params.horizon_s ** 2 + 1.0  # accelerate: +2 m/s²
-        ahead = (local[owner] >= 0) & (s <= rows[:, 0]) & (rows[:, 0] - s < reach)
-        if not ahead.any():
-            return penalty
-        o, c = np.flatnonzero(occupied), np.flatnonzero(ahead)
-        clash = ((rows[o, 2][None] == rows[c, 2][:, None]) & (rows[o, 3][None] != rows[c, 3][:, None])
-                 & (owner[o][None] != owner[c][:, None]))
-        for r in c[clash.any(axis=1)]:
-            k = local[owner[r]]
-            over = ro.s_m[k].max(axis=-1) - rows[r, 0]
+        mine = local[owner] >= 0
+        o, c = np.flatnonzero(occupied), np.flatnonzero(mine)
+        taken = np.zeros(len(rows), dtype=bool)
+        taken[c] = ((rows[o, 2][None] == rows[c, 2][:, None]) & (rows[o, 3][None] != rows[c, 3][:, None])
+                    & (owner[o][None] != owner[c][:, None])).any(axis=1)
+        # One group per (vehicle, its stream through a junction).
+        key = owner * (int(rows[:, 3].max()) + 1) + rows[:, 3].astype(np.int64)
+        for g in np.unique(key[mine]):
+            r = np.flatnonzero(key == g)
+            ahead = r[~entered[r]]
+            if len(ahead) == 0:
+                continue
+            if not entered[r].any() and taken[r].any():
+                stop_at = rows[ahead, 0].min()          # the box: wait before its first area
+            elif taken[ahead].any():
+                stop_at = rows[ahead[taken[ahead]], 0].min()
+            else:
+                continue
+            k = local[owner[r[0]]]
+            over = ro.s_m[k].max(axis=-1) - (stop_at - self.params.keep_clear_margin_m)
             penalty[k] += np.where(over > 0.0, LEADER_PENALTY * (1.0 + over), 0.0)
         return penalty
 
