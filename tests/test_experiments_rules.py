@@ -1,8 +1,11 @@
 """Experiments without SUMO: statistics, case definitions, the F1–F17 rules on hand-made tables, resume checks."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import os
+import time
 
 import numpy as np
 import pandas as pd
@@ -16,6 +19,7 @@ from ncl_sumo.errors import UserError
 from ncl_sumo.experiments import findings, interaction8, report, results, sweep
 from ncl_sumo.experiments.cases import CASES, SweepPlan, parse_methods
 from ncl_sumo.experiments.findings import Verdict
+from ncl_sumo.experiments.pool import ProcessPerCall, RemoteTraceback
 from ncl_sumo.experiments.stats import by_seed, mean_ci, paired, ratio, slope_by_seed
 
 SEEDS = range(6)
@@ -275,3 +279,48 @@ def test_report_names_substitutes_and_counts_verdicts(tmp_path):
     assert text.count("| **holds** †") == 4
     for fid in CASES["case2"].findings:
         assert f"| {fid} | case2 |" in text
+
+
+# ---------------------------------------------------------------- the process-per-run executor (stdlib callables: fast to spawn)
+
+def test_pool_runs_every_call_in_a_fresh_process():
+    ex = ProcessPerCall(2)
+    futs = [ex.submit(os.getpid) for _ in range(3)]
+    pids = [f.result(timeout=60) for f in futs]
+    ex.shutdown()
+    assert len(set(pids)) == 3 and os.getpid() not in pids
+
+
+def test_pool_returns_the_exception_with_the_remote_traceback():
+    ex = ProcessPerCall(1)
+    fut = ex.submit(int, "not a number")
+    exc = fut.exception(timeout=60)
+    ex.shutdown()
+    assert isinstance(exc, ValueError) and isinstance(exc.__cause__, RemoteTraceback)
+    assert "ValueError" in str(exc.__cause__)
+
+
+def test_pool_shutdown_cancels_queued_calls_and_stops_running_ones():
+    ex = ProcessPerCall(1)
+    futs = [ex.submit(time.sleep, 60) for _ in range(3)]
+    deadline = time.monotonic() + 30
+    while not futs[0].running() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    t0 = time.monotonic()
+    ex.shutdown(wait=True, cancel_futures=True)
+    assert time.monotonic() - t0 < 20
+    assert futs[0].done() and futs[0].exception() is not None  # stopped, not finished
+    assert all(f.cancelled() for f in futs[1:])
+    with pytest.raises(RuntimeError):
+        ex.submit(os.getpid)
+
+
+def test_a_failing_run_is_reported_and_the_others_kept(tmp_path, xxjh_net, capsys):
+    spec = SweepPlan(("case2",), 1, 40.0, xxjh_net, {"case2": tmp_path}).specs()[0]
+    bad = dataclasses.replace(spec, net_file=tmp_path / "missing.net.xml")
+    res = sweep.run_sweep([bad], {"case2": tmp_path}, lambda: ProcessPerCall(1), progress=False)
+    assert res.ran == 0 and len(res.failed) == 1
+    key, msg = res.failed[0]
+    assert key == f"case2/{bad.key}" and msg.startswith("UserError") and "missing.net.xml" in msg
+    assert results.load(tmp_path / "results.csv").empty
+    assert not bad.run_dir.exists()
