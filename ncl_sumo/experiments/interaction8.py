@@ -9,15 +9,13 @@ Vehicle ids follow departure order (v0000 departs first), which is how the paper
 Seed 0 is the exact schedule below; seed k > 0 delays each approach's start and stretches its
 headways by a seeded random amount (v0000 stays first), so that several seeds give a CI.
 
-run() does not yet read ``RunConfig.route_file``; :func:`run_with_routes` therefore runs
-``ncl_sumo.run.run`` with its route generator swapped for :func:`write_routes`, the only
-difference to a normal run. It is called in a worker process, one run at a time.
+:func:`run_with_routes` writes the route file and hands it to ``ncl_sumo.run.run`` as
+``RunConfig.route_file``, the only difference to a normal run.
 """
 from __future__ import annotations
 
-import contextlib
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -77,21 +75,17 @@ def write_routes(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, out_f
     return len(rows)
 
 
-@contextlib.contextmanager
-def _routes_from(writer) -> Iterator[None]:
-    import ncl_sumo.run as run_module
-
-    original = run_module.generate_routes
-    run_module.generate_routes = writer
-    try:
-        yield
-    finally:
-        run_module.generate_routes = original
-
-
 def run_with_routes(cfg: RunConfig) -> tuple[FsPath, dict]:
-    """``ncl_sumo.run.run(cfg)`` with the eight-vehicle routes instead of random demand."""
+    """``ncl_sumo.run.run`` on the eight-vehicle routes instead of random demand."""
     from ncl_sumo.run import run
+    from ncl_sumo.scenario import load_scenario
 
-    with _routes_from(write_routes):
-        return run(cfg)
+    scenario, net = load_scenario(cfg.net_file)
+    out = FsPath(cfg.out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    route_file = out.parent / f".{out.name}.interaction8.rou.xml"
+    write_routes(cfg, scenario, net, route_file)
+    try:
+        return run(replace(cfg, route_file=route_file))
+    finally:
+        route_file.unlink(missing_ok=True)
