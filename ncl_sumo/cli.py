@@ -12,7 +12,7 @@ from ncl_sumo.config import DriverPopulation, Method, RunConfig, parse_hv_mix
 from ncl_sumo.errors import UserError
 
 DEFAULT_NET = FsPath("networks/xxjh.net.xml")
-DEFAULT_METHOD = Method.FOLLOWER  # becomes NCL when the NCL controller lands
+DEFAULT_METHOD = Method.NCL
 SUBCOMMANDS = ("run", "calibrate", "experiment", "metrics")
 
 
@@ -45,7 +45,7 @@ def run_parser() -> argparse.ArgumentParser:
         "(non-cooperative game). Sub-commands: calibrate, experiment, metrics (see 'python -m ncl_sumo SUB --help')."))
     p.add_argument("--net", type=FsPath, default=None, help="SUMO .net.xml (default networks/xxjh.net.xml)")
     p.add_argument("--method", choices=[m.value for m in Method], default=DEFAULT_METHOD.value,
-                   help="CAV control: ncl, cl, fcfs, batch; sumo = SUMO drives everyone; "
+                   help="CAV control: ncl (default), cl, fcfs, batch; sumo = SUMO drives everyone; "
                         "follower = loop scaffold (IDM path follower for every vehicle)")
     p.add_argument("--rop", type=_float("--rop"), default=1.0, help="rate of penetration: share of CAVs in [0, 1] (default 1)")
     p.add_argument("--volume", type=_float("--volume"), default=300.0, help="veh/h per incoming lane (default 300)")
