@@ -10,11 +10,12 @@ of SPEC §2::
     f_safe = −min(1/TTC, 1/τ_min) · τ_min      TTC the smallest time to collision over the
                                                horizon samples, τ_min = 0.5 s
 
-so every feature lies in [−1, 0] and 0 is best. TTC at one sample: both vehicles' footprints
-are extrapolated at constant velocity (straight, along their yaw) from that sample, for at
-most 10 s; a footprint is two discs per vehicle (centres at ¼ and ¾ of the length behind the
-front bumper, radius reaching the box corners, so the discs cover the whole box). No contact
-within 10 s → 1/TTC = 0; footprints already touching → 1/TTC = ∞ (f_safe = −1).
+so f_safe lies in [−1, 0], f_eff too (and f_comf while the vehicle stays within w of its
+path); 0 is best. TTC at one sample: both vehicles' footprints are extrapolated at constant
+velocity (straight, along their yaw) from that sample, for at most 10 s. A footprint is the
+vehicle's oriented box (default; SPEC §2 allows boxes or two discs) or, optionally, two discs
+(centres at ¼ and ¾ of the length behind the front bumper, radius reaching the box corners).
+No contact within 10 s → 1/TTC = 0; footprints already touching → 1/TTC = ∞ (f_safe = −1).
 
 The normalisation scales are those of SPEC §2 untouched: the behaviour tests of SPEC §3 hold
 with Table 3's θ and these values (the feature scales were not tuned).
@@ -38,6 +39,7 @@ from ncl_sumo.config import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 
 N_FEATURES = 3
 EFFICIENCY, COMFORT, SAFETY = range(N_FEATURES)
+FOOTPRINTS = ("boxes", "discs")
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,10 @@ class FeatureParams:
         efficiency_scale_m: the distance scale of f_eff [m]; None = the path's own length D.
         tau_min_s: τ_min, the TTC below which f_safe saturates at −1 [s].
         ttc_horizon_s: how far footprints are extrapolated to look for a collision [s].
+        footprint: "boxes" (oriented length × width rectangles, exact) or "discs" (two discs
+            covering the box: cheaper to reason about, but 0.54 m too wide on each side, so
+            vehicles in adjacent lanes 3.2 m apart are on a "collision course" as soon as one
+            is 0.3 m off its lane centre).
         length_m, width_m: default footprint size when a caller gives none [m].
     """
 
@@ -56,10 +62,13 @@ class FeatureParams:
     efficiency_scale_m: float | None = None
     tau_min_s: float = 0.5
     ttc_horizon_s: float = 10.0
+    footprint: str = "boxes"
     length_m: float = VEHICLE_LENGTH_M
     width_m: float = VEHICLE_WIDTH_M
 
     def __post_init__(self) -> None:
+        if self.footprint not in FOOTPRINTS:
+            raise ValueError(f"FeatureParams.footprint must be one of {FOOTPRINTS}, got {self.footprint!r}")
         if self.efficiency_scale_m is not None and not self.efficiency_scale_m > 0.0:
             raise ValueError(f"FeatureParams.efficiency_scale_m must be > 0 or None, got {self.efficiency_scale_m}")
         for name in ("lane_half_width_m", "tau_min_s", "ttc_horizon_s", "length_m", "width_m"):
@@ -103,10 +112,8 @@ def _kernel_inputs(fp: Footprints, shape: tuple[int, ...]) -> list[np.ndarray]:
     return [np.broadcast_to(np.asarray(p_, dtype=float), shape).ravel() for p_ in parts]
 
 
-def _contact_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float,
-                    margin_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Per sample (broadcast shape of a and b): 1/TTC [1/s], and how deep the discs grown by
-    ``margin_m`` overlap [m] (0 when apart)."""
+def _disc_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float) -> np.ndarray:
+    """1/TTC [1/s] of the two-disc footprints moving at constant velocity, per sample."""
     shape = np.broadcast_shapes(np.shape(a.x_m), np.shape(b.x_m), np.shape(a.yaw_rad), np.shape(b.yaw_rad),
                                 np.shape(a.speed_mps), np.shape(b.speed_mps), np.shape(a.length_m),
                                 np.shape(b.length_m))
@@ -116,37 +123,73 @@ def _contact_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float,
     wx, wy = kb[4] - ka[4], kb[5] - ka[5]
     w2 = wx * wx + wy * wy
     inv = np.zeros(wx.shape)
-    r2_min = np.full(wx.shape, np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
         for p in (0, 1):          # disc of a
             for q in (0, 1):      # disc of b
                 rx = kb[q] - ka[p]
                 ry = kb[2 + q] - ka[2 + p]
-                r2 = rx * rx + ry * ry
-                np.fmin(r2_min, r2, out=r2_min)
                 rw = rx * wx + ry * wy
-                c = r2 - R2
+                c = rx * rx + ry * ry - R2
                 disc = rw * rw - w2 * c
-                reach = (rw < 0.0) & (disc >= 0.0)
                 this = (np.sqrt(np.maximum(disc, 0.0)) - rw) / c
-                this = np.where(c <= 0.0, np.inf, np.where(reach, this, 0.0))
+                this = np.where(c <= 0.0, np.inf, np.where((rw < 0.0) & (disc >= 0.0), this, 0.0))
                 np.fmax(inv, this, out=inv)
     inv[inv * ttc_horizon_s < 1.0] = 0.0  # contact only beyond the extrapolation horizon
-    depth = np.maximum(np.sqrt(R2) + margin_m - np.sqrt(r2_min), 0.0)
-    depth[~np.isfinite(depth)] = 0.0  # absent (NaN) samples never touch
-    return inv.reshape(shape), depth.reshape(shape)
+    return inv.reshape(shape)
 
 
-def inverse_ttc(a: Footprints, b: Footprints, ttc_horizon_s: float = 10.0) -> np.ndarray:
+def _box_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float) -> np.ndarray:
+    """1/TTC [1/s] of two oriented boxes moving at constant velocity, per sample.
+
+    Swept separating-axis test: on each of the four box axes the projections overlap during
+    one time interval; contact is the latest entry, if it comes before the earliest exit.
+    Exact for boxes that translate without turning, which is what extrapolation at constant
+    velocity does.
+    """
+    shape = np.broadcast_shapes(*(np.shape(v) for v in (a.x_m, b.x_m, a.yaw_rad, b.yaw_rad, a.speed_mps,
+                                                        b.speed_mps, a.length_m, b.length_m, a.width_m, b.width_m)))
+    flat = lambda v: np.broadcast_to(np.asarray(v, dtype=float), shape).ravel()  # noqa: E731
+    ca, sa, cb, sb = (flat(f(y)) for f, y in ((np.cos, a.yaw_rad), (np.sin, a.yaw_rad),
+                                              (np.cos, b.yaw_rad), (np.sin, b.yaw_rad)))
+    la, wa, lb, wb = (flat(v) / 2.0 for v in (a.length_m, a.width_m, b.length_m, b.width_m))
+    dx = (flat(b.x_m) - lb * cb) - (flat(a.x_m) - la * ca)    # centre of b − centre of a
+    dy = (flat(b.y_m) - lb * sb) - (flat(a.y_m) - la * sa)
+    va, vb = flat(a.speed_mps), flat(b.speed_mps)
+    wx, wy = vb * cb - va * ca, vb * sb - va * sa            # velocity of b relative to a
+    C = np.abs(ca * cb + sa * sb)
+    S = np.abs(sb * ca - cb * sa)
+    t_in = np.full(dx.shape, -np.inf)
+    t_out = np.full(dx.shape, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for ux, uy, r in ((ca, sa, la + lb * C + wb * S), (-sa, ca, wa + lb * S + wb * C),
+                          (cb, sb, lb + la * C + wa * S), (-sb, cb, wb + la * S + wa * C)):
+            p0 = dx * ux + dy * uy
+            q = wx * ux + wy * uy
+            t1, t2 = (-r - p0) / q, (r - p0) / q
+            still = q == 0.0
+            inside = np.abs(p0) < r
+            lo = np.where(still, np.where(inside, -np.inf, np.inf), np.fmin(t1, t2))
+            hi = np.where(still, np.where(inside, np.inf, -np.inf), np.fmax(t1, t2))
+            np.maximum(t_in, lo, out=t_in)
+            np.minimum(t_out, hi, out=t_out)
+        hit = (t_in < t_out) & (t_out > 0.0)
+        inv = np.where(hit & (t_in <= 0.0), np.inf, np.where(hit & (t_in <= ttc_horizon_s), 1.0 / t_in, 0.0))
+    return inv.reshape(shape)
+
+
+def inverse_ttc(a: Footprints, b: Footprints, ttc_horizon_s: float = 10.0, footprint: str = "boxes") -> np.ndarray:
     """1/TTC [1/s] of each pair of samples, both footprints extrapolated at constant velocity.
 
-    For disc centres with relative position r and relative velocity w, contact happens at the
-    smallest τ ≥ 0 with |r + w·τ| = R (R the sum of the radii):
-    ``τ = c / (−r·w + sqrt((r·w)² − |w|²·c))`` with ``c = |r|² − R²``, which is the stable
-    form of the quadratic's smaller root. Returns 0 where there is no contact within
-    ``ttc_horizon_s`` and ∞ where the footprints already touch; shape = broadcast of a and b.
+    ``footprint="boxes"``: oriented rectangles (:func:`_box_kernel`). ``"discs"``: for disc
+    centres with relative position r and relative velocity w, contact happens at the smallest
+    τ ≥ 0 with |r + w·τ| = R (R the sum of the radii):
+    ``τ = c / (−r·w + sqrt((r·w)² − |w|²·c))`` with ``c = |r|² − R²``, the stable form of the
+    quadratic's smaller root. Returns 0 where there is no contact within ``ttc_horizon_s`` and
+    ∞ where the footprints already touch; shape = broadcast of a and b.
     """
-    return _contact_kernel(a, b, ttc_horizon_s)[0]
+    if footprint == "boxes":
+        return _box_kernel(a, b, ttc_horizon_s)
+    return _disc_kernel(a, b, ttc_horizon_s)
 
 
 def max_risk(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams()) -> np.ndarray:
@@ -155,15 +198,8 @@ def max_risk(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams
     ``a`` and ``b`` broadcast together; the result has their broadcast shape minus the last
     axis. Example (controller): a (E, A, 1, T), b (E, 1, B, T) → (E, A, B).
     """
-    return risk_and_contact(a, b, params)[0]
-
-
-def risk_and_contact(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams(),
-                     margin_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`max_risk` and, from the same pass, the deepest overlap over the samples of the
-    two-disc footprints grown by ``margin_m`` [m] (0 when they never touch)."""
-    inv, depth = _contact_kernel(a, b, params.ttc_horizon_s, margin_m)
-    return np.minimum(inv * params.tau_min_s, 1.0).max(axis=-1), depth.max(axis=-1)
+    inv = inverse_ttc(a, b, params.ttc_horizon_s, params.footprint)
+    return np.minimum(inv * params.tau_min_s, 1.0).max(axis=-1)
 
 
 def box_contact_depth(a: Footprints, b: Footprints, margin_m: float = 0.0) -> np.ndarray:
