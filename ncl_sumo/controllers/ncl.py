@@ -23,6 +23,7 @@ plans they avoid, so allocations that pose a vehicle the same problem share its 
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import time
 from collections.abc import Hashable, Sequence
@@ -48,11 +49,14 @@ class GameConfig:
     turn_intercept_m: float = 25.4
     min_distance_m: float = 1.0  # O sums 1 / max(d̄, this)
     exit_memory_s: float = 10.0  # how long a conflict-area exit is remembered for the gap
+    starvation_s: float = 20.0  # a stream whose front CAV stood still this long goes first (inf: off)
+    per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
+    queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController._static)
     lattice: LatticeConfig = field(default_factory=LatticeConfig)
 
     def __post_init__(self) -> None:
-        if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0:
-            raise UserError("NCL game: turn_slope and min_distance_m must be > 0, exit_memory_s >= 0")
+        if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0:
+            raise UserError("NCL game: turn_slope, min_distance_m, starvation_s must be > 0, exit_memory_s >= 0")
 
 
 def allocations(stream_ids: Sequence[str]) -> list[dict[str, int]]:
@@ -118,6 +122,15 @@ def _path_map(a: Path, b: Path, together_m: float = 2.0):
     return f
 
 
+def _earliest_s(dist_m: float, v_mps: float, vmax_mps: float, accel_mps2: float) -> float:
+    """Time to cover ``dist_m`` from ``v_mps`` accelerating at ``accel_mps2`` up to ``vmax_mps``."""
+    t_acc = max(vmax_mps - v_mps, 0.0) / accel_mps2
+    d_acc = v_mps * t_acc + 0.5 * accel_mps2 * t_acc**2
+    if dist_m <= d_acc:
+        return (-v_mps + np.sqrt(v_mps**2 + 2.0 * accel_mps2 * dist_m)) / accel_mps2
+    return t_acc + (dist_m - d_acc) / vmax_mps
+
+
 def _stream_zones(scenario: Scenario) -> dict[str, list[tuple[Hashable, float, float, str]]]:
     """Per stream: (key, s_in, s_out, other stream) of every stream it must keep the gap to.
 
@@ -171,9 +184,7 @@ class NCLController:
     """
 
     def __init__(self, scenario: Scenario, normalized: bool = True, config: GameConfig | None = None):
-        base = config if config is not None else GameConfig()
-        self.cfg = GameConfig(normalized, base.turn_slope, base.turn_intercept_m, base.min_distance_m,
-                              base.exit_memory_s, base.lattice)
+        self.cfg = dataclasses.replace(config if config is not None else GameConfig(), normalized=normalized)
         self.scenario = scenario
         self.allocation_log: list[tuple[float, str, dict[str, int]]] = []
         self.frame_ms: list[float] = []
@@ -183,6 +194,8 @@ class NCLController:
         self._maps: dict[tuple[Path, Path], object] = {}
         self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}
         self._lateral_acc: dict[str, float] = {}  # last commanded lateral acceleration (not in World)
+        self._falling_back: set[str] = set()  # vehicles on their fallback plan in the last frame
+        self._still_since: dict[str, float] = {}  # when each vehicle last stood still after moving
 
     # --- per-frame context -----------------------------------------------------------------
     def _vehicle(self, world: World, i: int) -> _Veh:
@@ -215,9 +228,15 @@ class NCLController:
             present = set(world.ids)
             self._path_zones = {v: z for v, z in self._path_zones.items() if v in present}
 
-    def _static(self, world: World, vehs: list[_Veh], mask: np.ndarray) -> dict[tuple[Hashable, str], list]:
+    def _static(self, world: World, vehs: list[_Veh], mask: np.ndarray, queued: np.ndarray) -> dict[tuple[Hashable, str], list]:
         """Rows (veh, t_enter, t_exit, gap) per (zone, stream of the occupant): predicted HVs and
-        recent exits of everybody."""
+        recent exits of everybody.
+
+        An HV leaves a zone as at constant speed; a free one (``queued`` False) may also arrive
+        early by speeding up to its v*. A queued HV is held by its leader, so its arrival is taken
+        at constant speed too: assuming both early arrival and late exit would, for an HV
+        creeping in a queue, block the area for a minute and starve the very CAVs it waits for.
+        """
         lat = self.cfg.lattice
         rows: dict[tuple[Hashable, str], list] = {}
         for (vid, key), (t_exit, sid) in self._exits.items():
@@ -226,14 +245,21 @@ class NCLController:
             if mask[vh.i] or vh.stream is None:
                 continue
             s, v, L = float(world.s_m[vh.i]), max(float(world.speed_mps[vh.i]), 0.0), world.info[vh.i].length_m
+            vmax = max(world.info[vh.i].driver.vstar_mps, v)
             for z in vh.zones:
                 lo, hi = z.s_in_m - lat.hv_margin_m, z.s_out_m + lat.hv_margin_m + L  # front enters / rear leaves
                 if s >= hi:
                     continue
                 if v > 1e-3:
-                    te, tx = ((lo - s) / v if s < lo else -np.inf), (hi - s) / v
-                else:
-                    te, tx = (-np.inf, np.inf) if s >= lo else (np.inf, np.inf)
+                    if s >= lo:
+                        te = -np.inf
+                    else:
+                        te = (lo - s) / v if queued[vh.i] else _earliest_s(lo - s, v, vmax, lat.accel_max_mps2)
+                    tx = (hi - s) / v
+                elif s >= z.s_in_m:  # standing in the zone: there for good
+                    te, tx = -np.inf, np.inf
+                else:  # standing before it: its position is known, the margin is for motion
+                    continue
                 rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s))
         return rows
 
@@ -290,8 +316,19 @@ class _Frame:
         self.vehs = [ctrl._vehicle(world, i) for i in range(world.n)]
         ctrl._remember_exits(world)
         self.planned = [int(i) for i in np.flatnonzero(mask) if world.s_m[i] < world.info[i].path.length_m]
+        still = {}
+        for i in range(world.n):
+            if world.speed_mps[i] < ctrl.cfg.lattice.stop_speed_mps:
+                still[world.ids[i]] = ctrl._still_since.get(world.ids[i], world.time_s)
+        ctrl._still_since = still
         self.leader = self._leaders()
-        rows = ctrl._static(world, self.vehs, mask)
+        queued = np.zeros(world.n, dtype=bool)
+        for i in range(world.n):
+            j = int(self.leader[i])
+            if j >= 0 and not mask[i]:
+                gap = float(world.s_m[j]) - world.info[j].length_m - float(world.s_m[i])  # approximate, own path
+                queued[i] = gap < ctrl.cfg.queue_gap_m
+        rows = ctrl._static(world, self.vehs, mask, queued)
         mask_cav = {world.ids[i]: bool(mask[i]) for i in range(world.n)}
         egos, statics = [], []
         for i in self.planned:
@@ -314,7 +351,7 @@ class _Frame:
         for j, inf in enumerate(w.info):
             groups.setdefault(inf.path, []).append(j)
         rears = {p: np.array([w.s_m[j] - w.info[j].length_m for j in js]) for p, js in groups.items()}
-        for i in self.planned:
+        for i in range(w.n):  # planned CAVs follow their leaders; HVs' leaders tell who is queued
             pa, s_i, rear_i = w.info[i].path, float(w.s_m[i]), float(w.s_m[i]) - w.info[i].length_m
             best = np.inf
             for pb, js in groups.items():
@@ -399,7 +436,12 @@ class _Frame:
             for s, members in streams.items():
                 for i in members:
                     self.final[i], self.level[i] = plans[i], alloc[s]
-        events["fallback"] = sum(1 for i in self.planned if self.final[i].fallback)
+        # A fallback is counted once when a vehicle falls back (a vehicle stuck in the junction
+        # falls back every frame until a gap opens); ``fallback_frames`` counts vehicle-frames.
+        now = {w.ids[i] for i in self.planned if self.final[i].fallback}
+        events["fallback"] = len(now - self.c._falling_back)
+        events["fallback_frames"] = len(now)
+        self.c._falling_back = now
         return self._commands(events)
 
     def _play(self, junction: Junction, streams: dict[str, list[int]]) -> tuple[dict[str, int], dict[int, Plan]]:
@@ -415,18 +457,34 @@ class _Frame:
         h = self.lat.n_horizon
         is_turn = {s: junction.stream(s).is_turn for s in ids}
         best = None
-        for alloc in allocations(ids):
+        for alloc in self._admissible(allocations(ids), streams):
             avoid = {}
             for s in ids:
                 k = alloc[s]
                 ahead = [o for o in ids if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
                 avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
             plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
-            d_mean = {s: sum(self._remaining(i, plans[i], h) for i in streams[s]) / len(streams[s]) for s in ids}
-            score = (sum(plans[i].fallback for s in ids for i in streams[s]), -objective(d_mean, is_turn, self.c.cfg))
+            if self.c.cfg.per_vehicle_objective:  # Σ over vehicles (another reading of Algorithm 2)
+                o = objective({(s, i): self._remaining(i, plans[i], h) for s in ids for i in streams[s]},
+                              {(s, i): is_turn[s] for s in ids for i in streams[s]}, self.c.cfg)
+            else:  # [D11]: d̄ per stream, mean over its vehicles
+                o = objective({s: sum(self._remaining(i, plans[i], h) for i in streams[s]) / len(streams[s]) for s in ids},
+                              is_turn, self.c.cfg)
+            score = (sum(plans[i].fallback for s in ids for i in streams[s]), -o)
             if best is None or score < best[0]:
                 best = (score, alloc, plans)
         return best[1], best[2]
+
+    def _admissible(self, allocs: list[dict[str, int]], streams: dict[str, list[int]]) -> list[dict[str, int]]:
+        """Liveness guard (not in the paper): streams whose front CAV has stood still for
+        ``starvation_s`` go first — the longest-waiting at level 0, the next at level 1."""
+        limit = self.c.cfg.starvation_s
+        waited = {s: self.w.time_s - self.c._still_since.get(self.w.ids[v[0]], self.w.time_s) for s, v in streams.items()}
+        urgent = sorted((s for s in streams if waited[s] >= limit), key=lambda s: (-waited[s], s))
+        if not urgent or len(allocs) == 1:
+            return allocs
+        keep = [a for a in allocs if a[urgent[0]] == 0 and (len(urgent) < 2 or a[urgent[1]] == 1)]
+        return keep or allocs
 
     def _remaining(self, i: int, p: Plan, h: int) -> float:
         """Mean remaining path of plan p over the cost horizon's samples [m] (cached per plan)."""

@@ -356,7 +356,9 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     ok = ((a >= cfg.accel_min_mps2 - _TOL) & (a <= cfg.accel_max_mps2 + _TOL) & (v >= -_TOL)
           & (v <= vmax[:, None] + _TOL)).all(1)
     # [D12]: past the first conflict area's entry, no stop until the junction is cleared.
-    commit = np.array([e.commit_s_m if np.isfinite(e.junction_out_s_m) else np.inf for e in egos])[owner]
+    # (counted from where the planner deems the first zone entered, margin included)
+    commit = np.array([e.commit_s_m - cfg.zone_margin_m if np.isfinite(e.junction_out_s_m) else np.inf
+                       for e in egos])[owner]
     j_out = np.array([e.junction_out_s_m for e in egos])[owner]
     length = np.array([e.length_m for e in egos])[owner]
     rows = np.flatnonzero(ok & (s[:, -1] > commit + _TOL))  # only candidates that get past the entry
