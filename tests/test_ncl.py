@@ -78,12 +78,16 @@ class Sim:
                 self.state[v] = [s, sp, 0.0, float(xy[0]), float(xy[1]), float(h)]
 
     def run(self, seconds: float, spawns: Sequence[tuple[float, str, Stream]] = ()) -> "Sim":
+        """Step for ``seconds``; a due spawn waits (like SUMO's insertion) while the start of its
+        path is occupied."""
         todo = sorted(spawns, key=lambda r: r[0])
         for k in range(int(round(seconds / DT))):
             t = k * DT
-            while todo and todo[0][0] <= t + 1e-9:
-                _, vid, stream = todo.pop(0)
-                self.add(vid, stream)
+            for due in [r for r in todo if r[0] <= t + 1e-9]:
+                _, vid, stream = due
+                if all(self.info[v].path is not stream.path or self.state[v][0] - L > 6.0 for v in self.state):
+                    todo.remove(due)
+                    self.add(vid, stream)
             self.step(t)
         return self
 
@@ -276,3 +280,46 @@ def test_streams_crossing_without_a_scenario_conflict_area_are_still_kept_apart(
     sim = Sim(scen, NCLController(scen)).run(30.0, spawns)
     assert not any(any_overlap(w) for w in sim.worlds)
     assert not sim.state and sim.events.get("fallback", 0) == 0
+
+
+# --- liveness guard, objective variant, fallback counting --------------------------------------
+def test_a_stream_that_waited_too_long_goes_first() -> None:
+    chosen = []
+    for waited_s in (0.0, 25.0):
+        ctrl = NCLController(CROSS)
+        sim = Sim(CROSS, ctrl)
+        sim.add("b0", B, 38.0, 0.0)  # standing at the crossing
+        sim.add("a0", A, 33.0, CAV.vstar_mps)
+        sim.add("a1", A, 23.0, CAV.vstar_mps)
+        ctrl._still_since["b0"] = -waited_s
+        sim.step(0.0)
+        chosen.append(ctrl.allocation_log[-1][2][B.stream_id])
+    assert chosen == [1, 0]  # the game alone lets stream a go; after 25 s standing, b goes
+    assert sim.events["fallback"] == 0
+
+
+def test_per_vehicle_objective_favours_the_fuller_approach() -> None:
+    """SPEC [D11] averages d̄ over a stream's vehicles; summing 1/d̄ over vehicles instead
+    (another reading of Algorithm 2) gives the platoon of three priority over the single car."""
+    chosen = {}
+    for per_vehicle in (False, True):
+        ctrl = NCLController(CROSS, config=GameConfig(per_vehicle_objective=per_vehicle))
+        sim = Sim(CROSS, ctrl)
+        for k, s in enumerate((30.0, 22.0, 14.0)):
+            sim.add(f"a{k}", A, s, CAV.vstar_mps)
+        sim.add("b0", B, 30.0, CAV.vstar_mps)
+        sim.step(0.0)
+        chosen[per_vehicle] = ctrl.allocation_log[-1][2][A.stream_id]
+    assert chosen == {False: 1, True: 0}
+
+
+def test_a_stuck_committed_vehicle_counts_one_fallback_not_one_per_frame() -> None:
+    a_long = make_stream("a", line(-40, 0, 50, 0), 36.8, 53.2)  # crosses b at x = 0 and c at x = 10
+    c = make_stream("c", line(10, -40, 10, 40), 36.8, 43.2)
+    scen = scenario([a_long, B, c], [(0, 1), (0, 2)])
+    sim = Sim(scen, NCLController(scen))
+    sim.add("cav", a_long, 41.5, 1.0)  # past the crossing with b: committed
+    sim.add("hv", c, 41.0, 0.0, cav=False)  # standing in the crossing with a, for good
+    sim.run(3.0)
+    assert sim.events == {"fallback": 1, "fallback_frames": 30}
+    assert sim.trajectory("cav").s_m.max() < 49.0 - 0.25  # it stops short of the blocked crossing
