@@ -8,7 +8,7 @@ from scenes import any_overlap, crossing_paths, crossing_scenario, events_of, ma
 from ncl_sumo.config import CAV, Method, RunConfig
 from ncl_sumo.controllers.batch import BatchController, BatchParams
 from ncl_sumo.controllers.fcfs import FCFSController
-from ncl_sumo.models.reservation import BatchRule, footprint_zones
+from ncl_sumo.models.reservation import BatchRule
 from ncl_sumo.world import World
 
 APPROACH_M = 50.0  # crossing_scenario puts the junction box at the middle of the path
@@ -28,13 +28,11 @@ def run_scene(ctrl, scenario, world: World, frames: int = 300) -> tuple[dict[str
     """(zone entry times, zone exit times, any footprint overlap, events)."""
     events: dict[str, int] = {}
     worlds = simulate(world, events_of(lambda w: ctrl.decide(w, np.ones(w.n, dtype=bool)), events), frames)
-    (zone,) = footprint_zones(scenario.junctions[0], 4.5, 1.8)
-    span = {zone.stream_a: zone.front_a_m, zone.stream_b: zone.front_b_m}
     t_in: dict[str, float] = {}
     t_out: dict[str, float] = {}
     for w in worlds:
         for i, vid in enumerate(w.ids):
-            lo, hi = span[w.info[i].streams[0][0]]
+            _, lo, hi = (float(x[0]) for x in ctrl.zones_of(w.info[i].streams[0][0]))
             if vid not in t_in and w.s_m[i] >= lo:
                 t_in[vid] = w.time_s
             if vid not in t_out and w.s_m[i] >= hi:

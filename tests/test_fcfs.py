@@ -8,7 +8,6 @@ from scenes import (any_overlap, apply_commands, crossing_paths, crossing_scenar
 
 from ncl_sumo.config import CAV, NORMAL, Method, RunConfig
 from ncl_sumo.controllers.fcfs import FCFSController, ReservationParams
-from ncl_sumo.models.reservation import footprint_zones
 from ncl_sumo.world import World
 
 APPROACH_M = 50.0  # crossing_scenario puts the junction box at the middle of the path
@@ -30,21 +29,22 @@ def cav_mask(world: World) -> np.ndarray:
     return np.array([inf.is_cav for inf in world.info])
 
 
-def zone_entries(scenario, worlds: list[World], leave: bool = False) -> dict[str, float]:
+def zone_entries(ctrl, worlds: list[World], leave: bool = False) -> dict[str, float]:
     """First time each vehicle's front enters (``leave``: leaves) its zone of the crossing pair."""
-    (zone,) = footprint_zones(scenario.junctions[0], 4.5, 1.8)
-    k = 1 if leave else 0
-    lo = {zone.stream_a: zone.front_a_m[k], zone.stream_b: zone.front_b_m[k]}
     out: dict[str, float] = {}
     for w in worlds:
         for i, vid in enumerate(w.ids):
-            st = w.info[i].streams[0][0]
-            if vid not in out and w.s_m[i] >= lo[st]:
+            edge = float(ctrl.zones_of(w.info[i].streams[0][0])[2 if leave else 1][0])
+            if vid not in out and w.s_m[i] >= edge:
                 out[vid] = w.time_s
     return out
 
 
-def run_scene(ctrl, scenario, world: World, frames: int = 300):
+def zone_exit_b(ctrl) -> float:
+    return float(ctrl.zones_of("J:b_in->b_out")[2][0])
+
+
+def run_scene(ctrl, world: World, frames: int = 300):
     events: dict[str, int] = {}
     worlds = simulate(world, events_of(lambda w: ctrl.decide(w, cav_mask(w)), events), frames)
     return worlds, events
@@ -54,11 +54,12 @@ def test_lone_early_vehicle_is_served_first():
     """Fig. 7's situation: one vehicle alone in its stream arrives first; FCFS lets it pass first."""
     scenario, world = scene([("a0", "a", 32.0, 3.31, True), ("b0", "b", 30.0, 3.31, True), ("b1", "b", 22.0, 3.31, True),
                              ("b2", "b", 14.0, 3.31, True)])
-    worlds, events = run_scene(FCFSController(scenario), scenario, world)
-    t = zone_entries(scenario, worlds)
+    ctrl = FCFSController(scenario)
+    worlds, events = run_scene(ctrl, world)
+    t = zone_entries(ctrl, worlds)
     assert set(t) == {"a0", "b0", "b1", "b2"}
     assert t["a0"] < t["b0"] < t["b1"] < t["b2"]
-    out = zone_entries(scenario, worlds, leave=True)
+    out = zone_entries(ctrl, worlds, leave=True)
     assert t["b1"] >= out["b0"] and t["b2"] >= out["b1"]  # same lane: enter after the predecessor left
     assert not any(any_overlap(w) for w in worlds)
     assert events.get("fallback", 0) == 0
@@ -67,8 +68,9 @@ def test_lone_early_vehicle_is_served_first():
 def test_fcfs_interleaves_by_request_order():
     """Request order b0, a0, b1: FCFS puts a0 between the two b vehicles (Batch would not)."""
     scenario, world = scene([("b0", "b", 30.0, 3.31, True), ("a0", "a", 26.0, 3.31, True), ("b1", "b", 22.0, 3.31, True)])
-    worlds, _ = run_scene(FCFSController(scenario), scenario, world)
-    t = zone_entries(scenario, worlds)
+    ctrl = FCFSController(scenario)
+    worlds, _ = run_scene(ctrl, world)
+    t = zone_entries(ctrl, worlds)
     assert t["b0"] < t["a0"] < t["b1"]
     assert not any(any_overlap(w) for w in worlds)
 
@@ -89,10 +91,10 @@ def test_cav_yields_to_the_predicted_hv_and_keeps_its_place():
     """An HV cannot reserve: its constant-speed occupancy is avoided, with the HV buffer."""
     scenario, world = scene([("a0", "a", 30.0, 3.31, True), ("h0", "b", 34.0, 4.0, False)])
     p = ReservationParams()
-    worlds, _ = run_scene(FCFSController(scenario, p), scenario, world)
-    (zone,) = footprint_zones(scenario.junctions[0], 4.5, 1.8)
-    t_h_out = next(w.time_s for w in worlds if w.s_m[1] >= zone.front_b_m[1])
-    t_a_in = zone_entries(scenario, worlds)["a0"]
+    ctrl = FCFSController(scenario, p)
+    worlds, _ = run_scene(ctrl, world)
+    t_h_out = next(w.time_s for w in worlds if w.s_m[1] >= zone_exit_b(ctrl))
+    t_a_in = zone_entries(ctrl, worlds)["a0"]
     assert t_a_in >= t_h_out + p.grant.buffer_s - 0.1
     assert not any(any_overlap(w) for w in worlds)
 
@@ -110,9 +112,8 @@ def test_hv_that_speeds_up_makes_the_cav_replan():
         from scenes import apply_commands
         worlds.append(apply_commands(w, ctrl.decide(w, cav_mask(w))))
     assert not any(any_overlap(w) for w in worlds)
-    (zone,) = footprint_zones(scenario.junctions[0], 4.5, 1.8)
-    t_h_out = next(w.time_s for w in worlds if w.s_m[1] >= zone.front_b_m[1])
-    assert zone_entries(scenario, worlds)["a0"] >= t_h_out + 1.0 - 0.1
+    t_h_out = next(w.time_s for w in worlds if w.s_m[1] >= zone_exit_b(ctrl))
+    assert zone_entries(ctrl, worlds)["a0"] >= t_h_out + 1.0 - 0.1
 
 
 def test_emergency_braking_behind_a_stopped_leader_counts_a_fallback():

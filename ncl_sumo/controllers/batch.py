@@ -15,6 +15,17 @@ stream that skipped a same-lane vehicle of the other could not be served whole.
 A vehicle joins its lane's open batch only while no later batch has a committed vehicle
 (otherwise that batch is crossing and the newcomer could not go before it); it then goes
 before every uncommitted vehicle of later batches, whose grants are re-planned behind it.
+
+Tuning (quick sweep, 120 s runs, ROP 1, default net, seeds 0–2, zero footprint collisions in
+every run; the shared settings as in :mod:`ncl_sumo.controllers.fcfs`):
+
+- ``headway_s = 3.0``: 2 / 3 / 4 / 6 s gave 3.59 / 3.77 / 3.61 / 3.62 m/s at 300 veh/h;
+  with the final zones 2.5 / 3 / 3.5 s gave 3.67 / 3.84 / 3.74 m/s (300 veh/h) and
+  2.88 / 3.10 / 3.19 m/s (500 veh/h): 3 s is best on the mean of the two volumes (tied with 3.5).
+- ``max_size = 0`` (no limit): a cap of 4 or 6 changed nothing, batches stay short at these
+  volumes.
+- ``platoon_headway_s = 1.0``: 0.5 / 1.0 / 1.5 s changed nothing; the follower's braking-distance
+  gap (2.5 m at equal speed, ≈ 1.6 s at v*) is what binds inside a platoon.
 """
 from __future__ import annotations
 

@@ -26,8 +26,24 @@ Rules around the grant, every frame:
   stale, and braking harder than ``decel_mps2`` counts a ``fallback`` event.
 - A request without an admissible window within the horizon stops before its gate and asks again.
 
-Tuning (FCFS): the paper's 1 s buffer is kept as the default. In a 120 s sweep at 300 veh/h,
-ROP 1 (seeds 0–1) ... [filled in from the sweep, see module end].
+Zones, not bare conflict areas: a reservation is per conflicting stream pair, over the stretch
+of front positions where the two streams' 4.5 × 1.8 m footprints can touch
+(:func:`~ncl_sumo.models.reservation.footprint_zones`), never shorter than the scenario's
+conflict area (front at ``s_in`` → rear past ``s_out``). The scenario's centre-line bands miss
+pairs whose bodies still touch: on the default net the two opposing left turns collided
+(footprint overlap) in a first 60 s FCFS run until they got a zone of their own.
+
+Tuning (quick sweep, 120 s runs, ROP 1, default net; mean average travel speed over seeds 0–2,
+zero footprint collisions in every run):
+
+- ``buffer_s = 1.0``: SPEC §6 / the paper; not tuned.
+- ``zone_margin_m = 0``: 0 / 0.1 / 0.2 m gave 3.72 / 3.66 / 3.63 m/s at 300 veh/h and
+  2.98 / 2.93 / 2.90 m/s at 500 veh/h. No margin is needed: the heading SUMO reports (and the
+  footprint metric uses) is exactly the commanded path heading, and the 1 s buffer is the margin.
+- planning gap ``grant.min_gap_m = 2.5`` m (2.0 / 2.5 / 3.0 m: 3.58 / 3.58 / 3.57 m/s, i.e.
+  insensitive); the safety filter keeps 2.2 m, so plans leave it slack and are rarely pushed.
+- HV settings (``hv_margin_m = 1``, ``hv_buffer_s = 1.5``, ``hv_check_buffer_s = 1``): at
+  ROP 0.6 the alternatives tried (margin 0.5 / 2 m, buffer 1 s) were within seed noise.
 """
 from __future__ import annotations
 
@@ -52,7 +68,8 @@ class ReservationParams:
         hv_check_buffer_s: a granted window closer than this to a predicted HV window is re-planned.
         accel_mps2 / decel_mps2: planning limits (Table 2's accelerate / decelerate).
         brake_mps2: emergency braking of the safety filter (Table 2's brake).
-        min_gap_m: bumper gap the safety filter keeps beyond the braking-distance difference.
+        min_gap_m: bumper gap the safety filter keeps beyond the braking-distance difference;
+            above SUMO's vType ``minGap`` (2 m), which SUMO's collision check counts as contact.
         stop_margin_m: an ungranted CAV stops its front this far before its gate.
         leader_track_s / leader_step_s: span and step of the predecessor track checked by plans.
         deviation_m: a vehicle off its profile by more than this is re-planned.
@@ -66,14 +83,14 @@ class ReservationParams:
     accel_mps2: float = 2.0
     decel_mps2: float = 2.0
     brake_mps2: float = 4.0
-    min_gap_m: float = 2.0
+    min_gap_m: float = 2.2
     stop_margin_m: float = 0.5
     leader_track_s: float = 40.0
     leader_step_s: float = 0.2
     deviation_m: float = 0.05
     vehicle_length_m: float = VEHICLE_LENGTH_M
     vehicle_width_m: float = VEHICLE_WIDTH_M
-    zone_margin_m: float = 0.3
+    zone_margin_m: float = 0.0
 
     def __post_init__(self) -> None:
         if not (0 < self.decel_mps2 <= self.brake_mps2 and self.accel_mps2 > 0):
@@ -132,6 +149,10 @@ class ReservationController:
         self._rec: dict[str, _Rec] = {}
         self._lane_seq: dict[str, list[str]] = {}
         self._lane_of: dict[str, str] = {}
+
+    def zones_of(self, stream_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The stream's zones: codes (Z,), and the front positions entering / leaving each (Z,) [m, stream path]."""
+        return self._areas[stream_id]
 
     # --- bookkeeping ------------------------------------------------------------------------
     def _limits(self, info: VehicleInfo) -> SpeedLimits:
@@ -304,7 +325,8 @@ class ReservationController:
         for i in idx:
             rec = self._rec[world.ids[i]]
             if rec.plan is None:
-                rec.plan, rec.t0_s, rec.s0_m, rec.stale = free_profile(rec.v_mps, self._limits(world.info[i])), now, float(world.s_m[i]), False
+                rec.plan, rec.t0_s, rec.s0_m = free_profile(rec.v_mps, self._limits(world.info[i])), now, float(world.s_m[i])
+                rec.stale = False
         return self._commands(world, idx)
 
     def _commands(self, world: World, idx: np.ndarray) -> Commands:

@@ -1,7 +1,8 @@
 """Reservation scheduling for the FCFS and Batch baselines (SPEC §6; paper §V-A, Case 1).
 
 Pure bookkeeping, no SUMO and no World: the :class:`Zone` of each conflicting stream pair
-(:func:`footprint_zones`), a :class:`WindowTable` of occupancy windows per zone, :func:`earliest_grant` that finds a vehicle's earliest admissible arrival at its gate
+(:func:`footprint_zones`), a :class:`WindowTable` of occupancy windows per zone,
+:func:`earliest_grant` that finds a vehicle's earliest admissible arrival at its gate
 (Dresner & Stone's "earliest window that overlaps no window already granted"), HV occupancy
 predicted at constant speed (:func:`constant_speed_windows`), and the two ways of ordering
 requests (:class:`FCFSSequencer`, :class:`BatchSequencer` with :class:`BatchBook`).
@@ -202,7 +203,8 @@ def earliest_grant(req: Request, table: WindowTable, hv_table: WindowTable, rule
         prof = arrival_profiles(req.d_gate_m, req.v_mps, T, req.limits)
         t_in = req.now_s + prof.time_at(req.d_in_m)
         t_out = req.now_s + prof.time_at(req.d_out_m)
-        ok = prof.valid & np.all(t_in >= floor_in[None, :] - 1e-9, axis=1) & np.all(t_out >= floor_out[None, :] - 1e-9, axis=1)
+        ok = (prof.valid & np.all(t_in >= floor_in[None, :] - 1e-9, axis=1)
+              & np.all(t_out >= floor_out[None, :] - 1e-9, axis=1))
         ok &= ~conflicts(t_in, t_out, req.area, req.stream, table, rule.buffer_s)
         ok &= ~conflicts(t_in, t_out, req.area, req.stream, hv_table, rule.hv_buffer_s)
         if req.leader is not None and ok.any():
@@ -372,7 +374,8 @@ class BatchBook:
         self.batches: list[Batch] = []
         self._last_of_lane: dict[str, Batch] = {}
 
-    def assign(self, veh_id: str, lane: str, arrival_s: float, can_join: Callable[[int], bool] = lambda r: True) -> tuple[int, int]:
+    def assign(self, veh_id: str, lane: str, arrival_s: float,
+               can_join: Callable[[int], bool] = lambda rank: True) -> tuple[int, int]:
         """Batch of a new arrival; ``can_join(rank)`` may veto joining an open batch (e.g. when
         a later batch is already crossing). Returns (batch rank, member index)."""
         last = self._last_of_lane.get(lane)
