@@ -253,8 +253,13 @@ class ReservationController:
         rec.t0_s, rec.s0_m, rec.stale = now, s, False
         if rec.committed:  # keeps going: fastest profile, windows updated from it
             rec.plan = free_profile(rec.v_mps, lim)
-            rec.windows = np.column_stack([now + rec.plan.time_at(rec.s_in_m - s)[0],
-                                           now + rec.plan.time_at(rec.s_clear_m - s)[0]])
+            t_in = now + rec.plan.time_at(rec.s_in_m - s)[0]
+            t_out = now + rec.plan.time_at(rec.s_clear_m - s)[0]
+            inside = (rec.s_in_m <= s) & (s < rec.s_clear_m)
+            if rec.windows is not None:  # a zone it is in was entered when it was entered
+                t_in = np.where(inside, np.minimum(rec.windows[:, 0], now), t_in)
+            left = s >= rec.s_clear_m  # zones behind it constrain nobody
+            rec.windows = np.column_stack([np.where(left, -np.inf, t_in), np.where(left, -np.inf, t_out)])
             return
         lo_in, lo_out, track = self._leader_inputs(world, index, i, rec, hv)
         req = Request(now, rec.gate_m - s, rec.v_mps, lim, rec.area, rec.s_in_m - s, rec.s_clear_m - s,
@@ -289,6 +294,7 @@ class ReservationController:
         hv = self._hv_table(world, cur, np.array([inf.is_cav for inf in world.info]) | cav)
 
         need: list[_Rec] = []
+        pushed = False
         for i in idx:
             vid, info, s = world.ids[i], world.info[i], float(world.s_m[i])
             rec = self._rec.get(vid)
@@ -311,8 +317,11 @@ class ReservationController:
                     rec.stale = True
             if rec.stale or rec.windows is None and not rec.committed:
                 need.append(rec)
+                # a committed vehicle pushed off its profile before clearing its zones may now
+                # clash with anyone not committed: they are all re-planned around it
+                pushed = pushed or (rec.committed and rec.area.size > 0 and s < rec.s_clear_m.max())
         if need:
-            loose = [r for r in need if not r.committed]
+            loose = [r for r in (self._rec.values() if pushed else need) if not r.committed]
             first = min(r.key for r in loose) if loose else None
             redo = [r for r in self._rec.values() if (r.stale and r.committed)
                     or (first is not None and not r.committed and r.key >= first)]
