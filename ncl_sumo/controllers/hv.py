@@ -12,14 +12,22 @@ Every frame (:meth:`HVController.decide`):
 3. **Payoffs** R = θ·f (:mod:`ncl_sumo.models.features`): f_eff and f_comf depend on the own
    action only; f_safe comes from a (6 × 6) risk table per interacting pair, computed once, so
    a best-response sweep is O(edges) (:class:`ncl_sumo.models.nash.PairwiseGame`).
-   Two hard rules sit on top of θ·f, as penalties far above any reward (so that when no
-   action is clean the least violating one still wins):
-   a follower is never planned into its leader — an action pair after which the follower
-   could not stop behind the leader's rear (``s_leader − length``) with the brake action,
-   even if the leader braked too, is penalised; and no action pair may bring two players'
-   footprints (the two-disc cover of the box) into contact within the horizon. The second
-   rule exists because f_safe saturates at TTC < τ_min: once every action has risk 1, θ·f
-   alone picks "accelerate" (efficiency), even into the other vehicle.
+   Hard rules sit on top of θ·f as penalties far above any reward (when no action is clean,
+   the least violating one still wins). They are not in the paper; each answers a failure
+   the plain game shows in closed-loop runs:
+
+   - *leader*: a follower is never planned into its leader — an action pair after which it
+     could not stop behind the leader's rear (``s_leader − length``) with the brake action,
+     even if the leader braked too, is penalised;
+   - *no contact*: no action pair may bring two players' boxes (grown by 0.25 m) into more
+     contact than they have now within the horizon. f_safe saturates at TTC < τ_min: once
+     every action has risk 1, θ·f alone picks "accelerate", even into the other vehicle;
+   - *detour bound*: a turn action may not take a vehicle more than 0.7 m off its path
+     (it stays in its lane); without it, crowded junctions push HVs metres sideways;
+   - *keep clear*: an HV does not enter a conflict area that a vehicle of the other stream
+     occupies, nor a junction while such a vehicle occupies any area on its way through,
+     and waits 1 m before the area. The 1 s game alone lets vehicles creep into the
+     junction until they block each other for good.
 4. **Equilibrium** (Eq. 2) per connected group of players: iterated best response, players
    ordered by distance to their first conflict area, everyone starting at "maintain", at most
    10 sweeps, maximin otherwise (counted as ``nash_not_converged``, one per HV concerned).
@@ -30,7 +38,14 @@ Every frame (:meth:`HVController.decide`):
    (s ≥ path length) keeps going straight at its current speed (the loop releases it).
 
 Others' v* stays the physical one (it only caps the "accelerate" rollout); only preferences
-are assumed normal.
+are assumed normal. Not tuned: the feature scales (SPEC §2) and H = 1 s are as specified; the
+values of the rules above are geometric (lane and vehicle sizes), not fitted.
+
+Known limit: the game is myopic (1 s) and extrapolates others in straight lines, so slow,
+dense traffic can still lock up — e.g. opposite left turns meeting nose to nose in the
+junction, each seeing the other on a collision course. In closed-loop SUMO runs at 300 veh/h
+per lane this happens rarely with all-normal HVs and often with 46 % conservative HVs
+(v* = 1.6 m/s).
 """
 from __future__ import annotations
 
@@ -70,16 +85,15 @@ class HVParams:
             first (SPEC §3). The first player answers the others' "maintain", so of two
             near-simultaneous arrivals the nearer one tends to yield; ``False`` reverses the
             order (then the nearer one tends to go first, like first-come-first-served).
-        ttc_stride: f_safe and the no-contact rule look at every ``ttc_stride``-th horizon
-            sample (first and last always): the risk tables are the frame's biggest cost, and
-            TTC changes little over 0.2 s.
-        contact_margin_m: clearance the no-contact rule adds to the disc footprints: a
-            two-disc cover is tight at the box corners, so without it two vehicles may pass
-            corner to corner at a few centimetres. Kept below 3.2 − 2·1.44 = 0.32 m so that
-            vehicles side by side in adjacent lanes do not count as touching.
+        ttc_stride: f_safe looks at every ``ttc_stride``-th horizon sample (first and last
+            always; the no-contact rule at all of them): the risk tables are the frame's
+            biggest cost, and TTC changes little over 0.2 s.
+        contact_margin_m: clearance the no-contact rule keeps between boxes: without it two
+            vehicles pass corner to corner at a few centimetres. Below 3.2 − 1.8 m, so that
+            vehicles side by side in adjacent lanes never count as touching.
         max_offset_m: a detour (turn action) may take a vehicle at most this far from its
-            path (default: the lane half-width, so its centre stays in its lane). Without it,
-            in a crowded junction the contact rule sends HVs metres away sideways.
+            path (default 1.6 − 0.9 m: the car stays within its lane). Without it, in a
+            crowded junction the contact rule sends HVs metres away sideways.
         keep_clear: an HV does not enter a conflict area that a vehicle of the other stream
             occupies, nor a junction while such a vehicle occupies any area on its way through.
             The 1 s game alone lets vehicles creep into the junction until they block each
