@@ -2,25 +2,27 @@
 
 Every CAV entering a junction's control zone (on departure, or on leaving the previous
 junction) *requests*: its earliest reachable gate time (full acceleration to v* from its current
-speed) whose windows at its conflict areas overlap no window already granted to another stream
-(± ``buffer_s``) — :func:`ncl_sumo.models.reservation.earliest_grant`. It then drives the
+speed) whose windows at its conflict zones (below) overlap no window already granted to another
+stream (± ``buffer_s``) — :func:`ncl_sumo.models.reservation.earliest_grant`. It then drives the
 closed-form profile of :mod:`ncl_sumo.models.arrival` that reaches the gate exactly then, never
-earlier. A window is ``(t_in, t_out)`` per conflict area: front reaches ``s_in`` → rear clears
-``s_out``, from the planned crossing speed and the vehicle length.
+earlier (its own speed planner: the lattice's sampled ``plan_to_arrive`` cannot hit a granted
+time exactly). A window is ``(t_in, t_out)`` per zone — front enters → body clear — from the
+planned crossing speed and the vehicle length.
 
 Rules around the grant, every frame:
 
 - **Order**: requests are (re)granted in their sequencer's order — FCFS: request order, each
   request may use any gap; Batch (:mod:`ncl_sumo.controllers.batch`): batch order, whole batches.
-- **Same lane**: a follower is bounded by its same-entry-lane predecessor: FCFS enters an area
+- **Same lane**: a follower is bounded by its same-entry-lane predecessor: FCFS enters a zone
   only after the predecessor left it; its profile keeps the predecessor's braking-distance gap.
-- **HVs cannot reserve**: their occupancy, predicted at constant speed along their path (areas
+- **HVs cannot reserve**: their occupancy, predicted at constant speed along their path (zones
   widened by ``hv_margin_m``), is treated as reserved (``hv_buffer_s`` when planning). A grant
   closer than ``hv_check_buffer_s`` to a fresh prediction is re-planned; it keeps its place.
 - **Commitment** (deadlock-free by construction, [D12]): a CAV that cannot stop comfortably
   before its gate any more keeps its window; everyone not committed is re-planned around it.
 - **Re-planning**: a new, stale (pushed off its profile by the safety filter), ungranted or
   HV-clashing request is re-granted, and with it every later uncommitted request, in order.
+- **Level k**: reported as -1 (no allocation in reservation methods).
 - **Safety filter**: the next step of the profile is checked against the actual same-lane
   leader (braking-distance gap at 4 m/s²); if it must brake harder than planned the plan is
   stale, and braking harder than ``decel_mps2`` counts a ``fallback`` event.
