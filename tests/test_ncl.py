@@ -60,7 +60,8 @@ class Sim:
         if not ids:
             return
         S = np.array([self.state[v] for v in ids])
-        w = World(t, ids, [self.info[v] for v in ids], S[:, 3], S[:, 4], S[:, 5], S[:, 1], S[:, 2], S[:, 0], np.zeros(len(ids)))
+        w = World(t, ids, [self.info[v] for v in ids], S[:, 3], S[:, 4], S[:, 5], S[:, 1], S[:, 2], S[:, 0],
+                  np.zeros(len(ids)))
         self.worlds.append(w)
         for v, row in zip(ids, S):
             self.rows.append((round(t, 3), v, "cav" if self.info[v].is_cav else "normal", row[0], row[1]))
@@ -214,7 +215,8 @@ def check_safe(sim: Sim, min_pet_s: float = 1.31) -> pd.DataFrame:
 
 def test_two_crossing_cav_streams_never_overlap_and_keep_pet_above_1_31_s() -> None:
     # Alternating arrivals, 3 s apart in each stream.
-    spawns = [(3.0 * k + 0.5 * (name == "b"), f"{name}{k}", stream) for k in range(4) for name, stream in (("a", A), ("b", B))]
+    spawns = [(3.0 * k + 0.5 * (name == "b"), f"{name}{k}", stream)
+              for k in range(4) for name, stream in (("a", A), ("b", B))]
     sim = Sim(CROSS, NCLController(CROSS)).run(40.0, spawns)
     pets = check_safe(sim)
     assert len(pets) >= 2  # the streams met at the crossing (pairs closer than 5 s)

@@ -180,7 +180,10 @@ class NCLController:
     """CAV controller (``Controller`` protocol): the NCL game, or CL with ``normalized=False``.
 
     ``allocation_log``: (time [s], junction id, {stream id: k}) of every frame's chosen allocation.
-    ``frame_ms``: wall time of every :meth:`decide` call [ms].
+    ``frame_ms``: wall time of every :meth:`decide` call [ms]. ``Commands.level_k`` is each CAV's
+    level (-1 once it has cleared every junction); ``Commands.events``: ``fallback`` (vehicles
+    that fell back to emergency braking this frame, once per episode) and ``fallback_frames``
+    (vehicles on a fallback plan this frame).
     """
 
     def __init__(self, scenario: Scenario, normalized: bool = True, config: GameConfig | None = None):
@@ -228,7 +231,8 @@ class NCLController:
             present = set(world.ids)
             self._path_zones = {v: z for v, z in self._path_zones.items() if v in present}
 
-    def _static(self, world: World, vehs: list[_Veh], mask: np.ndarray, queued: np.ndarray) -> dict[tuple[Hashable, str], list]:
+    def _static(self, world: World, vehs: list[_Veh], mask: np.ndarray,
+                queued: np.ndarray) -> dict[tuple[Hashable, str], list]:
         """Rows (veh, t_enter, t_exit, gap) per (zone, stream of the occupant): predicted HVs and
         recent exits of everybody.
 
@@ -461,15 +465,16 @@ class _Frame:
             avoid = {}
             for s in ids:
                 k = alloc[s]
-                ahead = [o for o in ids if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
+                ahead = [o for o in ids
+                         if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
                 avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
             plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
             if self.c.cfg.per_vehicle_objective:  # Σ over vehicles (another reading of Algorithm 2)
                 o = objective({(s, i): self._remaining(i, plans[i], h) for s in ids for i in streams[s]},
                               {(s, i): is_turn[s] for s in ids for i in streams[s]}, self.c.cfg)
             else:  # [D11]: d̄ per stream, mean over its vehicles
-                o = objective({s: sum(self._remaining(i, plans[i], h) for i in streams[s]) / len(streams[s]) for s in ids},
-                              is_turn, self.c.cfg)
+                d_mean = {s: sum(self._remaining(i, plans[i], h) for i in streams[s]) / len(streams[s]) for s in ids}
+                o = objective(d_mean, is_turn, self.c.cfg)
             score = (sum(plans[i].fallback for s in ids for i in streams[s]), -o)
             if best is None or score < best[0]:
                 best = (score, alloc, plans)
@@ -479,7 +484,8 @@ class _Frame:
         """Liveness guard (not in the paper): streams whose front CAV has stood still for
         ``starvation_s`` go first — the longest-waiting at level 0, the next at level 1."""
         limit = self.c.cfg.starvation_s
-        waited = {s: self.w.time_s - self.c._still_since.get(self.w.ids[v[0]], self.w.time_s) for s, v in streams.items()}
+        now = self.w.time_s
+        waited = {s: now - self.c._still_since.get(self.w.ids[v[0]], now) for s, v in streams.items()}
         urgent = sorted((s for s in streams if waited[s] >= limit), key=lambda s: (-waited[s], s))
         if not urgent or len(allocs) == 1:
             return allocs
@@ -493,7 +499,9 @@ class _Frame:
             self.remain[key] = (p, self.w.info[i].path.length_m - float(p.s_m[: h + 1].mean()))
         return self.remain[key][1]
 
-    def _plans_for(self, alloc: dict[str, int], streams: dict[str, list[int]], avoid: dict[str, list[str]]) -> dict[int, Plan]:
+    def _plans_for(self, alloc: dict[str, int], streams: dict[str, list[int]],
+                   avoid: dict[str, list[str]]) -> dict[int, Plan]:
+        """Every vehicle's plan under one allocation; leaders and avoided streams first."""
         plans: dict[int, Plan] = {}
         busy: set[int] = set()
         member = {i: s for s, v in streams.items() for i in v}

@@ -167,7 +167,8 @@ class Reservations:
             return Reservations()
         if len(parts) == 1:
             return parts[0]
-        return Reservations(*(np.concatenate([getattr(p, n) for p in parts]) for n in ("zone", "t_enter_s", "t_exit_s", "gap_s")))
+        names = ("zone", "t_enter_s", "t_exit_s", "gap_s")
+        return Reservations(*(np.concatenate([getattr(p, n) for p in parts]) for n in names))
 
     def key(self) -> bytes:
         """Content key (row order does not matter), for caching plans per constraint set."""
@@ -475,7 +476,8 @@ class EgoPlanner:
             cfg, ego = self.cfg, self.ego
             gap = lead.rear_s_m[None, :] - c.s
             v_lead = lead.speed_mps[None, :]
-            req = cfg.min_gap_m + cfg.headway_s * c.v + np.maximum(c.v**2 - v_lead**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
+            stop_gap = np.maximum(c.v**2 - v_lead**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
+            req = cfg.min_gap_m + cfg.headway_s * c.v + stop_gap
             ok = ok & ~(gap < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
             closing = c.v - v_lead
             inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(gap > 0.01, gap, np.inf)
