@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from ncl_sumo.config import AGGRESSIVE, CAV, CONSERVATIVE, NORMAL, DriverType
-from ncl_sumo.controllers.hv import HVController, HVParams
+from ncl_sumo.controllers.hv import HVController, HVParams, off_path_penalty
+from ncl_sumo.models.kinematics import ACCELERATE, MAINTAIN, TURN_LEFT, TURN_RIGHT
 from ncl_sumo.world import World
 from scenes import (any_overlap, crossing_paths, crossing_scenario, curved_path, events_of, footprint_distance,
                     make_world, simulate, straight_path, stream_offsets, vehicle)
@@ -169,3 +170,27 @@ def test_hv_params_are_checked() -> None:
         HVParams(max_sweeps=0)
     with pytest.raises(ValueError):
         HVParams(horizon_s=-1.0)
+
+
+def test_an_hv_waits_before_a_conflict_area_that_another_stream_occupies() -> None:
+    # A stopped CAV (scripted) stands in the middle of the crossing; the HV must not enter.
+    infos = [vehicle("a", A_PATH, AGGRESSIVE, stream_offsets(CROSSING, "a")),
+             vehicle("cav", B_PATH, CAV, stream_offsets(CROSSING, "b"), is_cav=True)]
+    worlds = _run(make_world(infos, [15.0, CONFLICT.s_in_b_m + 2.0], [AGGRESSIVE.v0_mps, 0.0]), 150)
+    front = np.array([w.s_m[0] for w in worlds])
+    assert front.max() <= CONFLICT.s_in_a_m - HVParams().keep_clear_margin_m + 0.05
+    assert front.max() > CONFLICT.s_in_a_m - 5.0          # it does come up to the area
+    assert worlds[-1].speed_mps[0] < 0.5                   # creeping at most
+    free = _run(make_world(infos[:1], [15.0], [AGGRESSIVE.v0_mps]), 120)   # alone it drives through
+    assert free[-1].s_m[0] > CONFLICT.s_out_a_m + 5.0
+
+
+def test_detour_bound_applies_to_turn_actions_only() -> None:
+    d = np.zeros((2, 6, 10))
+    d[0, TURN_LEFT] = np.linspace(0.0, 1.0, 10)     # a detour to 1 m
+    d[0, TURN_RIGHT] = np.linspace(0.0, -0.5, 10)   # within the bound
+    d[1, :] = np.linspace(1.2, 1.3, 10)             # already off the path; tracking drifts
+    pen = off_path_penalty(d, np.array([0.0, 1.2]), 0.7)
+    assert pen[0, TURN_LEFT] > 0.0 and pen[0, TURN_RIGHT] == 0.0
+    assert pen[1, MAINTAIN] == 0.0 and pen[1, ACCELERATE] == 0.0   # never stuck by the rule
+    assert pen[1, TURN_LEFT] > 0.0

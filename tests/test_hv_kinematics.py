@@ -131,3 +131,12 @@ def test_tracking_params_are_checked() -> None:
         TrackingParams(settle_length_m=0.0)
     with pytest.raises(ValueError):
         rollout(PathTable([LINE]), np.array([0]), *([np.zeros(1)] * 6), np.ones(1), horizon_s=0.15)
+
+
+def test_a_stopped_vehicle_cannot_turn_on_the_spot() -> None:
+    r = _roll(CURVE, 31.0, 0.0, 4.42)
+    yaw0 = float(CURVE.heading(31.0))
+    assert r.yaw_rad[0, TURN_LEFT] == pytest.approx(np.full(10, yaw0))
+    moving = _roll(CURVE, 31.0, 1.0, 4.42)
+    rate = np.diff(moving.yaw_rad[0, TURN_LEFT]) / 0.1
+    assert np.abs(rate).max() <= moving.speed_mps[0, TURN_LEFT].max() * TrackingParams().max_curvature_1pm + 1e-9
