@@ -538,7 +538,9 @@ def plan_to_arrive(path: Path, s0_m: float, v0_mps: float, a0_mps2: float, s_tar
     (FCFS, Batch: the granted window's start is ``t_earliest_s``).
 
     ``occupancy`` refers to ``zones`` (indices into it); the arrival constraint is added as one
-    more zone. Returns a :class:`Plan` (``fallback`` if even braking cannot satisfy it).
+    more zone, so the lattice's ``zone_margin_m`` applies: the front is not past
+    ``s_target_m − zone_margin_m`` before ``t_earliest_s``. Returns a :class:`Plan`
+    (``fallback`` if even braking cannot satisfy it).
     """
     zones = tuple(zones)
     windows = occupancy.windows
