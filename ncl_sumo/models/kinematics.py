@@ -34,7 +34,7 @@ from typing import Sequence
 import numpy as np
 
 from ncl_sumo.config import STEP_S
-from ncl_sumo.geometry import Path, wrap_angle
+from ncl_sumo.geometry import Path
 
 # Table 2: (a [m/s²], ω [rad/s]), in the paper's order u1..u6.
 MAINTAIN, ACCELERATE, DECELERATE, BRAKE, TURN_LEFT, TURN_RIGHT = range(6)
@@ -189,7 +189,7 @@ def tracked_step(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: n
     # the heading there is the direction of the path's chord over the step. Reading it at s
     # instead leaves a steady outward offset of ~L·κ·v·Δt on curves (15 cm at R = 12 m).
     _, _, h, kappa = table.frame(path_idx, s_m + v_mps * dt / 2.0)
-    psi = wrap_angle(yaw_rad - h)
+    psi = np.remainder(yaw_rad - h + np.pi, 2.0 * np.pi) - np.pi  # wrapped, without trig
     omega = tracking_yaw_rate(v_mps, psi, d_m, kappa, params) + omega_u_rps
     cap = v_mps * params.max_curvature_1pm
     omega = np.clip(omega, -cap, cap)
