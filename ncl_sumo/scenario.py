@@ -7,14 +7,14 @@ vehicle width, cross-checked with SUMO's foe relations (``Node.areFoes``).
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from pathlib import Path as FsPath
 
 import numpy as np
 import shapely
 import sumolib
-from shapely.geometry import LineString
 
-from ncl_sumo.config import VEHICLE_WIDTH_M
+from ncl_sumo.config import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import Path
 from ncl_sumo.world import ConflictArea, Junction, Scenario, Stream
@@ -86,45 +86,79 @@ def _stream_of(net: sumolib.net.Net, node, conn) -> Stream:
     return Stream(sid, node.getID(), lanes[0], lanes[-1], via, conn.getDirection(), path, j_in, j_out)
 
 
-def _swept(stream: Stream, width_m: float) -> shapely.Polygon:
-    """The junction part of the stream's path swept at vehicle width."""
-    s = stream.path.s_m
-    inside = (s >= stream.junction_in_s_m) & (s <= stream.junction_out_s_m)
-    pts = stream.path.xy_m[inside]
-    if len(pts) < 2:
-        pts = stream.path.point(np.array([stream.junction_in_s_m, stream.junction_out_s_m]))
-    return LineString(pts).buffer(width_m / 2.0, cap_style="flat")
+FOOTPRINT_STEP_M = 0.2
 
 
-def _interval_on(stream: Stream, area: shapely.Geometry, width_m: float) -> tuple[float, float]:
-    """Stretch of the path whose vehicle cross-section (±width/2) touches ``area``."""
-    s = stream.path.s_m
-    near = (s >= stream.junction_in_s_m - width_m) & (s <= stream.junction_out_s_m + width_m)
-    idx = np.flatnonzero(near)
-    pts = shapely.points(stream.path.xy_m[idx])
-    hit = shapely.distance(pts, area) <= width_m / 2.0 + 1e-6
+def _boxes(stream: Stream, front_s_m: np.ndarray, length_m: float, width_m: float) -> np.ndarray:
+    """Vehicle footprints (front bumper at each s, heading along the path) as shapely polygons."""
+    front, heading = stream.path.to_cartesian(front_s_m, 0.0)
+    t = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+    n = np.stack([-t[:, 1], t[:, 0]], axis=-1)
+    rear = front - length_m * t
+    h = 0.5 * width_m * n
+    corners = np.stack([front + h, front - h, rear - h, rear + h], axis=1)
+    return shapely.polygons(corners)
+
+
+def _swept(stream: Stream, length_m: float, width_m: float) -> shapely.Geometry:
+    """Ground the vehicle body covers while its front bumper crosses the junction.
+
+    Footprints rather than the centre line buffered at half the width: on a turn the body's
+    corners sweep outside that band (off-tracking), which is where the two opposing left turns
+    of the default net touch although their centre lines stay 3 m apart.
+    """
+    s = np.arange(stream.junction_in_s_m, stream.junction_out_s_m + FOOTPRINT_STEP_M, FOOTPRINT_STEP_M)
+    return shapely.union_all(_boxes(stream, np.minimum(s, stream.junction_out_s_m), length_m, width_m))
+
+
+def _interval_on(stream: Stream, area: shapely.Geometry, length_m: float, width_m: float) -> tuple[float, float]:
+    """(s_in, s_out) such that the body touches ``area`` while s_in ≤ front and front − length < s_out."""
+    s = np.arange(stream.junction_in_s_m - length_m, stream.junction_out_s_m + length_m, FOOTPRINT_STEP_M / 2)
+    hit = shapely.intersects(_boxes(stream, s, length_m, width_m), area)
     if not hit.any():
         return float("nan"), float("nan")
-    return float(s[idx[hit][0]]), float(s[idx[hit][-1]])
+    first, last = float(s[hit][0]), float(s[hit][-1])
+    # a corner that only brushes the area gives last − length < first: keep a whole body length
+    return first, max(first, last - length_m)
 
 
-def conflict_areas(streams: tuple[Stream, ...], width_m: float = VEHICLE_WIDTH_M) -> tuple[ConflictArea, ...]:
-    """Crossing and merging areas between every pair of streams that do not share an entry lane."""
-    swept = [_swept(st, width_m) for st in streams]
+def _band(stream: Stream, width_m: float) -> shapely.Geometry:
+    """The junction part of the centre line buffered at half the vehicle width."""
+    s = np.arange(stream.junction_in_s_m, stream.junction_out_s_m + FOOTPRINT_STEP_M, FOOTPRINT_STEP_M)
+    xy, _ = stream.path.to_cartesian(np.minimum(s, stream.junction_out_s_m), 0.0)
+    return shapely.LineString(xy).buffer(width_m / 2.0, cap_style="flat")
+
+
+def conflict_areas(streams: tuple[Stream, ...], foes: Callable[[int, int], bool] = lambda i, j: True,
+                   length_m: float = VEHICLE_LENGTH_M, width_m: float = VEHICLE_WIDTH_M) -> tuple[ConflictArea, ...]:
+    """Crossing and merging areas between every pair of streams that do not share an entry lane.
+
+    Candidate pairs are SUMO's foes (``foes(i, j)``), merges, and pairs whose centre lines
+    buffered at half the vehicle width overlap; a corner of a tight right turn brushing the
+    opposite lane is not a conflict SUMO or a driver would recognise.
+
+    The area of a pair is where the grounds their vehicle bodies sweep through the junction
+    overlap; on each stream it is the stretch of front-bumper positions over which the body
+    touches that overlap (``s_in``) until the rear has left it (``s_out``).
+    """
+    swept = [_swept(st, length_m, width_m) for st in streams]
+    bands = [_band(st, width_m) for st in streams]
     out: list[ConflictArea] = []
     for i in range(len(streams)):
         for j in range(i + 1, len(streams)):
             a, b = streams[i], streams[j]
             if a.from_lane == b.from_lane:
                 continue  # a diverge: the two queue in one lane, the leader rule handles them
+            if not (foes(i, j) or a.to_lane == b.to_lane or bands[i].intersection(bands[j]).area >= MIN_CONFLICT_AREA_M2):
+                continue
             overlap = swept[i].intersection(swept[j])
             if overlap.area < MIN_CONFLICT_AREA_M2:
-                # e.g. opposing lefts that SUMO calls foes but whose swept paths stay apart;
-                # tools/describe_network.py lists such foe pairs beside the conflict matrix
+                # SUMO foes whose bodies never meet; tools/describe_network.py lists such
+                # foe pairs beside the conflict matrix
                 continue
             kind = "merge" if a.to_lane == b.to_lane else "crossing"
-            sa = _interval_on(a, overlap, width_m)
-            sb = _interval_on(b, overlap, width_m)
+            sa = _interval_on(a, overlap, length_m, width_m)
+            sb = _interval_on(b, overlap, length_m, width_m)
             if kind == "merge":  # after the merge the two share a lane: the area ends where the junction does
                 sa = (sa[0], a.junction_out_s_m)
                 sb = (sb[0], b.junction_out_s_m)
@@ -148,7 +182,8 @@ def load_scenario(net_file: FsPath | str) -> tuple[Scenario, sumolib.net.Net]:
         if len({c.getFromLane().getID() for c in conns}) < 2:
             continue  # a bend or a dead end, nothing to coordinate
         streams = tuple(_stream_of(net, node, c) for c in conns)
-        junctions.append(Junction(node.getID(), streams, conflict_areas(streams)))
+        foes = lambda i, j, n=node, cs=conns: n.areFoes(cs[i].getJunctionIndex(), cs[j].getJunctionIndex())  # noqa: E731
+        junctions.append(Junction(node.getID(), streams, conflict_areas(streams, foes)))
     if not junctions:
         kinds = sorted({n.getType() for n in net.getNodes()})
         raise UserError(f"--net: {net_file} has no unsignalized junction (junction types found: {', '.join(kinds)}); "

@@ -121,7 +121,7 @@ def test_follower_controls_vehicles_on_their_lane(runs):
 
 
 def test_our_pet_beside_sumo_ssm(runs):
-    """Same vehicle pairs, two definitions: ours over the swept area is the smaller one."""
+    """Same vehicle pairs, two definitions (area swept by the bodies vs SUMO's conflict point): close."""
     from ncl_sumo.metrics.cli import load_run
     from ncl_sumo.metrics.crosscheck import pet_agreement, pet_side_by_side
     from ncl_sumo.metrics.pet import pet_pairs
@@ -132,4 +132,4 @@ def test_our_pet_beside_sumo_ssm(runs):
     both = pet_side_by_side(pet_pairs(traj, veh, conflicts), read_ssm_pets(run_dir / "ssm.xml"))
     agree = pet_agreement(both, "crossing")
     assert agree["pairs"] >= 5
-    assert agree["median_diff_s"] < 0 and agree["median_abs_diff_s"] < 1.5
+    assert agree["median_abs_diff_s"] < 0.3

@@ -1,10 +1,11 @@
 """Our PETs beside SUMO's SSM-device PETs for the same vehicle pairs.
 
-The two definitions differ on purpose: SUMO takes the crossing point of the two centre lines
-(widened by half the other vehicle's width) and, for merges, the start of the shared lane;
-ours takes the whole area where the two paths swept at vehicle width overlap (SPEC §7). The
-area is longer than SUMO's point, so the first vehicle leaves it later and the second enters
-it earlier: our PET is systematically the smaller one.
+The two definitions differ: SUMO takes the crossing point of the two centre lines (widened by
+half the other vehicle's width) and, for merges, the start of the shared lane; ours takes the
+area where the grounds swept by the two streams' vehicle bodies overlap (SPEC §7), entered when
+the body first touches it and left when the body has cleared it. On straight crossings the two
+nearly coincide; on turns the body's off-tracking makes our area larger, so the signed
+difference depends on the mix of movements. ``python -m ncl_sumo metrics RUN_DIR`` prints both.
 """
 from __future__ import annotations
 
