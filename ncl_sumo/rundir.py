@@ -82,6 +82,8 @@ def sumo_options(duration_s: float, seed: int, step_s: float) -> dict[str, str]:
         "tripinfo-output": "tripinfo.xml",
         "collision.action": "warn",
         "collision.check-junctions": "true",
+        # count physical contact only, as our footprint check does (SUMO's default also flags gaps below minGap)
+        "collision.mingap-factor": "0",
         "collision-output": "collisions.xml",
         "device.ssm.probability": "1",
         "device.ssm.measures": "TTC DRAC PET",
