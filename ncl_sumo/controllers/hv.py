@@ -58,8 +58,7 @@ from scipy.sparse.csgraph import connected_components
 from ncl_sumo.config import NORMAL
 from ncl_sumo.geometry import Path, wrap_angle
 from ncl_sumo.models.features import (COMFORT, EFFICIENCY, SAFETY, FeatureParams, Footprints, comfort_feature,
-                                      box_contact_depth, disc_radius_m, efficiency_feature, max_risk,
-                                      risk_and_contact)
+                                      box_contact_depth, disc_radius_m, efficiency_feature, max_risk)
 from ncl_sumo.models.kinematics import (ACTIONS, CAUTION_RANK, MAINTAIN, PathTable, Rollout, TrackingParams,
                                         rollout)
 from ncl_sumo.models.nash import PairwiseGame
@@ -86,9 +85,9 @@ class HVParams:
             first (SPEC §3). The first player answers the others' "maintain", so of two
             near-simultaneous arrivals the nearer one tends to yield; ``False`` reverses the
             order (then the nearer one tends to go first, like first-come-first-served).
-        ttc_stride: f_safe and the no-contact rule look at every ``ttc_stride``-th horizon
-            sample (first and last always), contact between two samples being caught by a TTC
-            shorter than the gap: the risk tables are the frame's biggest cost.
+        ttc_stride: f_safe looks at every ``ttc_stride``-th horizon sample (first and last
+            always; the no-contact rule at all of them): the risk tables are the frame's
+            biggest cost, and TTC changes little over 0.3 s.
         contact_margin_m: clearance the no-contact rule keeps between boxes: without it two
             vehicles pass corner to corner at a few centimetres. Below 3.2 − 1.8 m, so that
             vehicles side by side in adjacent lanes never count as touching.
@@ -474,8 +473,5 @@ class HVController:
                             pick(ro.speed_mps, v)[:, None], sz(length, v), sz(width, v))
             return fa, fb
 
-        if self.params.features.footprint == "boxes":  # one pass gives both
-            return risk_and_contact(*pair(ks), self.params.features, self.params.contact_margin_m,
-                                    sample_dt_s=self.params.ttc_stride * ro.dt_s)
         depth = box_contact_depth(*pair(np.arange(T)), self.params.contact_margin_m).max(axis=-1)
         return max_risk(*pair(ks), self.params.features), depth

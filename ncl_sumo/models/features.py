@@ -138,49 +138,49 @@ def _disc_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float) -> np.ndarr
     return inv.reshape(shape)
 
 
-def _box_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float,
-                margin_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Per sample: 1/TTC [1/s] of two oriented boxes moving at constant velocity, and the
-    penetration depth [m] of the boxes grown by ``margin_m / 2`` on every side (0 = apart).
+def _box_kernel(a: Footprints, b: Footprints, ttc_horizon_s: float) -> np.ndarray:
+    """Per sample: 1/TTC [1/s] of two oriented boxes moving at constant velocity.
 
     Swept separating-axis test: on each of the four box axes the projections overlap during
     one time interval; contact is the latest entry, if it comes before the earliest exit.
     Exact for boxes that translate without turning, which is what extrapolation at constant
-    velocity does. The depth is the smallest projection overlap now (0 when an axis separates).
+    velocity does. (A zero closing speed on an axis divides by zero on purpose: ±∞ entry and
+    exit times are exactly "always" or "never" overlapping there.)
     """
     shape = np.broadcast_shapes(*(np.shape(v) for v in (a.x_m, b.x_m, a.yaw_rad, b.yaw_rad, a.speed_mps,
                                                         b.speed_mps, a.length_m, b.length_m, a.width_m, b.width_m)))
-    flat = lambda v: np.broadcast_to(np.asarray(v, dtype=float), shape).ravel()  # noqa: E731
-    ca, sa, cb, sb = (flat(f(y)) for f, y in ((np.cos, a.yaw_rad), (np.sin, a.yaw_rad),
-                                              (np.cos, b.yaw_rad), (np.sin, b.yaw_rad)))
-    la, wa, lb, wb = (flat(v) / 2.0 for v in (a.length_m, a.width_m, b.length_m, b.width_m))
-    dx = (flat(b.x_m) - lb * cb) - (flat(a.x_m) - la * ca)    # centre of b − centre of a
-    dy = (flat(b.y_m) - lb * sb) - (flat(a.y_m) - la * sa)
-    va, vb = flat(a.speed_mps), flat(b.speed_mps)
-    wx, wy = vb * cb - va * ca, vb * sb - va * sa            # velocity of b relative to a
+    flat = lambda v: np.broadcast_to(v, shape).ravel()  # noqa: E731
+
+    def side(fp: Footprints) -> list[np.ndarray]:
+        # Computed at each side's own (small) shape, broadcast only once done.
+        c, s = np.cos(fp.yaw_rad), np.sin(fp.yaw_rad)
+        half_l = np.asarray(fp.length_m, dtype=float) / 2.0
+        v = np.asarray(fp.speed_mps, dtype=float)
+        parts = (c, s, half_l, np.asarray(fp.width_m, dtype=float) / 2.0,
+                 fp.x_m - half_l * c, fp.y_m - half_l * s, v * c, v * s)  # ..., centre, velocity
+        return [flat(np.asarray(p_, dtype=float)) for p_ in parts]
+
+    ca, sa, la, wa, xa, ya, vxa, vya = side(a)
+    cb, sb, lb, wb, xb, yb, vxb, vyb = side(b)
+    dx, dy = xb - xa, yb - ya
+    wx, wy = vxb - vxa, vyb - vya                          # velocity of b relative to a
     C = np.abs(ca * cb + sa * sb)
     S = np.abs(sb * ca - cb * sa)
-    grow = margin_m / 2.0 * (1.0 + C + S)                    # what the margin adds on any of the axes
     t_in = np.full(dx.shape, -np.inf)
     t_out = np.full(dx.shape, np.inf)
-    depth = np.full(dx.shape, np.inf)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for ux, uy, r in ((ca, sa, la + lb * C + wb * S), (-sa, ca, wa + lb * S + wb * C),
                           (cb, sb, lb + la * C + wa * S), (-sb, cb, wb + la * S + wa * C)):
             p0 = dx * ux + dy * uy
             q = wx * ux + wy * uy
-            np.fmin(depth, r + grow - np.abs(p0), out=depth)
-            t1, t2 = (-r - p0) / q, (r - p0) / q
-            still = q == 0.0
-            inside = np.abs(p0) < r
-            lo = np.where(still, np.where(inside, -np.inf, np.inf), np.fmin(t1, t2))
-            hi = np.where(still, np.where(inside, np.inf, -np.inf), np.fmax(t1, t2))
-            np.maximum(t_in, lo, out=t_in)
-            np.minimum(t_out, hi, out=t_out)
+            t1 = (-r - p0) / q
+            t2 = (r - p0) / q
+            np.fmax(t_in, np.fmin(t1, t2), out=t_in)
+            np.fmin(t_out, np.fmax(t1, t2), out=t_out)
         hit = (t_in < t_out) & (t_out > 0.0)
-        inv = np.where(hit & (t_in <= 0.0), np.inf, np.where(hit & (t_in <= ttc_horizon_s), 1.0 / t_in, 0.0))
-    depth = np.nan_to_num(np.maximum(depth, 0.0), posinf=0.0)
-    return inv.reshape(shape), depth.reshape(shape)
+        inv = np.where(hit, np.where(t_in <= 0.0, np.inf, 1.0 / t_in), 0.0)
+    inv[(inv * ttc_horizon_s < 1.0) | np.isnan(dx + dy + wx + wy)] = 0.0  # beyond the horizon; absent
+    return inv.reshape(shape)
 
 
 def inverse_ttc(a: Footprints, b: Footprints, ttc_horizon_s: float = 10.0, footprint: str = "boxes") -> np.ndarray:
@@ -194,7 +194,7 @@ def inverse_ttc(a: Footprints, b: Footprints, ttc_horizon_s: float = 10.0, footp
     ∞ where the footprints already touch; shape = broadcast of a and b.
     """
     if footprint == "boxes":
-        return _box_kernel(a, b, ttc_horizon_s)[0]
+        return _box_kernel(a, b, ttc_horizon_s)
     return _disc_kernel(a, b, ttc_horizon_s)
 
 
@@ -210,20 +210,29 @@ def max_risk(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams
 
 def box_contact_depth(a: Footprints, b: Footprints, margin_m: float = 0.0) -> np.ndarray:
     """Penetration depth [m] of the two oriented boxes, each grown by ``margin_m / 2`` on
-    every side (so 0 means at least ``margin_m`` of clearance), per sample (no reduction)."""
-    return _box_kernel(a, b, np.inf, margin_m)[1]
+    every side (so 0 means at least ``margin_m`` of clearance), per sample (no reduction).
 
-
-def risk_and_contact(a: Footprints, b: Footprints, params: FeatureParams = FeatureParams(), margin_m: float = 0.0,
-                     sample_dt_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`max_risk` (boxes) and, from the same pass, the deepest contact over the samples
-    of the boxes grown by ``margin_m`` [m]. With ``sample_dt_s`` (the time between samples) a
-    sample whose TTC is shorter than that also counts as contact (depth ≥ ``margin_m``): the
-    boxes touch before the next sample, which sampling alone would miss."""
-    inv, depth = _box_kernel(a, b, params.ttc_horizon_s, margin_m)
-    if sample_dt_s is not None:
-        depth = np.where(inv * sample_dt_s >= 1.0, np.maximum(depth, max(margin_m, 1e-3)), depth)
-    return np.minimum(inv * params.tau_min_s, 1.0).max(axis=-1), depth.max(axis=-1)
+    Separating-axis test on the four box axes: the depth is the smallest overlap of the
+    projections, 0 when some axis separates them.
+    """
+    shape = np.broadcast_shapes(np.shape(a.x_m), np.shape(b.x_m), np.shape(a.yaw_rad), np.shape(b.yaw_rad),
+                                np.shape(a.length_m), np.shape(b.length_m))
+    flat = lambda v: np.broadcast_to(np.asarray(v, dtype=float), shape).ravel()  # noqa: E731
+    ca, sa, cb, sb = (flat(f(y)) for f, y in ((np.cos, a.yaw_rad), (np.sin, a.yaw_rad),
+                                              (np.cos, b.yaw_rad), (np.sin, b.yaw_rad)))
+    la, wa, lb, wb = (flat(v) / 2.0 + margin_m / 2.0 for v in (a.length_m, a.width_m, b.length_m, b.width_m))
+    # Box centres sit half a (true) length behind the front bumpers.
+    dx = (flat(b.x_m) - (lb - margin_m / 2.0) * cb) - (flat(a.x_m) - (la - margin_m / 2.0) * ca)
+    dy = (flat(b.y_m) - (lb - margin_m / 2.0) * sb) - (flat(a.y_m) - (la - margin_m / 2.0) * sa)
+    C = np.abs(ca * cb + sa * sb)   # |cos(γb − γa)|
+    S = np.abs(sb * ca - cb * sa)   # |sin(γb − γa)|
+    overlap = np.minimum.reduce([
+        la + lb * C + wb * S - np.abs(dx * ca + dy * sa),     # a's long axis
+        wa + lb * S + wb * C - np.abs(-dx * sa + dy * ca),    # a's short axis
+        lb + la * C + wa * S - np.abs(dx * cb + dy * sb),     # b's long axis
+        wb + la * S + wa * C - np.abs(-dx * sb + dy * cb),    # b's short axis
+    ])
+    return np.nan_to_num(np.maximum(overlap, 0.0)).reshape(shape)
 
 
 def efficiency_feature(s_end_m: np.ndarray, path_length_m: np.ndarray | float,
