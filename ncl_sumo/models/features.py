@@ -18,7 +18,8 @@ vehicle's oriented box (default; SPEC §2 allows boxes or two discs) or, optiona
 No contact within 10 s → 1/TTC = 0; footprints already touching → 1/TTC = ∞ (f_safe = −1).
 
 The normalisation scales are those of SPEC §2 untouched: the behaviour tests of SPEC §3 hold
-with Table 3's θ and these values (the feature scales were not tuned).
+with Table 3's θ and these values. (``efficiency_scale_m`` can replace D by a fixed distance;
+tried at 10–25 m, it made closed-loop SUMO runs worse, so D stays the default.)
 
 Two entry points:
 
@@ -27,7 +28,8 @@ Two entry points:
   what IRL calibration calls on recorded and on generated trajectories.
 - :func:`max_risk` — the pairwise, broadcasting kernel under it (``min(τ_min/TTC, 1)``
   maximised over samples), used by the HV controller to get a (6 × 6) risk table per pair
-  of interacting vehicles once per frame.
+  of interacting vehicles once per frame; :func:`box_contact_depth` is the matching overlap
+  test for the controller's no-contact rule.
 """
 from __future__ import annotations
 
