@@ -56,11 +56,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ncl_sumo.config import NORMAL
-from ncl_sumo.geometry import Path, wrap_angle
+from ncl_sumo.geometry import Path
 from ncl_sumo.models.features import (COMFORT, EFFICIENCY, SAFETY, FeatureParams, Footprints, comfort_feature,
-                                      box_contact_depth, disc_radius_m, efficiency_feature, max_risk)
+                                      box_contact_depth, efficiency_feature, max_risk)
 from ncl_sumo.models.kinematics import (ACTIONS, CAUTION_RANK, MAINTAIN, PathTable, Rollout, TrackingParams,
-                                        rollout)
+                                        find_leaders, interacting_pairs, rollout)
 from ncl_sumo.models.nash import PairwiseGame
 from ncl_sumo.world import Commands, Scenario, World
 
@@ -136,62 +136,6 @@ class HVParams:
             raise ValueError(f"HVParams.ttc_stride must be >= 1, got {self.ttc_stride}")
         if self.max_sweeps < 1:
             raise ValueError(f"HVParams.max_sweeps must be >= 1, got {self.max_sweeps}")
-
-
-def interacting_pairs(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, length_m: np.ndarray,
-                      width_m: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs (i < j) whose disc footprints come within ``distance_m`` at some common sample.
-
-    Args: (n, S) predicted front-bumper positions / yaw at S common times (sample 0 = now);
-        (n,) sizes.
-    Returns: two (E,) index arrays.
-    """
-    n = x_m.shape[0]
-    i, j = np.triu_indices(n, k=1)
-    # Cheap exact pre-filter: pairs farther apart now than both can move, plus their lengths.
-    disp = np.hypot(x_m - x_m[:, :1], y_m - y_m[:, :1]).max(axis=1)
-    reach = disp[i] + disp[j] + length_m[i] + length_m[j] + distance_m
-    cand = (x_m[i, 0] - x_m[j, 0]) ** 2 + (y_m[i, 0] - y_m[j, 0]) ** 2 < reach ** 2
-    i, j = i[cand], j[cand]
-    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
-    d2 = np.full(len(i), np.inf)
-    for p in (0.25, 0.75):
-        for q in (0.25, 0.75):
-            dx = (x_m[j] - q * length_m[j, None] * c[j]) - (x_m[i] - p * length_m[i, None] * c[i])
-            dy = (y_m[j] - q * length_m[j, None] * s[j]) - (y_m[i] - p * length_m[i, None] * s[i])
-            d2 = np.minimum(d2, (dx * dx + dy * dy).min(axis=1))
-    radius = disc_radius_m(length_m, width_m)
-    near = np.sqrt(d2) - radius[i] - radius[j] < distance_m
-    return i[near], j[near]
-
-
-def find_leaders(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
-                 s_m: np.ndarray, lookahead_m: float, lateral_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Each vehicle's nearest vehicle ahead in its own lane, by projection onto its path.
-
-    Returns (leader index (n,), −1 where none; the leader's front s on the follower's path (n,)).
-    """
-    n = len(x_m)
-    leader = np.full(n, -1)
-    s_on = np.full(n, np.nan)
-    if n < 2:
-        return leader, s_on
-    f, l = np.nonzero(~np.eye(n, dtype=bool))
-    dx, dy = x_m[l] - x_m[f], y_m[l] - y_m[f]
-    # Pre-filter: near, roughly ahead and roughly the same way (the projection decides).
-    close = ((dx * dx + dy * dy < lookahead_m ** 2) & (dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f]) > -5.0)
-             & (np.cos(yaw_rad[l] - yaw_rad[f]) > 0.0))
-    f, l, dx, dy = f[close], l[close], dx[close], dy[close]
-    guess = s_m[f] + dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f])
-    s_l, d_l = table.project(path_idx[f], x_m[l], y_m[l], guess, iterations=3)
-    _, _, h, _ = table.frame(path_idx[f], s_l)
-    ok = (s_l > s_m[f]) & (np.abs(d_l) < lateral_m) & (np.abs(wrap_angle(yaw_rad[l] - h)) < np.pi / 4)
-    f, l, s_l = f[ok], l[ok], s_l[ok]
-    order = np.lexsort((s_l, f))
-    first = order[np.unique(f[order], return_index=True)[1]]
-    leader[f[first]] = l[first]
-    s_on[f[first]] = s_l[first]
-    return leader, s_on
 
 
 def leader_penalty(follower: Rollout, leader: Rollout, leader_s0_m: np.ndarray, leader_front_on_follower_m: np.ndarray,
@@ -412,8 +356,8 @@ class HVController:
         risk, depth = self._pair_risk(ro, u, v, length[pl], width[pl])
         edges = np.concatenate([und, und[:, ::-1]])
         risk_dir = np.concatenate([risk, risk.transpose(0, 2, 1)])
-        # Only contact beyond the present one counts: a pair already touching (discs are
-        # generous at the sides) must still be free to move apart.
+        # Only contact beyond the present one counts: a pair already within the margin of each
+        # other must still be free to move apart.
         gu, gv = pl[u], pl[v]
         now = lambda g: (world.x_m[g, None], world.y_m[g, None], world.yaw_rad[g, None], world.speed_mps[g, None])  # noqa: E731
         depth_now = box_contact_depth(Footprints(*now(gu), length[gu, None], width[gu, None]),

@@ -22,6 +22,10 @@ The Frenet coordinates (s, d) are carried along with the state: after each Carte
 new position is projected onto the path near the predicted station (one Newton step, exact to
 well under a millimetre for Δt = 0.1 s), so (x, y) and (s, d) never drift apart.
 
+At the end, two neighbourhood look-ups used to decide who plays whose game: pairs whose
+footprints come near within a prediction (:func:`interacting_pairs`) and each vehicle's
+same-lane leader (:func:`find_leaders`).
+
 Everything here is vectorised over vehicles × actions. Vehicles have different paths, so the
 path look-ups go through a :class:`PathTable`, which concatenates several paths' uniform station
 arrays and interpolates for any mix of (path index, s) in one numpy expression.
@@ -34,7 +38,8 @@ from typing import Sequence
 import numpy as np
 
 from ncl_sumo.config import STEP_S
-from ncl_sumo.geometry import Path
+from ncl_sumo.geometry import Path, wrap_angle
+from ncl_sumo.models.features import disc_radius_m
 
 # Table 2: (a [m/s²], ω [rad/s]), in the paper's order u1..u6.
 MAINTAIN, ACCELERATE, DECELERATE, BRAKE, TURN_LEFT, TURN_RIGHT = range(6)
@@ -264,3 +269,60 @@ def rollout(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: np.nda
             out[i, :, :, k] = arr
         out[6, :, :, k] = applied
     return Rollout(*out, dt_s=params.dt_s)
+
+
+# --- who is near whom, along the paths ---------------------------------------------------
+def interacting_pairs(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, length_m: np.ndarray,
+                      width_m: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (i < j) whose disc footprints come within ``distance_m`` at some common sample.
+
+    Args: (n, S) predicted front-bumper positions / yaw at S common times (sample 0 = now);
+        (n,) sizes.
+    Returns: two (E,) index arrays.
+    """
+    n = x_m.shape[0]
+    i, j = np.triu_indices(n, k=1)
+    # Cheap exact pre-filter: pairs farther apart now than both can move, plus their lengths.
+    disp = np.hypot(x_m - x_m[:, :1], y_m - y_m[:, :1]).max(axis=1)
+    reach = disp[i] + disp[j] + length_m[i] + length_m[j] + distance_m
+    cand = (x_m[i, 0] - x_m[j, 0]) ** 2 + (y_m[i, 0] - y_m[j, 0]) ** 2 < reach ** 2
+    i, j = i[cand], j[cand]
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    d2 = np.full(len(i), np.inf)
+    for p in (0.25, 0.75):
+        for q in (0.25, 0.75):
+            dx = (x_m[j] - q * length_m[j, None] * c[j]) - (x_m[i] - p * length_m[i, None] * c[i])
+            dy = (y_m[j] - q * length_m[j, None] * s[j]) - (y_m[i] - p * length_m[i, None] * s[i])
+            d2 = np.minimum(d2, (dx * dx + dy * dy).min(axis=1))
+    radius = disc_radius_m(length_m, width_m)
+    near = np.sqrt(d2) - radius[i] - radius[j] < distance_m
+    return i[near], j[near]
+
+
+def find_leaders(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
+                 s_m: np.ndarray, lookahead_m: float, lateral_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each vehicle's nearest vehicle ahead in its own lane, by projection onto its path.
+
+    Returns (leader index (n,), −1 where none; the leader's front s on the follower's path (n,)).
+    """
+    n = len(x_m)
+    leader = np.full(n, -1)
+    s_on = np.full(n, np.nan)
+    if n < 2:
+        return leader, s_on
+    f, l = np.nonzero(~np.eye(n, dtype=bool))
+    dx, dy = x_m[l] - x_m[f], y_m[l] - y_m[f]
+    # Pre-filter: near, roughly ahead and roughly the same way (the projection decides).
+    close = ((dx * dx + dy * dy < lookahead_m ** 2) & (dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f]) > -5.0)
+             & (np.cos(yaw_rad[l] - yaw_rad[f]) > 0.0))
+    f, l, dx, dy = f[close], l[close], dx[close], dy[close]
+    guess = s_m[f] + dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f])
+    s_l, d_l = table.project(path_idx[f], x_m[l], y_m[l], guess, iterations=3)
+    _, _, h, _ = table.frame(path_idx[f], s_l)
+    ok = (s_l > s_m[f]) & (np.abs(d_l) < lateral_m) & (np.abs(wrap_angle(yaw_rad[l] - h)) < np.pi / 4)
+    f, l, s_l = f[ok], l[ok], s_l[ok]
+    order = np.lexsort((s_l, f))
+    first = order[np.unique(f[order], return_index=True)[1]]
+    leader[f[first]] = l[first]
+    s_on[f[first]] = s_l[first]
+    return leader, s_on
