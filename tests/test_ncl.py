@@ -161,14 +161,15 @@ def test_normalisation_gives_the_straight_stream_priority(gap_m: float) -> None:
 
 def test_a_committed_vehicle_keeps_priority_and_never_stops_in_the_junction() -> None:
     """The left-turner has entered the conflict area slowly; normalisation alone would give the
-    straight stream level 0, but then the committed vehicle could only stop inside [D12]."""
+    straight stream level 0, but then the committed vehicle could only stop inside [D12]: it is
+    planned before the game (its stream is not allocated) and every allocation avoids it."""
     area = TURN_SCENE.junctions[0].conflicts[0]
     sim = Sim(TURN_SCENE, NCLController(TURN_SCENE))
     sim.add("t0", LEFT, area.s_in_b_m + 0.5, 1.0)
     sim.add("s0", STRAIGHT, area.s_in_a_m - 7.0, CAV.vstar_mps)
     sim.run(15.0)
     first = sim.ctrl.allocation_log[0][2]
-    assert first[LEFT.stream_id] == 0
+    assert LEFT.stream_id not in first and first[STRAIGHT.stream_id] == 0
     t0 = sim.trajectory("t0")
     inside = (t0.s_m > area.s_in_b_m) & (t0.s_m - L < LEFT.junction_out_s_m)
     assert (t0.speed_mps[inside] > 0.1).all()
@@ -223,7 +224,7 @@ def test_two_crossing_cav_streams_never_overlap_and_keep_pet_above_1_31_s() -> N
     assert sim.events.get("fallback", 0) == 0
     assert not sim.state  # everybody reached the end of its path: no deadlock
     assert set().union(*sim.levels.values()) == {-1, 0, 1}
-    assert all(len(a) in (1, 2) for _, _, a in sim.ctrl.allocation_log)
+    assert all(len(a) in (0, 1, 2) for _, _, a in sim.ctrl.allocation_log)  # 0: everybody committed
 
 
 def test_three_mutually_crossing_streams_with_level_2() -> None:

@@ -35,9 +35,11 @@ from ncl_sumo.config import STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import Path, wrap_angle
 from ncl_sumo.models.lattice import (Ego, EgoPlanner, LatticeConfig, LeaderTrack, Occupancy, Plan, Reservations, Zone,
-                                     make_planners)
+                                     braking_distance_m, make_planners)
 from ncl_sumo.models.reservation import footprint_zones
 from ncl_sumo.world import Commands, Junction, Scenario, World
+
+_TOL_M = 1e-6
 
 
 @dataclass(frozen=True)
@@ -199,6 +201,7 @@ class NCLController:
         self._lateral_acc: dict[str, float] = {}  # last commanded lateral acceleration (not in World)
         self._falling_back: set[str] = set()  # vehicles on their fallback plan in the last frame
         self._still_since: dict[str, float] = {}  # when each vehicle last stood still after moving
+        self._last_entry: dict[str, float] = {}  # first conflict-area entry of each vehicle's last plan
 
     # --- per-frame context -----------------------------------------------------------------
     def _vehicle(self, world: World, i: int) -> _Veh:
@@ -344,6 +347,17 @@ class _Frame:
         self.memo: dict[tuple, Plan] = {}
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
+        self.committed = {i for i in self.planned if self._is_committed(i)}
+
+    def _is_committed(self, i: int) -> bool:
+        """[D12] A vehicle is committed once it can no longer stop before its first conflict area
+        (where the planner deems it entered, margin included) braking as hard as the lattice may:
+        it will enter that area whatever the allocation, so every allocation must plan around it."""
+        ego = self.planners[i].ego
+        if not np.isfinite(ego.junction_out_s_m) or not ego.zones:
+            return False
+        entry = ego.commit_s_m - self.lat.zone_margin_m
+        return ego.s_m + braking_distance_m(ego.v_mps, self.lat) > entry + _TOL_M
 
     def _leaders(self) -> np.ndarray:
         """The vehicle whose rear is nearest ahead on each planned vehicle's path (-1: none),
@@ -435,9 +449,12 @@ class _Frame:
         events = {"fallback": 0}
         for jid in sorted(by_junction):
             streams = {s: sorted(v, key=lambda i: -w.s_m[i]) for s, v in by_junction[jid].items()}
-            alloc, plans = self._play(self.c.scenario.junction(jid), streams)
+            self._plan_committed([i for v in streams.values() for i in v if i in self.committed])
+            open_ = {s: [i for i in v if i not in self.committed] for s, v in streams.items()}
+            open_ = {s: v for s, v in open_.items() if v}
+            alloc, plans = self._play(self.c.scenario.junction(jid), open_, streams) if open_ else ({}, {})
             self.c.allocation_log.append((w.time_s, jid, alloc))
-            for s, members in streams.items():
+            for s, members in open_.items():
                 for i in members:
                     self.final[i], self.level[i] = plans[i], alloc[s]
         # A fallback is counted once when a vehicle falls back (a vehicle stuck in the junction
@@ -448,7 +465,28 @@ class _Frame:
         self.c._falling_back = now
         return self._commands(events)
 
-    def _play(self, junction: Junction, streams: dict[str, list[int]]) -> tuple[dict[str, int], dict[int, Plan]]:
+    def _plan_committed(self, members: list[int]) -> None:
+        """Committed vehicles [D12] are planned before the game, whatever the allocation, each
+        behind its leader and keeping the gap to the committed vehicles planned before it. They
+        go in the order their last plans entered the junction's conflict areas (those plans were
+        separated when they were made), then the one furthest past its commitment point first.
+        Their plans are level 0 (``self.level``) and every allocation avoids them."""
+        w = self.w
+        last = self.c._last_entry
+        order = sorted(members, key=lambda i: (last.get(w.ids[i], np.inf),
+                                               -(w.s_m[i] - self.planners[i].ego.commit_s_m)))
+        done: list[tuple[int, Plan]] = []
+        for i in order:
+            conflicting = self.c._conflicting.get(self.vehs[i].stream, ())
+            avoid = [(j, p) for j, p in done if self.vehs[j].stream in conflicting]
+            self.final[i] = self.plan(i, self.leader_track(i, None), avoid)
+            self.level[i] = 0
+            done.append((i, self.final[i]))
+
+    def _play(self, junction: Junction, streams: dict[str, list[int]],
+              members: dict[str, list[int]]) -> tuple[dict[str, int], dict[int, Plan]]:
+        """The game among the uncommitted vehicles ``streams``; ``members`` also holds each
+        stream's committed vehicles (planned already), which count in d̄."""
         ids = sorted(streams)
         conflicting = self.c._conflicting
         # Level-0 plans (allocation independent) give the first-come order of level 2 [D10].
@@ -469,11 +507,15 @@ class _Frame:
                          if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
                 avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
             plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
+            def plan_of(i: int) -> Plan:
+                return plans[i] if i in plans else self.final[i]
+
             if self.c.cfg.per_vehicle_objective:  # Σ over vehicles (another reading of Algorithm 2)
-                o = objective({(s, i): self._remaining(i, plans[i], h) for s in ids for i in streams[s]},
-                              {(s, i): is_turn[s] for s in ids for i in streams[s]}, self.c.cfg)
+                o = objective({(s, i): self._remaining(i, plan_of(i), h) for s in ids for i in members[s]},
+                              {(s, i): is_turn[s] for s in ids for i in members[s]}, self.c.cfg)
             else:  # [D11]: d̄ per stream, mean over its vehicles
-                d_mean = {s: sum(self._remaining(i, plans[i], h) for i in streams[s]) / len(streams[s]) for s in ids}
+                d_mean = {s: sum(self._remaining(i, plan_of(i), h) for i in members[s]) / len(members[s])
+                          for s in ids}
                 o = objective(d_mean, is_turn, self.c.cfg)
             score = (sum(plans[i].fallback for s in ids for i in streams[s]), -o)
             if best is None or score < best[0]:
@@ -505,6 +547,7 @@ class _Frame:
         plans: dict[int, Plan] = {}
         busy: set[int] = set()
         member = {i: s for s, v in streams.items() for i in v}
+        fixed = [(i, self.final[i]) for i in self.committed if i in self.final]  # [D12] committed go first
 
         def get(i: int) -> Plan:
             if i in plans:
@@ -517,6 +560,8 @@ class _Frame:
                 get(j)
             lead = self.leader_track(i, plans)
             others = [(o_i, get(o_i)) for o in avoid.get(member[i], ()) for o_i in streams[o]]
+            mine = self.c._conflicting.get(member[i], ())
+            others += [(j, p) for j, p in fixed if self.vehs[j].stream in mine]
             plans[i] = self.plan(i, lead, others)
             busy.discard(i)
             return plans[i]
@@ -549,4 +594,7 @@ class _Frame:
             level[k] = self.level.get(i, -1)
             lat_acc[w.ids[i]] = float(p.ddd_mps2[1])
         self.c._lateral_acc = lat_acc
+        # When each plan enters its first conflict area [s, absolute; −inf: entered]: the order of commitment.
+        self.c._last_entry = {w.ids[i]: w.time_s + float(p.windows_s[:, 0].min(initial=np.inf))
+                              for i, p in self.final.items()}
         return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events)

@@ -310,6 +310,15 @@ class _Candidates:
     cost: np.ndarray  # (C,) cost without the leader term
 
 
+def braking_distance_m(v_mps: float, cfg: LatticeConfig) -> float:
+    """Distance of the lattice's hardest constant-deceleration stop from ``v_mps`` (its duration
+    rounded up to the grid, as the candidates have it): a vehicle whose stop point lies before a
+    conflict area can always still stop there."""
+    v = max(v_mps, 0.0)
+    t_stop = max(np.ceil(v / max(cfg.brake_decels_mps2) / cfg.step_s - 1e-9), 1.0) * cfg.step_s
+    return 0.5 * v * t_stop
+
+
 def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
     stops = [z.s_in_m - cfg.stop_margin_m for z in ego.zones] + list(ego.stop_points_m)
     if wide:
