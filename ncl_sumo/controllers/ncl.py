@@ -51,7 +51,9 @@ class GameConfig:
     turn_intercept_m: float = 25.4
     min_distance_m: float = 1.0  # O sums 1 / max(d̄, this)
     exit_memory_s: float = 10.0  # how long a conflict-area exit is remembered for the gap
-    starvation_s: float = 20.0  # a stream whose front CAV stood still this long goes first (inf: off)
+    # a stream whose front CAV stood still this long goes first (inf: off); below the 10 s after
+    # which a vehicle standing inside a junction counts as blocked (SPEC §7 deadlocks)
+    starvation_s: float = 8.0
     per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
     queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController._static)
     lattice: LatticeConfig = field(default_factory=LatticeConfig)

@@ -448,6 +448,7 @@ class EgoPlanner:
         self._sets: dict[bool, _Candidates] = {} if _base is None else {False: _base}
         self._free: dict[int, tuple[LeaderTrack | None, Plan]] = {}
         self._fallback: Plan | None = None
+        self._lead: dict[tuple[int, int], tuple[LeaderTrack, np.ndarray, np.ndarray]] = {}
 
     def _candidates(self, wide: bool) -> _Candidates:
         if wide not in self._sets:
@@ -477,22 +478,34 @@ class EgoPlanner:
                 return p
         return self.fallback()
 
+    def _with_leader(self, c: _Candidates, lead: LeaderTrack | None) -> tuple[np.ndarray, np.ndarray]:
+        """(C,) feasibility and cost of the candidates behind ``lead`` (cached per track: the
+        game asks the same vehicle behind the same leader under many window sets)."""
+        if lead is None:
+            return c.ok, c.cost
+        key = (id(c), id(lead))
+        hit = self._lead.get(key)
+        if hit is not None and hit[0] is lead:
+            return hit[1], hit[2]
+        cfg, ego = self.cfg, self.ego
+        gap = lead.rear_s_m[None, :] - c.s
+        v_lead = lead.speed_mps[None, :]
+        stop_gap = np.maximum(c.v**2 - v_lead**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
+        req = cfg.min_gap_m + cfg.headway_s * c.v + stop_gap
+        ok = c.ok & ~(gap < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
+        n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
+        closing = c.v[:, :n_safe] - v_lead[:, :n_safe]
+        g = gap[:, :n_safe]
+        inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(g > 0.01, g, np.inf)
+        f_safe = np.minimum(inv_ttc.max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
+        cost = c.cost + ego.theta[2] * f_safe
+        self._lead[key] = (lead, ok, cost)
+        return ok, cost
+
     def _select(self, c: _Candidates, occ: Occupancy) -> Plan | None:
-        ok = c.ok & separated(c.windows, occ.windows) if occ.windows.size else c.ok
-        cost = c.cost
-        lead = occ.leader
-        if lead is not None and ok.any():
-            cfg, ego = self.cfg, self.ego
-            gap = lead.rear_s_m[None, :] - c.s
-            v_lead = lead.speed_mps[None, :]
-            stop_gap = np.maximum(c.v**2 - v_lead**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
-            req = cfg.min_gap_m + cfg.headway_s * c.v + stop_gap
-            ok = ok & ~(gap < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
-            closing = c.v - v_lead
-            inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(gap > 0.01, gap, np.inf)
-            n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
-            f_safe = np.minimum(inv_ttc[:, :n_safe].max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
-            cost = cost + ego.theta[2] * f_safe
+        ok, cost = self._with_leader(c, occ.leader)
+        if occ.windows.size and ok.any():
+            ok = ok & separated(c.windows, occ.windows)
         if not ok.any():
             return None
         k = int(np.argmin(np.where(ok, cost, np.inf)))
