@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from ncl_sumo.config import CAV
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.lattice import (Ego, EgoPlanner, LatticeConfig, LeaderTrack, Occupancy, Reservations, Zone,
-                                     crossing_times, make_planners, plan_to_arrive, plan_trajectory)
+                                     braking_distance_m, crossing_times, make_planners, plan_to_arrive, plan_trajectory)
 from ncl_sumo.models.polynomials import evaluate, quartic, quintic
 
 CFG = LatticeConfig()
@@ -170,6 +170,15 @@ def test_no_stopping_distance_left_gives_emergency_braking() -> None:
     p = plan_trajectory(Ego(ROAD, 29.0, VSTAR, zones=(ZONE,)), Occupancy(BLOCKED))
     assert p.fallback and p.a_mps2[0] == CFG.accel_min_mps2 and p.v_mps[-1] == 0.0
     assert p.s_m[-1] == pytest.approx(29.0 + VSTAR**2 / 8.0)
+
+
+@given(st.floats(0.0, VSTAR), st.floats(0.02, 2.0))
+def test_a_vehicle_that_has_its_braking_distance_left_can_still_stop_before_the_area(v0: float, spare: float) -> None:
+    """The controller's commitment test ([D12]) relies on it: braking_distance_m is a stop the
+    lattice can always plan, so an uncommitted vehicle never has to fall back."""
+    s0 = ZONE.s_in_m - CFG.zone_margin_m - braking_distance_m(v0, CFG) - spare
+    p = plan_trajectory(Ego(ROAD, s0, v0, zones=(ZONE,)), Occupancy(BLOCKED))
+    assert not p.fallback and p.s_m.max() < ZONE.s_in_m - CFG.zone_margin_m
 
 
 def test_sampling_is_widened_before_falling_back() -> None:

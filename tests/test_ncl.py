@@ -326,3 +326,38 @@ def test_a_stuck_committed_vehicle_counts_one_fallback_not_one_per_frame() -> No
     sim.run(3.0)
     assert sim.events == {"fallback": 1, "fallback_frames": 30}
     assert sim.trajectory("cav").s_m.max() < 49.0 - 0.25  # it stops short of the blocked crossing
+
+
+# --- commitment honoured by every allocation ([D12]) --------------------------------------------
+def test_a_starving_stream_does_not_override_a_committed_vehicle() -> None:
+    """Found at 400 veh/h: the starvation guard put a waiting stream at level 0 while a vehicle
+    of another stream was in their conflict area; level 0 ignored it and drove into it. A
+    committed vehicle is planned before the game, so even the urgent stream yields to it."""
+    area = CROSS.junctions[0].conflicts[0]
+    ctrl = NCLController(CROSS)
+    sim = Sim(CROSS, ctrl)
+    sim.add("a0", A, area.s_in_a_m + 0.5, 0.5)  # inside the area, slow
+    sim.add("b0", B, area.s_in_b_m - 3.0, 0.0)  # standing before it ...
+    ctrl._still_since["b0"] = -25.0  # ... for 25 s: urgent
+    sim.run(15.0)
+    assert A.stream_id not in ctrl.allocation_log[0][2] and ctrl.allocation_log[0][2][B.stream_id] == 0
+    assert not any(any_overlap(w) for w in sim.worlds)
+    a0 = sim.trajectory("a0")
+    inside = (a0.s_m > area.s_in_a_m) & (a0.s_m - L < A.junction_out_s_m)
+    assert (a0.speed_mps[inside] > 0.1).all() and sim.events.get("fallback", 0) == 0
+    assert first_time(sim.trajectory("b0"), area.s_in_b_m) - first_time(a0, area.s_out_a_m + L) >= 1.5 - DT
+
+
+def test_a_vehicle_that_can_no_longer_stop_before_the_area_is_committed() -> None:
+    """Commitment starts where braking can no longer stop the vehicle before its first area:
+    the game then plans only the other stream, around it."""
+    area = CROSS.junctions[0].conflicts[0]
+    zone_in = min(r[1] for r in NCLController(CROSS)._zones[A.stream_id])
+    for gap_m, committed in ((1.5, True), (6.0, False)):  # braking distance from v* ≈ 2.5 m
+        ctrl = NCLController(CROSS)
+        sim = Sim(CROSS, ctrl)
+        sim.add("a0", A, zone_in - 0.25 - gap_m, CAV.vstar_mps)
+        sim.add("b0", B, area.s_in_b_m - 8.0, CAV.vstar_mps)
+        sim.add("b1", B, area.s_in_b_m - 16.0, CAV.vstar_mps)
+        sim.step(0.0)
+        assert (A.stream_id not in ctrl.allocation_log[-1][2]) is committed
