@@ -178,7 +178,7 @@ def test_an_hv_waits_before_a_conflict_area_that_another_stream_occupies() -> No
              vehicle("cav", B_PATH, CAV, stream_offsets(CROSSING, "b"), is_cav=True)]
     worlds = _run(make_world(infos, [15.0, CONFLICT.s_in_b_m + 2.0], [AGGRESSIVE.v0_mps, 0.0]), 150)
     front = np.array([w.s_m[0] for w in worlds])
-    assert front.max() <= CONFLICT.s_in_a_m - HVParams().keep_clear_margin_m + 0.05
+    assert front.max() <= CONFLICT.s_in_a_m - HVParams().right_of_way.keep_clear_margin_m + 0.05
     assert front.max() > CONFLICT.s_in_a_m - 5.0          # it does come up to the area
     assert worlds[-1].speed_mps[0] < 0.5                   # creeping at most
     free = _run(make_world(infos[:1], [15.0], [AGGRESSIVE.v0_mps]), 120)   # alone it drives through

@@ -61,6 +61,7 @@ from ncl_sumo.models.features import (COMFORT, EFFICIENCY, SAFETY, FeatureParams
                                       box_contact_depth, efficiency_feature, max_risk)
 from ncl_sumo.models.kinematics import (ACTIONS, CAUTION_RANK, MAINTAIN, PathTable, Rollout, TrackingParams,
                                         find_leaders, interacting_pairs, rollout)
+from ncl_sumo.models.hv_rules import ENTRY, STREAM, RightOfWayParams, committed_rows, right_of_way_stops, waiting_rows
 from ncl_sumo.models.nash import PairwiseGame
 from ncl_sumo.world import Commands, Scenario, World
 
@@ -94,13 +95,11 @@ class HVParams:
         max_offset_m: a detour (turn action) may take a vehicle at most this far from its
             path (default 1.6 − 0.9 m: the car stays within its lane). Without it, in a
             crowded junction the contact rule sends HVs metres away sideways.
-        keep_clear: an HV does not enter a conflict area that a vehicle of the other stream
-            occupies, nor a junction while such a vehicle occupies any area on its way through.
-            The 1 s game alone lets vehicles creep into the junction until they block each
-            other for good (gridlock in dense traffic).
-        keep_clear_margin_m: where a kept-clear area starts, the waiting vehicle's front stops
-            this far before it: areas are swept at exactly the vehicle width, so a nose right at
-            the area edge still clips vehicles passing along the area's far side.
+        keep_clear: HVs follow the junction norm of :mod:`ncl_sumo.models.hv_rules` (wait
+            before the junction while a committed vehicle needs a shared area; the first
+            committed goes first). The 1 s game alone lets vehicles creep into the junction
+            until they block each other for good (gridlock in dense traffic).
+        right_of_way: the norm's margins and commitment deceleration.
         assumed_theta: the θ an HV assumes for everybody else [D6].
     """
 
@@ -118,7 +117,7 @@ class HVParams:
     contact_margin_m: float = 0.25
     max_offset_m: float = 0.7
     keep_clear: bool = True
-    keep_clear_margin_m: float = 1.0
+    right_of_way: RightOfWayParams = field(default_factory=RightOfWayParams)
     assumed_theta: tuple[float, float, float] = NORMAL.theta
     features: FeatureParams = field(default_factory=FeatureParams)
     tracking: TrackingParams = field(default_factory=TrackingParams)
@@ -128,10 +127,9 @@ class HVParams:
                      "leader_lateral_m", "brake_mps2"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"HVParams.{name} must be > 0, got {getattr(self, name)}")
-        if min(self.interaction_distance_m, self.min_gap_m, self.contact_margin_m, self.max_offset_m,
-               self.keep_clear_margin_m) < 0.0:
-            raise ValueError("HVParams: interaction_distance_m, min_gap_m, contact_margin_m, max_offset_m and "
-                             "keep_clear_margin_m must be >= 0")
+        if min(self.interaction_distance_m, self.min_gap_m, self.contact_margin_m, self.max_offset_m) < 0.0:
+            raise ValueError("HVParams: interaction_distance_m, min_gap_m, contact_margin_m and max_offset_m "
+                             "must be >= 0")
         if self.ttc_stride < 1:
             raise ValueError(f"HVParams.ttc_stride must be >= 1, got {self.ttc_stride}")
         if self.max_sweeps < 1:
@@ -180,6 +178,8 @@ class HVController:
         self._table: PathTable | None = None
         self._conflicts: dict[str, np.ndarray] = {}
         self._codes: dict[object, int] = {}
+        self._commit_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → when it committed
+        self._waited_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → time waited at the entry
 
     # --- per-vehicle data -------------------------------------------------------------
     def _path_table(self, paths: list[Path]) -> tuple[PathTable, np.ndarray]:
@@ -204,10 +204,12 @@ class HVController:
                     except KeyError:
                         continue
                     st = self._codes.setdefault(stream_id, len(self._codes))
+                    entry = junction.stream(stream_id).junction_in_s_m + offset
                     for c in junction.conflicts_of(stream_id):
                         a, b = c.interval(stream_id)
-                        rows.append((a + offset, b + offset, self._codes.setdefault((junction_id, c.area_id), len(self._codes)), st))
-            cached = np.array(rows, dtype=float).reshape(-1, 4)
+                        area = self._codes.setdefault((junction_id, c.area_id), len(self._codes))
+                        rows.append((a + offset, b + offset, area, st, entry))
+            cached = np.array(rows, dtype=float).reshape(-1, 5)
             if len(self._conflicts) > 4096:  # vehicles come and go over a run
                 self._conflicts.clear()
             self._conflicts[info.veh_id] = cached
@@ -220,45 +222,50 @@ class HVController:
         ahead = iv[iv[:, 1] > s - world.info[i].length_m]
         return float(max(ahead[:, 0].min() - s, 0.0)) if len(ahead) else float("inf")
 
-    def _keep_clear(self, world: World, pl: np.ndarray, local: np.ndarray, ro: Rollout,
-                    length: np.ndarray) -> np.ndarray:
-        """(P, A) penalty for entering, within the horizon, a conflict area that must be left
-        clear: one that a vehicle of another stream occupies now (front past s_in, rear not yet
-        past s_out) or — before the vehicle has entered any conflict area of a junction — any
-        of that junction's areas on its path occupied so (do not enter the box when the way
-        through is taken)."""
+    def _right_of_way(self, world: World, local: np.ndarray, ro: Rollout, length: np.ndarray,
+                      speed: np.ndarray) -> np.ndarray:
+        """(P, A) penalty for passing, within the horizon, the stop position the junction norm
+        gives each player (:mod:`ncl_sumo.models.hv_rules`)."""
         penalty = np.zeros(ro.s_m.shape[:2])
         iv = [self._conflict_intervals(world, i) for i in range(world.n)]
         if not any(len(x) for x in iv):
+            self._commit_s.clear()
             return penalty
         owner = np.repeat(np.arange(world.n), [len(x) for x in iv])
         rows = np.concatenate(iv)
-        s = world.s_m[owner]
-        entered = rows[:, 0] < s
-        occupied = entered & (s - length[owner] < rows[:, 1])
-        if not occupied.any():
-            return penalty
-        mine = local[owner] >= 0
-        o, c = np.flatnonzero(occupied), np.flatnonzero(mine)
-        taken = np.zeros(len(rows), dtype=bool)
-        taken[c] = ((rows[o, 2][None] == rows[c, 2][:, None]) & (rows[o, 3][None] != rows[c, 3][:, None])
-                    & (owner[o][None] != owner[c][:, None])).any(axis=1)
-        # One group per (vehicle, its stream through a junction).
-        key = owner * (int(rows[:, 3].max()) + 1) + rows[:, 3].astype(np.int64)
-        for g in np.unique(key[mine]):
-            r = np.flatnonzero(key == g)
-            ahead = r[~entered[r]]
-            if len(ahead) == 0:
-                continue
-            if not entered[r].any() and taken[r].any():
-                stop_at = rows[ahead, 0].min()          # the box: wait before its first area
-            elif taken[ahead].any():
-                stop_at = rows[ahead[taken[ahead]], 0].min()
-            else:
-                continue
-            k = local[owner[r[0]]]
-            over = ro.s_m[k].max(axis=-1) - (stop_at - self.params.keep_clear_margin_m)
-            penalty[k] += np.where(over > 0.0, LEADER_PENALTY * (1.0 + over), 0.0)
+        committed = committed_rows(world.s_m, speed, rows, owner, self.params.right_of_way)
+        keys = [(world.ids[o], int(st)) for o, st in zip(owner, rows[:, STREAM])]
+        # A commitment lasts (a vehicle pushed back before the entry stays committed).
+        since = self._commit_s
+        for key, c in zip(keys, committed):
+            if c:
+                since.setdefault(key, world.time_s)
+        commit_time = np.array([since.get(key, np.nan) for key in keys])
+        if len(since) > 4096:
+            live = set(keys)
+            for key in [k for k in since if k not in live]:
+                del since[key]
+        # Waiting time at each entry, beyond the driver's patience (hv_rules: patience).
+        rw = self.params.right_of_way
+        # Waiting time at each entry; kept while the vehicle creeps, reset once it has committed.
+        waiting = waiting_rows(world.s_m, speed, rows, owner, rw) & ~committed
+        near = (rows[:, ENTRY] - world.s_m[owner] <= rw.waiting_zone_m) & ~committed
+        waited = self._waited_s
+        dt = self.params.tracking.dt_s
+        for key, w, keep in set(zip(keys, waiting, near)):
+            waited[key] = waited.get(key, 0.0) + dt if w else (waited.get(key, 0.0) if keep else 0.0)
+        safety_normal = self.params.assumed_theta[SAFETY]
+        patience = np.array([rw.patience_s * world.info[o].driver.theta[SAFETY] / safety_normal for o in owner])
+        overdue = np.array([waited[key] for key in keys]) - patience
+        if len(waited) > 4096:
+            live = set(keys)
+            for key in [k for k in waited if k not in live]:
+                del waited[key]
+        stop = right_of_way_stops(world.s_m, length, rows, owner, commit_time, overdue, rw)
+        k = np.flatnonzero((local >= 0) & np.isfinite(stop))
+        if len(k):
+            over = ro.s_m[local[k]].max(axis=-1) - stop[k, None]
+            penalty[local[k]] += np.where(over > 0.0, LEADER_PENALTY * (1.0 + over), 0.0)
         return penalty
 
     # --- the frame ----------------------------------------------------------------------
@@ -292,7 +299,7 @@ class HVController:
                                                      length, width, pl)
             rules = off_path_penalty(ro.d_m, world.d_m[pl], p.max_offset_m)
             if p.keep_clear:
-                rules = rules + self._keep_clear(world, pl, local, ro, length)
+                rules = rules + self._right_of_way(world, local, ro, length, speed)
             theta_n = np.asarray(p.assumed_theta, dtype=float)
             own = lambda th: th[EFFICIENCY] * f_eff + th[COMFORT] * f_comf - rules  # noqa: E731
             game = PairwiseGame(own(theta_n), np.full(len(pl), theta_n[SAFETY]), edges, risk, penalty)

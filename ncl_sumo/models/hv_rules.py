@@ -1,0 +1,134 @@
+"""Right of way inside an unsignalized junction: the HVs' social norm on top of the game.
+
+The 1 s game of paper §III-C alone lets drivers creep into a junction until they block each
+other for good (closed-loop SUMO runs at 300 veh/h per lane gridlock within a minute). Real
+drivers follow a simple norm, which these functions turn into stop positions (the HV
+controller penalises rollouts that pass them, so the Nash solver still picks the actions):
+
+- **commitment**: a vehicle is *committed* to a junction once its front is past the junction
+  entry or it can no longer stop before it with a comfortable deceleration (``v²/2b``).
+  Until then its conflict areas there are all "needed"; afterwards until its rear clears them;
+- **wait before the junction, not in it**: an uncommitted vehicle does not enter the junction
+  while a committed vehicle of another stream still needs a conflict area they share; it
+  waits with its front ``entry_margin_m`` before the entry (the stop line), so it blocks
+  nobody's way through;
+- **the first committed goes first**: a committed vehicle waits ``keep_clear_margin_m``
+  before a shared conflict area that a vehicle committed earlier still needs, or that a
+  vehicle of another stream occupies now — unless it already occupies an area that vehicle
+  still needs (waiting would then lock both; the game and the no-contact rule resolve it).
+
+- **patience**: a vehicle that has waited at the entry for longer than its patience *claims*
+  the junction: uncommitted vehicles of other streams sharing an area with it wait at their
+  entries too (of two claimants, the one over its patience for longer goes first). Without
+  it, a continuous major flow (vehicles too close to stop are committed) starves the minor
+  one for good. Patience scales with the driver's safety weight (aggressive drivers lose it
+  sooner).
+
+Waiting thus only ever points from an uncommitted vehicle to a committed one or to a longer
+claimant, or from a later committed vehicle to an earlier one, so the rules themselves cannot
+form a waiting cycle. Which of two uncommitted vehicles enters first is otherwise left to the
+game (the sweep order, the drivers' θ). The norm is not in the paper; SPEC [D1]'s yield-to-the-right is what SUMO's
+own drivers do, the game decides it for ours.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Columns of the conflict rows: one row per (vehicle, conflict area on its path).
+S_IN, S_OUT, AREA, STREAM, ENTRY = range(5)
+
+
+@dataclass(frozen=True)
+class RightOfWayParams:
+    """Attributes:
+        commit_decel_mps2: a vehicle that cannot stop before the junction entry with this
+            deceleration is committed (Table 2's "decelerate").
+        entry_margin_m: an uncommitted vehicle that must wait stops its front this far
+            before the junction entry.
+        keep_clear_margin_m: a committed vehicle that must wait stops this far before the
+            conflict area (areas are swept at exactly the vehicle width).
+        patience_s: how long a driver with the normal θ waits at the entry before claiming
+            the junction; others' patience is this × θ_safety / θ_safety(normal).
+        waiting_zone_m / waiting_speed_mps: a vehicle waits while its front is within this
+            distance before the entry and it is slower than this.
+    """
+
+    commit_decel_mps2: float = 2.0
+    entry_margin_m: float = 0.5
+    keep_clear_margin_m: float = 1.0
+    patience_s: float = 4.0
+    waiting_zone_m: float = 3.0
+    waiting_speed_mps: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not self.commit_decel_mps2 > 0.0:
+            raise ValueError(f"RightOfWayParams.commit_decel_mps2 must be > 0, got {self.commit_decel_mps2}")
+        if min(self.entry_margin_m, self.keep_clear_margin_m, self.patience_s, self.waiting_zone_m,
+               self.waiting_speed_mps) < 0.0:
+            raise ValueError("RightOfWayParams: margins, patience_s, waiting_zone_m and waiting_speed_mps "
+                             "must be >= 0")
+
+
+def committed_rows(s_m: np.ndarray, speed_mps: np.ndarray, rows: np.ndarray, owner: np.ndarray,
+                   params: RightOfWayParams) -> np.ndarray:
+    """(R,) bool: the row's vehicle is committed to the junction of that row's stream.
+
+    ``s_m``, ``speed_mps`` (n,) per vehicle; ``rows`` (R, 5) [s_in, s_out, area, stream,
+    junction entry], s on the owner's path; ``owner`` (R,) vehicle index of each row."""
+    v = speed_mps[owner]
+    return s_m[owner] + v * v / (2.0 * params.commit_decel_mps2) >= rows[:, ENTRY]
+
+
+def waiting_rows(s_m: np.ndarray, speed_mps: np.ndarray, rows: np.ndarray, owner: np.ndarray,
+                 params: RightOfWayParams) -> np.ndarray:
+    """(R,) bool: the row's vehicle is waiting at that row's junction entry (to add up its
+    waiting time); arguments as :func:`committed_rows`."""
+    gap = rows[:, ENTRY] - s_m[owner]
+    return (gap > 0.0) & (gap <= params.waiting_zone_m) & (speed_mps[owner] < params.waiting_speed_mps)
+
+
+def right_of_way_stops(s_m: np.ndarray, length_m: np.ndarray, rows: np.ndarray, owner: np.ndarray,
+                       commit_time_s: np.ndarray, overdue_s: np.ndarray, params: RightOfWayParams) -> np.ndarray:
+    """(n,) the farthest each vehicle's front may go under the norm (module docstring); ∞: free.
+
+    ``commit_time_s`` (R,): when the row's vehicle became committed to that junction (NaN:
+    not committed). Among vehicles committed at the same time, the one deeper into its
+    junction counts as the earlier. ``overdue_s`` (R,): how long the row's vehicle has waited
+    at that entry beyond its patience (< 0: not yet a claimant)."""
+    n = len(s_m)
+    stop = np.full(n, np.inf)
+    if len(rows) == 0:
+        return stop
+    s = s_m[owner]
+    needed = s - length_m[owner] < rows[:, S_OUT]
+    entered = rows[:, S_IN] <= s
+    occupied = needed & entered
+    committed = ~np.isnan(commit_time_s)
+    # Shared areas still needed by both: same area, other stream, other vehicle.
+    share = ((rows[:, AREA][:, None] == rows[:, AREA][None]) & (rows[:, STREAM][:, None] != rows[:, STREAM][None])
+             & (owner[:, None] != owner[None]) & needed[:, None] & needed[None])
+    if not share.any():
+        return stop
+    # Commitment order: earlier commitment, then deeper into the junction.
+    order = np.lexsort((-(s - rows[:, ENTRY]), np.where(committed, commit_time_s, np.inf)))
+    rank = np.empty(len(rows))
+    rank[order] = np.arange(len(rows))
+    # holds[a, b]: vehicle a occupies an area vehicle b still needs.
+    holds = np.zeros((n, n), dtype=bool)
+    p, q = np.nonzero(share & occupied[:, None])
+    holds[owner[p], owner[q]] = True
+
+    mine, theirs = np.nonzero(share)
+    o1, o2 = owner[mine], owner[theirs]
+    claim_mine, claim_theirs = overdue_s[mine], overdue_s[theirs]
+    longer = (claim_theirs > claim_mine) | ((claim_theirs == claim_mine) & (o2 < o1))
+    wait_entry = ~committed[mine] & (committed[theirs] | ((claim_theirs >= 0.0) & longer))
+    wait_area = (committed[mine] & ~entered[mine]
+                 & ((committed[theirs] & (rank[theirs] < rank[mine])) | occupied[theirs]) & ~holds[o1, o2])
+    limit = np.full(len(mine), np.inf)
+    limit[wait_area] = rows[mine[wait_area], S_IN] - params.keep_clear_margin_m
+    limit[wait_entry] = rows[mine[wait_entry], ENTRY] - params.entry_margin_m
+    np.minimum.at(stop, o1, limit)
+    return stop
