@@ -361,3 +361,20 @@ def test_a_vehicle_that_can_no_longer_stop_before_the_area_is_committed() -> Non
         sim.add("b1", B, area.s_in_b_m - 16.0, CAV.vstar_mps)
         sim.step(0.0)
         assert (A.stream_id not in ctrl.allocation_log[-1][2]) is committed
+
+
+def test_a_standing_vehicle_claims_a_later_slot_in_a_crossing_platoon() -> None:
+    """Found at 300 veh/h: a vehicle standing at the crossing whose only plans were "stay" or
+    "go now" could never fit between the committed members of a dense crossing flow, so every
+    follower of that flow went first. Wait-then-go candidates let its level-0 plan claim the
+    next slot; the flow's uncommitted followers then yield to it."""
+    area = CROSS.junctions[0].conflicts[0]
+    ctrl = NCLController(CROSS)
+    sim = Sim(CROSS, ctrl)
+    sim.add("b0", B, area.s_in_b_m - 1.0, 0.0)
+    for k in range(4):  # the first one is committed; 8 m apart at v*
+        sim.add(f"a{k}", A, area.s_in_a_m - 1.0 - 8.0 * k, CAV.vstar_mps)
+    ctrl._still_since["b0"] = -25.0  # urgent: the starvation guard makes it level 0
+    sim.run(20.0, [(1.8 * (k + 1), f"a{k + 4}", A) for k in range(10)])
+    assert not any(any_overlap(w) for w in sim.worlds)
+    assert first_time(sim.trajectory("b0"), area.s_out_b_m + L) < 8.0  # 12.5 s without the candidates

@@ -58,6 +58,11 @@ class LatticeConfig:
     wide_stop_step_m: float = 2.0  # widened lattice: extra stop points every 2 m ahead ...
     wide_stop_range_m: float = 24.0  # ... up to this far
     lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
+    # A standing vehicle also samples "wait, then go to v*" (not in the paper): without it a
+    # waiting vehicle's only plans are to stay put or go now, so it can never claim a later
+    # slot in a conflicting stream's flow and the game could starve it.
+    start_delays_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0)
+    start_horizons_s: tuple[float, ...] = (2.0, 3.0, 4.0)
     accel_min_mps2: float = -4.0  # Table 2's "brake"
     brake_decels_mps2: tuple[float, ...] = (1.0, 2.0, 4.0)  # constant-deceleration stops sampled too
     accel_max_mps2: float = 2.0  # Table 2's "accelerate"
@@ -93,6 +98,8 @@ class LatticeConfig:
                    self.wide_stop_horizons_s):
             if not hs or min(hs) <= 0 or max(hs) > self.lookahead_s + 1e-9:
                 raise UserError(f"lattice: sampled durations {hs} must lie in (0, lookahead={self.lookahead_s}] s")
+        if any(not 0 < d < self.lookahead_s for d in self.start_delays_s) or min(self.start_horizons_s, default=1) <= 0:
+            raise UserError("lattice: start delays must lie in (0, lookahead_s) and start horizons be > 0")
         if self.n_speeds < 2 or self.wide_n_speeds < 2:
             raise UserError("lattice: need at least two sampled target speeds")
         if not self.accel_min_mps2 < 0 < self.accel_max_mps2:
@@ -327,6 +334,17 @@ def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
     return np.array(sorted({round(x, 3) for x in stops if x > ego.s_m + _TOL}), dtype=float)
 
 
+def _delayed_starts(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(K, N) s, v, a of a standing ego's wait-then-go candidates: at rest until each start
+    delay, then a quartic from rest to v* (None unless the ego stands)."""
+    if ego.v_mps >= cfg.stop_speed_mps or not cfg.start_delays_s or not cfg.start_horizons_s:
+        return None
+    T = np.asarray(cfg.start_horizons_s, dtype=float)
+    c = quartic(ego.s_m, 0.0, 0.0, ego.vstar_mps, T)
+    rows = [evaluate(c, np.maximum(cfg.t_s - delay, 0.0), T) for delay in cfg.start_delays_s]
+    return tuple(np.vstack([r[k] for r in rows]) for k in range(3))  # type: ignore[return-value]
+
+
 def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfig, wide: bool) -> list[_Candidates]:
     """Candidates of several egos in one set of array operations (rows ego-major)."""
     t, h, E = cfg.t_s, cfg.n_horizon, len(egos)
@@ -362,6 +380,20 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     coeffs[brake, 0], coeffs[brake, 1] = x0[brake], np.maximum(vv0[brake], 0.0)
     coeffs[brake, 2] = -0.5 * np.maximum(vv0[brake], 0.0) / T_all[brake]
     s, v, a = evaluate(coeffs, t, T_all)
+    extra = [_delayed_starts(e, cfg) for e in egos]
+    if any(x is not None for x in extra):  # insert each ego's wait-then-go rows into its block
+        cut = np.concatenate([[0], np.cumsum(n_rows)])
+        n_rows = n_rows.copy()
+        blocks: tuple[list, list, list] = ([], [], [])
+        for i, x in enumerate(extra):
+            for out, arr in zip(blocks, (s, v, a)):
+                out.append(arr[cut[i]:cut[i + 1]])
+            if x is not None:
+                for out, arr in zip(blocks, x):
+                    out.append(arr)
+                n_rows[i] += x[0].shape[0]
+        s, v, a = (np.concatenate(b) for b in blocks)
+        owner = np.repeat(np.arange(E), n_rows)
     vmax = np.maximum(vstar, v0)[owner]
     ok = ((a >= cfg.accel_min_mps2 - _TOL) & (a <= cfg.accel_max_mps2 + _TOL) & (v >= -_TOL)
           & (v <= vmax[:, None] + _TOL)).all(1)
