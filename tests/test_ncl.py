@@ -254,13 +254,13 @@ def _diverge() -> tuple[Stream, Stream]:
 
 
 def test_path_map_follows_a_diverging_connection_until_the_paths_part() -> None:
-    from ncl_sumo.controllers.ncl import _path_map
+    from ncl_sumo.controllers.ncl_paths import path_map
     straight, left = _diverge()
-    f = _path_map(straight.path, left.path)
+    f = path_map(straight.path, left.path)
     assert f(np.array([30.0]))[0] == pytest.approx(30.0)  # the shared lane
     assert f(np.array([44.0]))[0] == pytest.approx(44.0, abs=0.05)  # turned, still < 2 m apart
     assert np.isnan(f(np.array([50.0]))[0])  # 12 (1 − cos(10/12)) ≈ 3.9 m apart
-    assert _path_map(straight.path, line(0, 5, 10, 5)) is None
+    assert path_map(straight.path, line(0, 5, 10, 5)) is None
 
 
 def test_a_cav_stops_behind_a_vehicle_that_turned_off_but_still_blocks_the_lane() -> None:

@@ -2,7 +2,13 @@
 
 Every frame and junction (SPEC §5):
 
-1. Active streams: streams holding a controlled CAV that has not cleared the junction [D9].
+0. Commitment [D12]: a CAV that can no longer stop before its first conflict area (the
+   lattice's hardest braking, :func:`~ncl_sumo.models.lattice.braking_distance_m`) is
+   committed until it clears the junction. Committed CAVs are planned first, in the order their
+   last plans entered the conflict areas, and every allocation's plans avoid them: no level,
+   starvation guard or objective can make another stream drive into one.
+1. Active streams: streams holding an uncommitted controlled CAV that has not cleared the
+   junction [D9] (a stream of committed CAVs only adds the same constant to every O).
 2. k-allocations ``A ← A²_lane``: an ordered pair of distinct active streams at levels 0 and 1,
    all others at level 2 — m(m−1) allocations (one when m = 1).
 3. Level-k planning with the lattice (:mod:`ncl_sumo.models.lattice`): level 0 ignores other
@@ -12,9 +18,8 @@ Every frame and junction (SPEC §5):
    path, widened by a margin) and keeps the gap to whoever left a conflict area recently.
 4. Objective (Eqs. 14–17, [D11]): d̄_j = mean remaining distance over stream j's vehicles and
    the plans' time samples (the 5 s cost horizon); turning streams use d_gs = (d̄ + 25.4) / 1.44
-   (NCL; CL skips this); O = Σ_j 1 / max(d̄_j, 1 m). The best allocation is the one with the
-   fewest fallback plans — a committed vehicle that would have to stop inside the junction has
-   no feasible plan, so such allocations lose ([D12]) — and then the largest O.
+   (NCL; CL skips this); O = Σ_j 1 / max(d̄_j, 1 m), committed vehicles included in d̄. The
+   best allocation is the one with the fewest fallback plans, then the largest O.
 5. Every CAV executes the first step of its plan; the game is replayed next frame.
 
 Plans that do not depend on the allocation (level 0, leaders' plans, HV predictions, every
@@ -31,12 +36,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ncl_sumo.config import STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+from ncl_sumo.config import STEP_S
+from ncl_sumo.controllers.ncl_paths import earliest_s, path_map, stream_zones
 from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import Path, wrap_angle
 from ncl_sumo.models.lattice import (Ego, EgoPlanner, LatticeConfig, LeaderTrack, Occupancy, Plan, Reservations, Zone,
                                      braking_distance_m, make_planners)
-from ncl_sumo.models.reservation import footprint_zones
 from ncl_sumo.world import Commands, Junction, Scenario, World
 
 _TOL_M = 1e-6
@@ -83,92 +88,6 @@ def objective(d_mean_m: dict[str, float], is_turn: dict[str, bool], cfg: GameCon
     return sum(1.0 / max(straight_equivalent_m(d, is_turn[j], cfg), cfg.min_distance_m) for j, d in d_mean_m.items())
 
 
-def _path_map(a: Path, b: Path, together_m: float = 2.0):
-    """s on path b → s on path a where the two run together (NaN elsewhere); None if nowhere.
-
-    They run together on the lanes they share and, beyond those, for as long as the paths stay
-    within ``together_m`` of each other: just after a diverge (two connections out of one lane)
-    a vehicle whose front has turned onto its own junction lane is still in the other's way.
-    """
-    if a is b:
-        return lambda s: s
-    index = {lane: k for k, lane in enumerate(a.lane_ids)}
-    shared = [(k, index[lane]) for k, lane in enumerate(b.lane_ids) if lane in index]
-    if not shared:
-        return None
-    n = len(b.lane_ids)
-    a_start, ratio = np.full(n, np.nan), np.ones(n)
-    for kb, ka in shared:
-        a_start[kb] = a.lane_start_s_m[ka]
-        ratio[kb] = a.lane_scale[ka] / b.lane_scale[kb]
-    b_start = b.lane_start_s_m
-    k0, k1 = shared[0][0], shared[-1][0]
-    for k in range(k1 + 1, n):  # continue the arc-length map past the shared lanes ...
-        a_start[k], ratio[k] = a_start[k1] + (b_start[k] - b_start[k1]) * ratio[k1], ratio[k1]
-    for k in range(k0 - 1, -1, -1):
-        a_start[k], ratio[k] = a_start[k0] - (b_start[k0] - b_start[k]) * ratio[k0], ratio[k0]
-
-    def linear(s: np.ndarray) -> np.ndarray:
-        k = np.clip(np.searchsorted(b_start, s, side="right") - 1, 0, n - 1)
-        return a_start[k] + (s - b_start[k]) * ratio[k]
-
-    # ... while the paths stay together.
-    apart = np.hypot(*(b.xy_m - a.point(linear(b.s_m))).T) >= together_m
-    shared_lo, shared_hi = b_start[k0], (b_start[k1 + 1] if k1 + 1 < n else np.inf)
-    after = np.flatnonzero(apart & (b.s_m >= shared_hi))
-    before = np.flatnonzero(apart & (b.s_m <= shared_lo))
-    hi = b.s_m[after[0]] if after.size else np.inf
-    lo = b.s_m[before[-1]] if before.size else -np.inf
-
-    def f(s: np.ndarray) -> np.ndarray:
-        s = np.asarray(s, dtype=float)
-        return np.where((s > lo) & (s < hi), linear(s), np.nan)
-    return f
-
-
-def _earliest_s(dist_m: float, v_mps: float, vmax_mps: float, accel_mps2: float) -> float:
-    """Time to cover ``dist_m`` from ``v_mps`` accelerating at ``accel_mps2`` up to ``vmax_mps``."""
-    t_acc = max(vmax_mps - v_mps, 0.0) / accel_mps2
-    d_acc = v_mps * t_acc + 0.5 * accel_mps2 * t_acc**2
-    if dist_m <= d_acc:
-        return (-v_mps + np.sqrt(v_mps**2 + 2.0 * accel_mps2 * dist_m)) / accel_mps2
-    return t_acc + (dist_m - d_acc) / vmax_mps
-
-
-def _stream_zones(scenario: Scenario) -> dict[str, list[tuple[Hashable, float, float, str]]]:
-    """Per stream: (key, s_in, s_out, other stream) of every stream it must keep the gap to.
-
-    Each pair's zone is the hull of the scenario's conflict area (the centre-line definition
-    that PET is measured on, SPEC §7) and the footprint zone of
-    :func:`ncl_sumo.models.reservation.footprint_zones` (a 4.5 m body on a curve swings inside
-    its lane: opposing left turns can touch although their lane bands do not overlap).
-    ``s_out`` is where the rear leaves: a footprint zone's last front position minus the length.
-    """
-    out: dict[str, list[tuple[Hashable, float, float, str]]] = {}
-    for j in scenario.junctions:
-        hull: dict[tuple[str, str], list[float]] = {}  # (a, b) sorted → [in_a, out_a, in_b, out_b]
-
-        def add(a: str, b: str, in_a: float, out_a: float, in_b: float, out_b: float) -> None:
-            if a > b:
-                a, b, in_a, out_a, in_b, out_b = b, a, in_b, out_b, in_a, out_a
-            h = hull.setdefault((a, b), [np.inf, -np.inf, np.inf, -np.inf])
-            h[:] = [min(h[0], in_a), max(h[1], out_a), min(h[2], in_b), max(h[3], out_b)]
-
-        for c in j.conflicts:
-            if all(np.isfinite((c.s_in_a_m, c.s_out_a_m, c.s_in_b_m, c.s_out_b_m))):
-                add(c.stream_a, c.stream_b, c.s_in_a_m, c.s_out_a_m, c.s_in_b_m, c.s_out_b_m)
-        for z in footprint_zones(j, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, margin_m=0.1):
-            add(z.stream_a, z.stream_b, z.front_a_m[0], z.front_a_m[1] - VEHICLE_LENGTH_M,
-                z.front_b_m[0], z.front_b_m[1] - VEHICLE_LENGTH_M)
-        for st in j.streams:
-            out.setdefault(st.stream_id, [])
-        for (a, b), (in_a, out_a, in_b, out_b) in hull.items():
-            key = (j.junction_id, a, b)
-            out[a].append((key, in_a, out_a, b))
-            out[b].append((key, in_b, out_b, a))
-    return out
-
-
 @dataclass
 class _Veh:
     """One vehicle in this frame, in the terms the game needs."""
@@ -195,7 +114,7 @@ class NCLController:
         self.scenario = scenario
         self.allocation_log: list[tuple[float, str, dict[str, int]]] = []
         self.frame_ms: list[float] = []
-        self._zones = {sid: sorted(rows, key=lambda r: r[1]) for sid, rows in _stream_zones(scenario).items()}
+        self._zones = {sid: sorted(rows, key=lambda r: r[1]) for sid, rows in stream_zones(scenario).items()}
         self._conflicting = {sid: {r[3] for r in rows} for sid, rows in self._zones.items()}
         self._exits: dict[tuple[str, Hashable], tuple[float, str]] = {}  # (veh, zone) → (exit time, stream)
         self._maps: dict[tuple[Path, Path], object] = {}
@@ -263,7 +182,7 @@ class NCLController:
                     if s >= lo:
                         te = -np.inf
                     else:
-                        te = (lo - s) / v if queued[vh.i] else _earliest_s(lo - s, v, vmax, lat.accel_max_mps2)
+                        te = (lo - s) / v if queued[vh.i] else earliest_s(lo - s, v, vmax, lat.accel_max_mps2)
                     tx = (hi - s) / v
                 elif s >= z.s_in_m:  # standing in the zone: there for good
                     te, tx = -np.inf, np.inf
@@ -299,7 +218,7 @@ class NCLController:
     def _map(self, a: Path, b: Path):
         key = (a, b)  # Paths hash by identity; the key keeps them alive, so ids cannot be reused
         if key not in self._maps:
-            self._maps[key] = _path_map(a, b)
+            self._maps[key] = path_map(a, b)
         return self._maps[key]
 
     def _track(self, world: World, i: int, j: int, front_s: np.ndarray, speed: np.ndarray) -> LeaderTrack | None:
