@@ -339,10 +339,20 @@ def _delayed_starts(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarra
     delay, then a quartic from rest to v* (None unless the ego stands)."""
     if ego.v_mps >= cfg.stop_speed_mps or not cfg.start_delays_s or not cfg.start_horizons_s:
         return None
+    s, v, a = _start_profiles(cfg, float(ego.vstar_mps))
+    return ego.s_m + s, v, a
+
+
+@functools.lru_cache(maxsize=64)
+def _start_profiles(cfg: LatticeConfig, vstar_mps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Wait-then-go rows from s = 0 (they do not depend on where the vehicle stands)."""
     T = np.asarray(cfg.start_horizons_s, dtype=float)
-    c = quartic(ego.s_m, 0.0, 0.0, ego.vstar_mps, T)
+    c = quartic(0.0, 0.0, 0.0, vstar_mps, T)
     rows = [evaluate(c, np.maximum(cfg.t_s - delay, 0.0), T) for delay in cfg.start_delays_s]
-    return tuple(np.vstack([r[k] for r in rows]) for k in range(3))  # type: ignore[return-value]
+    out = tuple(np.vstack([r[k] for r in rows]) for k in range(3))
+    for x in out:
+        x.setflags(write=False)
+    return out  # type: ignore[return-value]
 
 
 def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfig, wide: bool) -> list[_Candidates]:
