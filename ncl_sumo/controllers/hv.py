@@ -95,6 +95,8 @@ class HVParams:
         max_offset_m: a detour (turn action) may take a vehicle at most this far from its
             path (default 1.6 − 0.9 m: the car stays within its lane). Without it, in a
             crowded junction the contact rule sends HVs metres away sideways.
+        max_skew_rad: nor may it leave the vehicle heading away from its path by more than
+            this (a skewed standing car cannot start again without first widening its offset).
         keep_clear: HVs follow the junction norm of :mod:`ncl_sumo.models.hv_rules` (wait
             before the junction while a committed vehicle needs a shared area; the first
             committed goes first). The 1 s game alone lets vehicles creep into the junction
@@ -116,6 +118,7 @@ class HVParams:
     ttc_stride: int = 3
     contact_margin_m: float = 0.25
     max_offset_m: float = 0.7
+    max_skew_rad: float = 0.15
     keep_clear: bool = True
     right_of_way: RightOfWayParams = field(default_factory=RightOfWayParams)
     assumed_theta: tuple[float, float, float] = NORMAL.theta
@@ -293,11 +296,16 @@ class HVController:
             ro = rollout(table, pidx[pl], world.x_m[pl], world.y_m[pl], speed[pl], world.yaw_rad[pl],
                          world.s_m[pl], world.d_m[pl], vstar[pl], ACTIONS, p.horizon_s, p.tracking)
             # 3. Payoff pieces: own-action features, pairwise risk tables, hard rules.
-            f_eff = efficiency_feature(ro.s_m[:, :, -1], table.length_m[pidx[pl], None], p.features.efficiency_scale_m)
+            # f_eff without its clamp at the destination (a per-player constant shift, so the same
+            # best responses): clamped, every action that reaches the path end within the
+            # horizon ties, the tie goes to "brake" and the HV stalls just before its end.
+            path_len = table.length_m[pidx[pl], None]
+            scale = p.features.efficiency_scale_m or path_len
+            f_eff = efficiency_feature(ro.s_m[:, :, -1], path_len + vstar[pl, None] * p.horizon_s + 1.0, scale)
             f_comf = comfort_feature(ro.d_m, p.features)
             edges, risk, penalty = self._pair_tables(world, ro, und, local, followers, leader, lead_s,
                                                      length, width, pl)
-            rules = off_path_penalty(ro.d_m, world.d_m[pl], p.max_offset_m)
+            rules = off_path_penalty(ro.d_m, world.d_m[pl], p.max_offset_m) + self._skew_penalty(table, pidx[pl], ro)
             if p.keep_clear:
                 rules = rules + self._right_of_way(world, local, ro, length, speed)
             theta_n = np.asarray(p.assumed_theta, dtype=float)
@@ -327,6 +335,17 @@ class HVController:
                 arr[go] = src[k, a, 0]
         events = {"nash_not_converged": not_converged} if not_converged else {}
         return Commands([world.ids[i] for i in idx], *cmd, np.full(len(idx), -1, dtype=int), events)
+
+    def _skew_penalty(self, table: PathTable, pidx: np.ndarray, ro: Rollout) -> np.ndarray:
+        """(P, A) penalty for turn actions that end heading away from the path (same side as
+        the offset) by more than ``max_skew_rad``. A car left skewed away from its path, once
+        stopped, cannot turn back on the spot, and every start first widens the offset: the
+        comfort term then outweighs the efficiency gain and it never moves again."""
+        _, _, h, _ = table.frame(pidx[:, None], ro.s_m[:, :, -1])
+        psi = np.remainder(ro.yaw_rad[:, :, -1] - h + np.pi, 2.0 * np.pi) - np.pi
+        away = np.where(psi * ro.d_m[:, :, -1] > 0.0, np.abs(psi), 0.0) - self.params.max_skew_rad
+        turning = ACTIONS[:, 1] != 0.0
+        return np.where((away > 0.0) & turning[None], LEADER_PENALTY * (1.0 + away), 0.0)
 
     def _players(self, world: World, table: PathTable, pidx: np.ndarray, speed: np.ndarray, length: np.ndarray,
                  width: np.ndarray, deciders: np.ndarray) -> tuple[np.ndarray, ...]:
