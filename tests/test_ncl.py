@@ -378,3 +378,22 @@ def test_a_standing_vehicle_claims_a_later_slot_in_a_crossing_platoon() -> None:
     sim.run(20.0, [(1.8 * (k + 1), f"a{k + 4}", A) for k in range(10)])
     assert not any(any_overlap(w) for w in sim.worlds)
     assert first_time(sim.trajectory("b0"), area.s_out_b_m + L) < 8.0  # 12.5 s without the candidates
+
+
+def test_a_committed_vehicle_stops_for_a_committed_one_stuck_in_its_area() -> None:
+    """Found at 400 veh/h: of two committed vehicles, the one planned first (further past its
+    commitment point) ignored the other, which had stopped inside their shared area (it could
+    not keep its gap), and drove into it."""
+    a_long = make_stream("a", line(-40, 0, 50, 0), 36.8, 53.2)  # crosses b at x = 0 and c at x = 10
+    c = make_stream("c", line(10, -40, 10, 40), 36.8, 43.2)
+    scen = scenario([a_long, B, c], [(0, 1), (0, 2)])
+    ctrl = NCLController(scen)
+    zone_c = [r for r in ctrl._zones[c.stream_id] if r[3] == a_long.stream_id][0]
+    zone_a = [r for r in ctrl._zones[a_long.stream_id] if r[3] == c.stream_id][0]
+    sim = Sim(scen, ctrl)
+    sim.add("c0", c, zone_c[1] + 0.2, 0.0)  # standing in the crossing with a ...
+    sim.add("hv", c, zone_c[2] + ctrl.cfg.lattice.hv_margin_m + L + 0.1, 0.0, cav=False)  # ... behind a standing HV
+    sim.add("a0", a_long, zone_a[1] - 4.0, 2.0)  # past the crossing with b: committed
+    sim.run(3.0)
+    assert not any(any_overlap(w) for w in sim.worlds)
+    assert sim.trajectory("a0").s_m.max() < zone_a[1]

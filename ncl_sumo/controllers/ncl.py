@@ -391,15 +391,20 @@ class _Frame:
         behind its leader and keeping the gap to the committed vehicles planned before it. They
         go in the order their last plans entered the junction's conflict areas (those plans were
         separated when they were made), then the one furthest past its commitment point first.
+        A committed vehicle standing still (it could not keep a gap and stopped) is where it is
+        for everyone planned before it too: its standstill is avoided until its own plan moves it.
         Their plans are level 0 (``self.level``) and every allocation avoids them."""
         w = self.w
         last = self.c._last_entry
         order = sorted(members, key=lambda i: (last.get(w.ids[i], np.inf),
                                                -(w.s_m[i] - self.planners[i].ego.commit_s_m)))
+        standing = {i for i in order if w.speed_mps[i] < self.lat.stop_speed_mps}
         done: list[tuple[int, Plan]] = []
-        for i in order:
+        for k, i in enumerate(order):
             conflicting = self.c._conflicting.get(self.vehs[i].stream, ())
             avoid = [(j, p) for j, p in done if self.vehs[j].stream in conflicting]
+            avoid += [(j, self.planners[j].fallback()) for j in order[k + 1:]
+                      if j in standing and self.vehs[j].stream in conflicting]
             self.final[i] = self.plan(i, self.leader_track(i, None), avoid)
             self.level[i] = 0
             done.append((i, self.final[i]))
