@@ -227,8 +227,8 @@ class HVController:
 
     def _right_of_way(self, world: World, local: np.ndarray, ro: Rollout, length: np.ndarray,
                       speed: np.ndarray) -> np.ndarray:
-        """(P, A) penalty for passing, within the horizon, the stop position the junction norm
-        gives each player (:mod:`ncl_sumo.models.hv_rules`)."""
+        """(P, A) penalty for passing, within the horizon or while braking (``brake_mps2``) after
+        it, the stop position the junction norm gives each player (:mod:`ncl_sumo.models.hv_rules`)."""
         penalty = np.zeros(ro.s_m.shape[:2])
         iv = [self._conflict_intervals(world, i) for i in range(world.n)]
         if not any(len(x) for x in iv):
@@ -267,7 +267,11 @@ class HVController:
         stop = right_of_way_stops(world.s_m, length, rows, owner, commit_time, overdue, rw)
         k = np.flatnonzero((local >= 0) & np.isfinite(stop))
         if len(k):
-            over = ro.s_m[local[k]].max(axis=-1) - stop[k, None]
+            # The stop must stay reachable with the brake after the horizon too: judged on the
+            # horizon end alone, a fast car accelerates to where it can no longer stop in time
+            # and overshoots its stop line into the junction (and into others' way).
+            reach = ro.s_m[local[k]] + ro.speed_mps[local[k]] ** 2 / (2.0 * self.params.brake_mps2)
+            over = reach.max(axis=-1) - stop[k, None]
             penalty[local[k]] += np.where(over > 0.0, LEADER_PENALTY * (1.0 + over), 0.0)
         return penalty
 

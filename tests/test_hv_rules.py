@@ -1,0 +1,106 @@
+"""The junction norm of :mod:`ncl_sumo.models.hv_rules` on hand-written conflict rows."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ncl_sumo.models.hv_rules import RightOfWayParams, committed_rows, right_of_way_stops, waiting_rows
+
+P = RightOfWayParams()
+LENGTH = np.array([4.5, 4.5, 4.5])
+ENTRY_M = 40.0
+# Vehicle 0 on stream 0, vehicle 1 on stream 1: one shared area (code 7) at s 45–48 on both paths.
+ROWS = np.array([[45.0, 48.0, 7, 0, ENTRY_M], [45.0, 48.0, 7, 1, ENTRY_M]])
+OWNER = np.array([0, 1])
+NEVER = np.full(2, -1.0)  # nobody over their patience
+
+
+def _stops(s: list[float], commit: list[float], overdue: np.ndarray = NEVER, rows: np.ndarray = ROWS,
+           owner: np.ndarray = OWNER) -> np.ndarray:
+    n = int(owner.max()) + 1
+    return right_of_way_stops(np.asarray(s, dtype=float), LENGTH[:n], rows, owner, np.asarray(commit, dtype=float),
+                              overdue, P)
+
+
+def test_commitment_past_the_entry_or_too_fast_to_stop_comfortably() -> None:
+    s = np.array([41.0, 30.0, 30.0])
+    v = np.array([0.0, 1.0, 6.0])          # 6 m/s: 9 m to stop at 2 m/s², 10 m left: not committed
+    rows = np.array([[45.0, 48.0, 7, k, ENTRY_M] for k in range(3)])
+    assert committed_rows(s, v, rows, np.arange(3), P).tolist() == [True, False, False]
+    v[2] = 7.0                             # 12.25 m to stop: committed
+    assert committed_rows(s, v, rows, np.arange(3), P).tolist() == [True, False, True]
+
+
+def test_waiting_means_slow_and_just_before_the_entry() -> None:
+    s = np.array([38.0, 38.0, 30.0, 41.0])
+    v = np.array([0.1, 2.0, 0.0, 0.0])
+    rows = np.array([[45.0, 48.0, 7, k, ENTRY_M] for k in range(4)])
+    assert waiting_rows(s, v, rows, np.arange(4), P).tolist() == [True, False, False, False]
+
+
+def test_an_uncommitted_vehicle_waits_at_the_entry_for_a_committed_one() -> None:
+    stop = _stops([41.0, 30.0], [0.0, np.nan])
+    assert stop[0] == np.inf
+    assert stop[1] == pytest.approx(ENTRY_M - P.entry_margin_m)
+
+
+def test_two_uncommitted_vehicles_are_left_to_the_game() -> None:
+    assert np.all(np.isinf(_stops([30.0, 31.0], [np.nan, np.nan])))
+
+
+def test_the_later_committed_vehicle_waits_before_the_shared_area() -> None:
+    stop = _stops([41.0, 40.5], [2.0, 1.0])
+    assert stop[1] == np.inf
+    assert stop[0] == pytest.approx(45.0 - P.keep_clear_margin_m)
+
+
+def test_same_commit_time_the_deeper_vehicle_goes_first() -> None:
+    stop = _stops([41.0, 42.0], [1.0, 1.0])
+    assert stop[1] == np.inf and stop[0] == pytest.approx(45.0 - P.keep_clear_margin_m)
+
+
+def test_an_area_cleared_by_the_rear_is_no_longer_needed() -> None:
+    # Vehicle 1's rear (s − 4.5) is past the area's end: vehicle 0 is free.
+    assert np.all(np.isinf(_stops([30.0, 48.0 + 4.6], [np.nan, 0.0])))
+
+
+def test_the_same_stream_never_waits_for_itself() -> None:
+    rows = ROWS.copy()
+    rows[:, 3] = 0
+    assert np.all(np.isinf(_stops([30.0, 41.0], [np.nan, 0.0], rows=rows)))
+
+
+def test_a_claimant_over_its_patience_holds_uncommitted_others_at_their_entry() -> None:
+    stop = _stops([39.0, 30.0], [np.nan, np.nan], overdue=np.array([1.0, -1.0]))
+    assert stop[0] == np.inf
+    assert stop[1] == pytest.approx(ENTRY_M - P.entry_margin_m)
+    # Of two claimants, the one over its patience for longer goes first.
+    stop = _stops([39.0, 39.0], [np.nan, np.nan], overdue=np.array([1.0, 2.0]))
+    assert stop[1] == np.inf and np.isfinite(stop[0])
+
+
+def test_params_are_checked() -> None:
+    with pytest.raises(ValueError):
+        RightOfWayParams(commit_decel_mps2=0.0)
+    with pytest.raises(ValueError):
+        RightOfWayParams(patience_s=-1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.floats(20.0, 60.0), st.one_of(st.just(np.nan), st.floats(0.0, 5.0)),
+                          st.floats(-3.0, 3.0)), min_size=2, max_size=5))
+def test_the_norm_never_makes_everybody_wait(vehicles: list[tuple[float, float, float]]) -> None:
+    # Vehicles on distinct streams all sharing one area: waiting points from uncommitted to
+    # committed or to longer claimants, from later to earlier committed, so somebody is free.
+    n = len(vehicles)
+    s = np.array([v[0] for v in vehicles])
+    commit = np.array([v[1] for v in vehicles])
+    commit[(s >= ENTRY_M) & np.isnan(commit)] = 5.0   # past the entry means committed
+    overdue = np.array([v[2] for v in vehicles])
+    rows = np.array([[45.0, 48.0, 7, k, ENTRY_M] for k in range(n)])
+    stop = right_of_way_stops(s, np.full(n, 4.5), rows, np.arange(n), commit, overdue, P)
+    needs = s - 4.5 < 48.0
+    if needs.sum() >= 1:
+        assert np.isinf(stop[needs]).any()
