@@ -123,6 +123,8 @@ class NCLController:
         self._falling_back: set[str] = set()  # vehicles on their fallback plan in the last frame
         self._still_since: dict[str, float] = {}  # when each vehicle last stood still after moving
         self._last_entry: dict[str, float] = {}  # first conflict-area entry of each vehicle's last plan
+        self._last_zone_entry: dict[str, dict[Hashable, float]] = {}  # per zone, of the last plan [s, absolute]
+        self._committed_at: dict[str, float] = {}  # when each committed vehicle became committed [s]
 
     # --- per-frame context -----------------------------------------------------------------
     def _vehicle(self, world: World, i: int) -> _Veh:
@@ -269,6 +271,8 @@ class _Frame:
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
         self.committed = {i for i in self.planned if self._is_committed(i)}
+        since = ctrl._committed_at
+        ctrl._committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
 
     def _is_committed(self, i: int) -> bool:
         """[D12] A vehicle is committed once it can no longer stop before its first conflict area
@@ -386,18 +390,42 @@ class _Frame:
         self.c._falling_back = now
         return self._commands(events)
 
+    def _commit_order(self, members: list[int]) -> list[int]:
+        """The fixed order in which committed vehicles [D12] are planned: by when they became
+        committed (a later commitment never reorders, hence never slows, an earlier one), and
+        among those committed in the same frame by who their last plans had first at every
+        conflict area they share (those plans were separated when they were made, so this
+        order keeps them feasible); then by first entry, then furthest past the commitment point."""
+        w, c = self.w, self.c
+        entry = {i: c._last_zone_entry.get(w.ids[i], {}) for i in members}
+
+        def key(i: int) -> tuple:
+            return (c._last_entry.get(w.ids[i], np.inf), -(w.s_m[i] - self.planners[i].ego.commit_s_m), w.ids[i])
+
+        def before(j: int, i: int) -> bool:  # j's last plan entered a zone shared with i first
+            return any(t < entry[i][k] for k, t in entry[j].items() if k in entry[i])
+
+        groups: dict[float, list[int]] = {}
+        for i in members:
+            groups.setdefault(c._committed_at.get(w.ids[i], w.time_s), []).append(i)
+        order: list[int] = []
+        for t in sorted(groups):
+            todo = sorted(groups[t], key=key)
+            while todo:  # topological order of "before"; a cycle (rare) falls back to the key
+                head = next((i for i in todo if not any(before(j, i) for j in todo if j != i)), todo[0])
+                order.append(head)
+                todo.remove(head)
+        return order
+
     def _plan_committed(self, members: list[int]) -> None:
         """Committed vehicles [D12] are planned before the game, whatever the allocation, each
-        behind its leader and keeping the gap to the committed vehicles planned before it. They
-        go in the order their last plans entered the junction's conflict areas (those plans were
-        separated when they were made), then the one furthest past its commitment point first.
-        A committed vehicle standing still (it could not keep a gap and stopped) is where it is
-        for everyone planned before it too: its standstill is avoided until its own plan moves it.
-        Their plans are level 0 (``self.level``) and every allocation avoids them."""
+        behind its leader and keeping the gap to the committed vehicles planned before it, in
+        :meth:`_commit_order`. A committed vehicle standing still (it could not keep a gap and
+        stopped) is where it is for everyone planned before it too: its standstill is avoided
+        until its own plan moves it. Their plans are level 0 (``self.level``) and every
+        allocation avoids them."""
         w = self.w
-        last = self.c._last_entry
-        order = sorted(members, key=lambda i: (last.get(w.ids[i], np.inf),
-                                               -(w.s_m[i] - self.planners[i].ego.commit_s_m)))
+        order = self._commit_order(members)
         standing = {i for i in order if w.speed_mps[i] < self.lat.stop_speed_mps}
         done: list[tuple[int, Plan]] = []
         for k, i in enumerate(order):
@@ -523,4 +551,6 @@ class _Frame:
         # When each plan enters its first conflict area [s, absolute; −inf: entered]: the order of commitment.
         self.c._last_entry = {w.ids[i]: w.time_s + float(p.windows_s[:, 0].min(initial=np.inf))
                               for i, p in self.final.items()}
+        self.c._last_zone_entry = {w.ids[i]: {k: w.time_s + float(e) for k, e in zip(p.zone_keys, p.windows_s[:, 0])}
+                                   for i, p in self.final.items()}
         return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events)
