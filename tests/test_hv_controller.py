@@ -199,12 +199,12 @@ def test_detour_bound_applies_to_turn_actions_only() -> None:
 def test_a_fast_hv_stops_at_the_entry_for_a_committed_vehicle_without_overshooting() -> None:
     # Bug: the stop position was checked at the horizon end only, so an aggressive HV kept its
     # 6.98 m/s until it could no longer stop and overshot into the junction. A committed
-    # vehicle (scripted, standing in the junction before the shared area) needs the area.
+    # vehicle (scripted, creeping into the junction towards the shared area) needs the area.
     entry_a = CROSSING.junctions[0].stream("J:a_in->a_out").junction_in_s_m
     entry_b = CROSSING.junctions[0].stream("J:b_in->b_out").junction_in_s_m
     infos = [vehicle("a", A_PATH, AGGRESSIVE, stream_offsets(CROSSING, "a")),
              vehicle("cav", B_PATH, CAV, stream_offsets(CROSSING, "b"), is_cav=True)]
-    worlds = _run(make_world(infos, [entry_a - 20.0, entry_b + 0.5], [AGGRESSIVE.vstar_mps, 0.0]), 80)
+    worlds = _run(make_world(infos, [entry_a - 20.0, entry_b + 0.5], [AGGRESSIVE.vstar_mps, 0.6]), 80)
     front = np.array([w.s_m[0] for w in worlds])
     assert front.max() <= entry_a - HVParams().right_of_way.entry_margin_m + 0.05
     assert front[-1] > entry_a - 3.0                       # it comes up to the stop line

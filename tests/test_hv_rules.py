@@ -20,7 +20,7 @@ NEVER = np.full(2, -1.0)  # nobody over their patience
 def _stops(s: list[float], commit: list[float], overdue: np.ndarray = NEVER, rows: np.ndarray = ROWS,
            owner: np.ndarray = OWNER) -> np.ndarray:
     n = int(owner.max()) + 1
-    return right_of_way_stops(np.asarray(s, dtype=float), LENGTH[:n], rows, owner, np.asarray(commit, dtype=float),
+    return right_of_way_stops(np.asarray(s, dtype=float), np.zeros(n), LENGTH[:n], rows, owner, np.asarray(commit, dtype=float),
                               overdue, P)
 
 
@@ -100,7 +100,58 @@ def test_the_norm_never_makes_everybody_wait(vehicles: list[tuple[float, float, 
     commit[(s >= ENTRY_M) & np.isnan(commit)] = 5.0   # past the entry means committed
     overdue = np.array([v[2] for v in vehicles])
     rows = np.array([[45.0, 48.0, 7, k, ENTRY_M] for k in range(n)])
-    stop = right_of_way_stops(s, np.full(n, 4.5), rows, np.arange(n), commit, overdue, P)
+    stop = right_of_way_stops(s, np.zeros(n), np.full(n, 4.5), rows, np.arange(n), commit, overdue, P)
     needs = s - 4.5 < 48.0
     if needs.sum() >= 1:
         assert np.isinf(stop[needs]).any()
+
+
+def test_a_claim_lets_through_a_vehicle_that_clears_before_the_claimant_can_go() -> None:
+    # Claimant 0 (stream 0) waits for committed vehicle 1 (stream 1), which needs area 8 for
+    # a long while yet; vehicle 2 (stream 2) shares only area 7 with the claimant, near its entry.
+    rows = np.array([[50.0, 53.0, 8, 0, ENTRY_M], [41.0, 44.0, 8, 1, ENTRY_M],   # claimant / blocker
+                     [42.0, 44.0, 7, 0, ENTRY_M], [42.0, 44.0, 7, 2, ENTRY_M]])  # claimant / vehicle 2
+    owner = np.array([0, 1, 0, 2])
+    s = np.array([39.5, 40.5, 39.5])
+    commit = np.array([np.nan, 0.0, np.nan, np.nan])
+    overdue = np.array([1.0, -1.0, 1.0, -1.0])
+    length = np.full(3, 4.5)
+    held = right_of_way_stops(s, np.zeros(3), length, rows, owner, commit, overdue, P)
+    assert held[2] == pytest.approx(ENTRY_M - P.entry_margin_m)           # no target speeds: the claim holds
+    slow_blocker = np.array([4.0, 0.5, 4.0])     # vehicle 1 clears area 8 in (44 + 4.5 − 40.5) / 0.5 = 16 s
+    gap = right_of_way_stops(s, np.zeros(3), length, rows, owner, commit, overdue, P, slow_blocker)
+    assert gap[2] == np.inf      # 2 clears in (44 + 4.5 − 39.5) / 4 + 1 s (its start from rest)
+    assert gap[0] == pytest.approx(ENTRY_M - P.entry_margin_m)            # the claimant still waits for 1
+    fast_blocker = np.array([4.0, 16.0, 4.0])    # 1 clears in 0.5 s, the claimant reaches area 7 2.6 s later
+    assert right_of_way_stops(s, np.zeros(3), length, rows, owner, commit, overdue, P, fast_blocker)[2] == pytest.approx(
+        ENTRY_M - P.entry_margin_m)
+
+
+def test_a_cav_standing_aside_in_the_junction_does_not_hold_the_hvs_for_good() -> None:
+    # Vehicle 1 (a CAV) is committed, stands in the junction before the shared area: the HV
+    # (vehicle 0, uncommitted) waits at its entry unless the CAV is flagged as standing aside.
+    aside = np.array([False, True])
+    assert _stops([39.5, 43.0], [np.nan, 0.0])[0] == pytest.approx(ENTRY_M - P.entry_margin_m)
+    patient = right_of_way_stops(np.array([39.5, 43.0]), np.zeros(2), LENGTH[:2], ROWS, OWNER,
+                                 np.array([np.nan, 0.0]), NEVER, P, None, aside)
+    assert patient[0] == pytest.approx(ENTRY_M - P.entry_margin_m)     # within its patience it waits
+    overdue = np.array([0.5, -1.0])
+    free = right_of_way_stops(np.array([39.5, 43.0]), np.zeros(2), LENGTH[:2], ROWS, OWNER, np.array([np.nan, 0.0]),
+                              overdue, P, None, aside)
+    assert free[0] == np.inf
+    # Where it occupies the area already, it still goes first.
+    inside = right_of_way_stops(np.array([39.5, 46.0]), np.zeros(2), LENGTH[:2], ROWS, OWNER,
+                                np.array([np.nan, 0.0]), overdue, P, None, aside)
+    assert inside[0] == pytest.approx(ENTRY_M - P.entry_margin_m)
+
+
+def test_vehicles_let_through_by_a_gap_do_not_extend_it() -> None:
+    # The gap scene above: blocker 1 committed at t = 0, the claim (overdue 1 s) began at t − 1.
+    rows = np.array([[50.0, 53.0, 8, 0, ENTRY_M], [41.0, 44.0, 8, 1, ENTRY_M],
+                     [42.0, 44.0, 7, 0, ENTRY_M], [42.0, 44.0, 7, 2, ENTRY_M]])
+    owner = np.array([0, 1, 0, 2])
+    args = (np.array([39.5, 40.5, 39.5]), np.zeros(3), np.full(3, 4.5), rows, owner,
+            np.array([np.nan, 0.0, np.nan, np.nan]), np.array([1.0, -1.0, 1.0, -1.0]), P, np.array([4.0, 0.5, 4.0]),
+            None)
+    assert right_of_way_stops(*args, time_s=2.0)[2] == np.inf          # committed before the claim: a gap
+    assert right_of_way_stops(*args, time_s=0.5)[2] == pytest.approx(ENTRY_M - P.entry_margin_m)  # after it

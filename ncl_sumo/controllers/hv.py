@@ -24,10 +24,12 @@ Every frame (:meth:`HVController.decide`):
      every action has risk 1, θ·f alone picks "accelerate", even into the other vehicle;
    - *detour bound*: a turn action may not take a vehicle more than 0.7 m off its path
      (it stays in its lane); without it, crowded junctions push HVs metres sideways;
-   - *keep clear*: an HV does not enter a conflict area that a vehicle of the other stream
-     occupies, nor a junction while such a vehicle occupies any area on its way through,
-     and waits 1 m before the area. The 1 s game alone lets vehicles creep into the
-     junction until they block each other for good.
+   - *junction norm* (:mod:`ncl_sumo.models.hv_rules`): stop positions (wait at the entry
+     for committed vehicles and claimants, committed vehicles in commitment order) that an
+     HV must be able to keep with the brake action, also after the horizon. The 1 s game
+     alone lets vehicles creep into the junction until they block each other for good. A
+     CAV standing in the junction counts as standing aside; an HV queued right behind its
+     leader does not claim the junction.
 4. **Equilibrium** (Eq. 2) per connected group of players: iterated best response, players
    ordered by distance to their first conflict area, everyone starting at "maintain", at most
    10 sweeps, maximin otherwise (counted as ``nash_not_converged``, one per HV concerned).
@@ -41,11 +43,9 @@ Others' v* stays the physical one (it only caps the "accelerate" rollout); only 
 are assumed normal. Not tuned: the feature scales (SPEC §2) and H = 1 s are as specified; the
 values of the rules above are geometric (lane and vehicle sizes), not fitted.
 
-Known limit: the game is myopic (1 s) and extrapolates others in straight lines, so slow,
-dense traffic can still lock up — e.g. opposite left turns meeting nose to nose in the
-junction, each seeing the other on a collision course. In closed-loop SUMO runs at 300 veh/h
-per lane this happens rarely with all-normal HVs and often with 46 % conservative HVs
-(v* = 1.6 m/s).
+Known limit: all-conservative traffic (v* = 1.6 m/s) at 300 veh/h per lane exceeds what the
+junction serves when conflicting streams take turns (about 10 s per crossing); queue heads
+then wait 30 s and more at their stop lines, which the SPEC §7 metric counts as deadlocks.
 """
 from __future__ import annotations
 
@@ -226,7 +226,7 @@ class HVController:
         return float(max(ahead[:, 0].min() - s, 0.0)) if len(ahead) else float("inf")
 
     def _right_of_way(self, world: World, local: np.ndarray, ro: Rollout, length: np.ndarray,
-                      speed: np.ndarray) -> np.ndarray:
+                      speed: np.ndarray, leader: np.ndarray, lead_s: np.ndarray) -> np.ndarray:
         """(P, A) penalty for passing, within the horizon or while braking (``brake_mps2``) after
         it, the stop position the junction norm gives each player (:mod:`ncl_sumo.models.hv_rules`)."""
         penalty = np.zeros(ro.s_m.shape[:2])
@@ -260,11 +260,20 @@ class HVController:
         safety_normal = self.params.assumed_theta[SAFETY]
         patience = np.array([rw.patience_s * world.info[o].driver.theta[SAFETY] / safety_normal for o in owner])
         overdue = np.array([waited[key] for key in keys]) - patience
+        # A vehicle queued right behind its leader waits for the leader, not for the junction:
+        # its claim would hold the others while it cannot go itself (e.g. behind a vehicle of
+        # the same lane turning the other way, waiting for them).
+        gap = np.where(leader >= 0, lead_s - length[np.maximum(leader, 0)] - world.s_m, np.inf)
+        queued = gap < self.params.min_gap_m + rw.waiting_zone_m
+        overdue[queued[owner]] = np.minimum(overdue[queued[owner]], -1.0)
         if len(waited) > 4096:
             live = set(keys)
             for key in [k for k in waited if k not in live]:
                 del waited[key]
-        stop = right_of_way_stops(world.s_m, length, rows, owner, commit_time, overdue, rw)
+        vstar = np.array([inf.driver.vstar_mps for inf in world.info])
+        aside = np.array([inf.is_cav for inf in world.info]) & (speed < rw.waiting_speed_mps)
+        stop = right_of_way_stops(world.s_m, speed, length, rows, owner, commit_time, overdue, rw, vstar, aside,
+                                  world.time_s)
         k = np.flatnonzero((local >= 0) & np.isfinite(stop))
         if len(k):
             # The stop must stay reachable with the brake after the horizon too: judged on the
@@ -311,7 +320,7 @@ class HVController:
                                                      length, width, pl)
             rules = off_path_penalty(ro.d_m, world.d_m[pl], p.max_offset_m) + self._skew_penalty(table, pidx[pl], ro)
             if p.keep_clear:
-                rules = rules + self._right_of_way(world, local, ro, length, speed)
+                rules = rules + self._right_of_way(world, local, ro, length, speed, leader, lead_s)
             theta_n = np.asarray(p.assumed_theta, dtype=float)
             own = lambda th: th[EFFICIENCY] * f_eff + th[COMFORT] * f_comf - rules  # noqa: E731
             game = PairwiseGame(own(theta_n), np.full(len(pl), theta_n[SAFETY]), edges, risk, penalty)

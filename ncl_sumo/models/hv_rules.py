@@ -22,7 +22,16 @@ controller penalises rollouts that pass them, so the Nash solver still picks the
   entries too (of two claimants, the one over its patience for longer goes first). Without
   it, a continuous major flow (vehicles too close to stop are committed) starves the minor
   one for good. Patience scales with the driver's safety weight (aggressive drivers lose it
-  sooner).
+  sooner). A claim does not hold a vehicle that would clear every area it shares with the
+  claimant (starting now, plus ``gap_margin_s``) before the claimant can reach them once the
+  committed vehicles it is itself waiting for have released theirs: gap acceptance. Without it, with slow drivers a claimant
+  stuck behind a crossing vehicle also stops the compatible streams, the junction serves one
+  vehicle at a time and the queue heads wait beyond 30 s.
+- **vehicles outside the norm**: a CAV follows its own planner, which may stop it inside the
+  junction to let the HVs waiting at their entries go first. A committed vehicle that stands
+  aside like that (the caller says which) does not go first, where it does not occupy the
+  area yet, for a vehicle that has waited beyond its patience; the game, with its no-contact
+  rule, then lets the two sort it out.
 
 Waiting thus only ever points from an uncommitted vehicle to a committed one or to a longer
 claimant, or from a later committed vehicle to an earlier one, so the rules themselves cannot
@@ -53,6 +62,10 @@ class RightOfWayParams:
             the junction; others' patience is this × θ_safety / θ_safety(normal).
         waiting_zone_m / waiting_speed_mps: a vehicle waits while its front is within this
             distance before the entry and it is slower than this.
+        gap_margin_s: a claim does not hold a vehicle that clears the shared areas this long
+            before the claimant can reach them (module docstring: gap acceptance).
+        start_accel_mps2: the acceleration that vehicle is assumed to start with (Table 2's
+            "accelerate").
     """
 
     commit_decel_mps2: float = 2.0
@@ -61,14 +74,16 @@ class RightOfWayParams:
     patience_s: float = 4.0
     waiting_zone_m: float = 3.0
     waiting_speed_mps: float = 0.5
+    gap_margin_s: float = 0.5
+    start_accel_mps2: float = 2.0
 
     def __post_init__(self) -> None:
         if not self.commit_decel_mps2 > 0.0:
             raise ValueError(f"RightOfWayParams.commit_decel_mps2 must be > 0, got {self.commit_decel_mps2}")
         if min(self.entry_margin_m, self.keep_clear_margin_m, self.patience_s, self.waiting_zone_m,
-               self.waiting_speed_mps) < 0.0:
-            raise ValueError("RightOfWayParams: margins, patience_s, waiting_zone_m and waiting_speed_mps "
-                             "must be >= 0")
+               self.waiting_speed_mps, self.gap_margin_s) < 0.0 or not self.start_accel_mps2 > 0.0:
+            raise ValueError("RightOfWayParams: margins, patience_s, waiting_zone_m, waiting_speed_mps and "
+                             "gap_margin_s must be >= 0, start_accel_mps2 > 0")
 
 
 def committed_rows(s_m: np.ndarray, speed_mps: np.ndarray, rows: np.ndarray, owner: np.ndarray,
@@ -89,14 +104,24 @@ def waiting_rows(s_m: np.ndarray, speed_mps: np.ndarray, rows: np.ndarray, owner
     return (gap > 0.0) & (gap <= params.waiting_zone_m) & (speed_mps[owner] < params.waiting_speed_mps)
 
 
-def right_of_way_stops(s_m: np.ndarray, length_m: np.ndarray, rows: np.ndarray, owner: np.ndarray,
-                       commit_time_s: np.ndarray, overdue_s: np.ndarray, params: RightOfWayParams) -> np.ndarray:
+def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndarray, rows: np.ndarray, owner: np.ndarray,
+                       commit_time_s: np.ndarray, overdue_s: np.ndarray, params: RightOfWayParams,
+                       vstar_mps: np.ndarray | None = None, standing_aside: np.ndarray | None = None,
+                       time_s: float | None = None) -> np.ndarray:
     """(n,) the farthest each vehicle's front may go under the norm (module docstring); ∞: free.
 
+    ``s_m``, ``speed_mps``, ``length_m`` (n,) per vehicle; ``rows``, ``owner`` as
+    :func:`committed_rows`.
     ``commit_time_s`` (R,): when the row's vehicle became committed to that junction (NaN:
     not committed). Among vehicles committed at the same time, the one deeper into its
     junction counts as the earlier. ``overdue_s`` (R,): how long the row's vehicle has waited
-    at that entry beyond its patience (< 0: not yet a claimant)."""
+    at that entry beyond its patience (< 0: not yet a claimant). ``vstar_mps`` (n,): target
+    speeds, for the claims' gap acceptance (None: claims hold every uncommitted vehicle).
+    ``standing_aside`` (n,) bool: vehicles that do not follow this norm and stand still (CAVs
+    waiting for others by their own planner): for claimants, they go first only where they
+    occupy an area. ``time_s``: now; then only vehicles committed before the claim began
+    make the claimant wait in the gap acceptance (the vehicles let through do not extend the
+    gap, else a stream of them starves the claimant)."""
     n = len(s_m)
     stop = np.full(n, np.inf)
     if len(rows) == 0:
@@ -122,11 +147,32 @@ def right_of_way_stops(s_m: np.ndarray, length_m: np.ndarray, rows: np.ndarray, 
 
     mine, theirs = np.nonzero(share)
     o1, o2 = owner[mine], owner[theirs]
+    # Who goes first: committed vehicles, except those standing aside before the shared area
+    # (a CAV waiting in the junction for the HVs that wait for it would lock both for good).
     claim_mine, claim_theirs = overdue_s[mine], overdue_s[theirs]
+    first = committed[theirs]
+    if standing_aside is not None:
+        first &= ~(standing_aside[o2] & ~occupied[theirs] & (claim_mine >= 0.0))
     longer = (claim_theirs > claim_mine) | ((claim_theirs == claim_mine) & (o2 < o1))
-    wait_entry = ~committed[mine] & (committed[theirs] | ((claim_theirs >= 0.0) & longer))
+    claim = (claim_theirs >= 0.0) & longer
+    if vstar_mps is not None and claim.any():
+        # Gap acceptance: time until each row's vehicle has its rear past the area, cruising at
+        # v* (``clear_s``), or from its present speed accelerating to v* (``go_clear_s``).
+        vs = np.maximum(vstar_mps[owner], 0.1)
+        clear_s = np.maximum(rows[:, S_OUT] + length_m[owner] - s, 0.0) / vs
+        go_clear_s = clear_s + np.maximum(vs - speed_mps[owner], 0.0) ** 2 / (2.0 * params.start_accel_mps2 * vs)
+        # When each vehicle's committed blockers will have cleared the areas it shares with them,
+        # and when the claimant then reaches the area it shares with the other vehicle.
+        blocked = ~committed[mine] & first
+        if time_s is not None:
+            blocked &= commit_time_s[theirs] <= time_s - np.maximum(claim_mine, 0.0)
+        free_at = np.zeros(n)
+        np.maximum.at(free_at, o1[blocked], clear_s[theirs[blocked]])
+        arrive_s = free_at[o2] + np.maximum(rows[theirs, S_IN] - s[theirs], 0.0) / vs[theirs]
+        claim &= go_clear_s[mine] + params.gap_margin_s > arrive_s
+    wait_entry = ~committed[mine] & (first | claim)
     wait_area = (committed[mine] & ~entered[mine]
-                 & ((committed[theirs] & (rank[theirs] < rank[mine])) | occupied[theirs]) & ~holds[o1, o2])
+                 & ((first & (rank[theirs] < rank[mine])) | occupied[theirs]) & ~holds[o1, o2])
     limit = np.full(len(mine), np.inf)
     limit[wait_area] = rows[mine[wait_area], S_IN] - params.keep_clear_margin_m
     limit[wait_entry] = rows[mine[wait_entry], ENTRY] - params.entry_margin_m
