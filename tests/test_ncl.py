@@ -397,3 +397,21 @@ def test_a_committed_vehicle_stops_for_a_committed_one_stuck_in_its_area() -> No
     sim.run(3.0)
     assert not any(any_overlap(w) for w in sim.worlds)
     assert sim.trajectory("a0").s_m.max() < zone_a[1]
+
+
+def test_vehicles_committed_in_the_same_frame_keep_their_order_at_the_shared_area() -> None:
+    """Found at 300 veh/h: two vehicles became committed in the same frame; the one whose first
+    conflict area came sooner was planned first, although at the area they share the other one's
+    plan passed first — which then could not keep the gap and braked (a fallback). Committed
+    vehicles keep the order their last plans had at every shared area."""
+    a_long = make_stream("a", line(-40, 0, 50, 0), 36.8, 53.2)  # crosses b at x = 0 and c at x = 10
+    c = make_stream("c", line(10, -40, 10, 40), 36.8, 43.2)
+    scen = scenario([a_long, B, c], [(0, 1), (0, 2)])
+    for a_s, c_s in ((32.6, 32.0), (33.0, 32.2), (33.2, 32.4)):
+        sim = Sim(scen, NCLController(scen))
+        sim.add("a0", a_long, a_s, CAV.vstar_mps)
+        sim.add("c0", c, c_s, CAV.vstar_mps)
+        sim.run(12.0)
+        assert not any(any_overlap(w) for w in sim.worlds)
+        assert sim.events.get("fallback", 0) == 0
+        assert sim.pets().pet_s.min() >= 1.31
