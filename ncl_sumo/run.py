@@ -46,6 +46,7 @@ def write_outputs(run_dir: FsPath, res: LoopResult) -> None:
 
 def run(cfg: RunConfig, progress=None) -> tuple[FsPath, dict]:
     """Run one simulation into ``cfg.out_dir``; returns (run directory, metrics)."""
+    from ncl_sumo.metrics.safety import blocking_spans
     from ncl_sumo.metrics.summary import compute_metrics
 
     t_start = time.perf_counter()
@@ -64,8 +65,10 @@ def run(cfg: RunConfig, progress=None) -> tuple[FsPath, dict]:
         (partial / "scenario.json").write_text(json.dumps(scenario_json(scenario), indent=1) + "\n")
         res = run_loop(cfg, scenario, net, partial, cav_ctrl, hv_ctrl, progress=progress)
         write_outputs(partial, res)
-        spans = {s.stream_id: (s.junction_in_s_m, s.junction_out_s_m) for j in scenario.junctions for s in j.streams}
-        data = compute_metrics(res.trajectories, res.vehicles, [c for j in scenario.junctions for c in j.conflicts],
+        conflicts = [c for j in scenario.junctions for c in j.conflicts]
+        spans = blocking_spans(conflicts, {s.stream_id: (s.junction_in_s_m, s.junction_out_s_m)
+                                           for j in scenario.junctions for s in j.streams})
+        data = compute_metrics(res.trajectories, res.vehicles, conflicts,
                                partial / "tripinfo.xml", partial / "ssm.xml", partial / "collisions.xml",
                                junction_spans=spans)
         metrics = {

@@ -141,3 +141,12 @@ def test_vehicle_that_is_both_stalled_and_blocked_counts_once() -> None:
     rep = deadlocks(traj, junction_spans=SPANS)
     assert rep.stalled_ids == ("x",) and rep.blocked_at_end_ids == ("x",)
     assert rep.count == 1 and rep.ids == ("x",)
+
+
+def test_blocking_spans_start_at_the_first_conflict_area():
+    from ncl_sumo.metrics.safety import blocking_spans
+    from ncl_sumo.world import ConflictArea
+    areas = [ConflictArea(0, "a", "b", "crossing", 44.7, 46.4, 47.9, 49.6),
+             ConflictArea(1, "a", "c", "crossing", 45.2, 49.3, 45.8, 49.5)]
+    spans = blocking_spans(areas, {"a": (40.0, 54.4), "b": (40.0, 54.4), "c": (40.0, 54.2), "d": (40.0, 54.0)})
+    assert spans == {"a": (44.7, 54.4), "b": (47.9, 54.4), "c": (45.8, 54.2), "d": (40.0, 54.0)}

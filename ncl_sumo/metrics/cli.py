@@ -14,6 +14,7 @@ import pandas as pd
 from ncl_sumo.errors import UserError
 from ncl_sumo.metrics.crosscheck import pet_agreement, pet_side_by_side
 from ncl_sumo.metrics.pet import PET_WINDOW_S, pet_pairs
+from ncl_sumo.metrics.safety import blocking_spans
 from ncl_sumo.metrics.sumo_outputs import read_ssm_pets
 from ncl_sumo.metrics.summary import compute_metrics
 from ncl_sumo.world import ConflictArea
@@ -44,7 +45,7 @@ def load_run(run_dir: FsPath) -> tuple[pd.DataFrame, pd.DataFrame, list[Conflict
     conflicts = [ConflictArea(c["area_id"], c["stream_a"], c["stream_b"], c["kind"], c["s_in_a_m"], c["s_out_a_m"],
                               c["s_in_b_m"], c["s_out_b_m"]) for j in sc["junctions"] for c in j["conflicts"]]
     spans = {s["stream_id"]: (s["junction_in_s_m"], s["junction_out_s_m"]) for j in sc["junctions"] for s in j["streams"]}
-    return traj, veh, conflicts, spans
+    return traj, veh, conflicts, blocking_spans(conflicts, spans)
 
 
 def main(argv: list[str]) -> int:

@@ -12,11 +12,12 @@ Deadlocks are counted per vehicle, once, for either of two reasons:
   front bumper) over some ``still_s`` (30 s) stretch of its time in the simulation;
 - *blocked at the end*: it is present at the last frame, its speed has been below
   ``stop_speed_mps`` (0.1 m/s) for at least the last ``end_stop_s`` (10 s), and its footprint
-  ``[s - length, s]`` overlaps its current stream's junction span ``(junction_in_s,
-  junction_out_s)`` (from ``junction_spans``, in that stream's own s, shifted by the vehicle's
-  ``s_offset_m``). A vehicle waiting with its front exactly on the stop line is *not* inside;
-  a queue on the approach is traffic, not a deadlock. Without ``junction_spans`` this second
-  test is skipped.
+  ``[s - length, s]`` overlaps its current stream's span in ``junction_spans`` (in that
+  stream's own s, shifted by the vehicle's ``s_offset_m``). The run passes
+  :func:`blocking_spans`: from the stream's first conflict area to the junction exit, i.e. a
+  car standing where it blocks crossing traffic. A car waiting for a gap before the conflict
+  areas, or a queue on the approach, is traffic, not a deadlock (and is caught by the 30 s
+  rule if it waits that long). Without ``junction_spans`` this second test is skipped.
 """
 from __future__ import annotations
 
@@ -129,6 +130,19 @@ class DeadlockReport:
     @property
     def count(self) -> int:
         return len(self.ids)
+
+
+def blocking_spans(conflicts, junction_spans: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+    """Per stream: (s_in of its first conflict area, junction exit) — where a standing car blocks others.
+
+    Streams without a conflict area keep their junction span.
+    """
+    first: dict[str, float] = {}
+    for c in conflicts:
+        for sid in (c.stream_a, c.stream_b):
+            s_in = c.interval(sid)[0]
+            first[sid] = min(first.get(sid, np.inf), s_in)
+    return {sid: (min(first.get(sid, span[0]), span[1]), span[1]) for sid, span in junction_spans.items()}
 
 
 def junction_spans_of(scenario: Scenario) -> dict[str, tuple[float, float]]:
