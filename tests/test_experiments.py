@@ -82,9 +82,12 @@ def test_killed_sweep_resumes_to_the_same_table(case3a_sweep, tmp_path, xxjh_net
     out = tmp_path / "case3a"
     args = ["experiment", "case3a", *QUICK, "--methods", "ncl=follower", "--net", str(xxjh_net), "--out", str(out)]
     with open(tmp_path / "stderr.txt", "w") as err:
+        # a process started from a background shell inherits SIGINT ignored, and Python then keeps
+        # ignoring it: restore the default so that the signal below is a real Ctrl-C wherever CI runs
         proc = subprocess.Popen([sys.executable, "-m", "ncl_sumo", *args, "--workers", "1"], cwd=tmp_path,
                                 start_new_session=True, stdout=subprocess.DEVNULL, stderr=err,
-                                env={**os.environ, "PYTHONPATH": str(ROOT)})
+                                env={**os.environ, "PYTHONPATH": str(ROOT)},
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         table = out / "results.csv"
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
