@@ -109,7 +109,6 @@ def test_hv_that_speeds_up_makes_the_cav_replan():
         w = worlds[-1]
         if k == 20:  # the HV suddenly drives on at 4.4 m/s: its new prediction clashes with the grant
             w.speed_mps[1] = 4.4
-        from scenes import apply_commands
         worlds.append(apply_commands(w, ctrl.decide(w, cav_mask(w))))
     assert not any(any_overlap(w) for w in worlds)
     t_h_out = next(w.time_s for w in worlds if w.s_m[1] >= zone_exit_b(ctrl))

@@ -106,7 +106,7 @@ def test_an_aggressive_hv_passes_earlier_and_closer_than_a_conservative_one() ->
     for driver in (AGGRESSIVE, CONSERVATIVE):
         worlds = _run(_crossing_world(driver, NORMAL, 20.0, 20.0, v=3.31), 250)
         assert not any(any_overlap(w) for w in worlds)
-        (in_e, out_e), (in_o, out_o) = _occupancy(worlds, 0), _occupancy(worlds, 1)
+        (in_e, out_e), (in_o, _) = _occupancy(worlds, 0), _occupancy(worlds, 1)
         outcome[driver.name] = (out_e < in_o, in_e, min(footprint_distance(w, 0, 1) for w in worlds))
     assert outcome["aggressive"][0] and not outcome["conservative"][0]   # goes first / yields
     assert outcome["aggressive"][1] < outcome["conservative"][1]

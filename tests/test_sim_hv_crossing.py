@@ -1,7 +1,6 @@
 """Two human drivers meeting at a crossing, through real SUMO: one passes first, the other yields, no contact."""
 from __future__ import annotations
 
-import pandas as pd
 import pytest
 
 from ncl_sumo.config import Method, RunConfig

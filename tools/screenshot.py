@@ -10,6 +10,7 @@ import tempfile
 from pathlib import Path
 
 import sumolib
+import sumolib.net
 
 
 def main() -> None:
@@ -19,7 +20,6 @@ def main() -> None:
     ap.add_argument("--png", type=Path, default=Path("replay.png"))
     ap.add_argument("--zoom", type=float, default=260.0)
     args = ap.parse_args()
-    import sumolib.net
     net = sumolib.net.readNet(str(args.run_dir / "net.net.xml"))
     (x0, y0), (x1, y1) = net.getBBoxXY()
     with tempfile.TemporaryDirectory() as tmp:

@@ -5,7 +5,6 @@ outputs), so metrics can be recomputed, or computed with other parameters, witho
 """
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path as FsPath
 
