@@ -153,12 +153,12 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
             for vid in snap.arrived:
                 arrived_s[vid] = _arrival_time(last_seen.get(vid), registry.info[vid], snap.time_s)
                 state.pop(vid, None)
-            new = [v for v in snap.departed]
+            new = snap.departed
             for vid in new:
                 registry.register(vid, snap.time_s)
                 departed_s[vid] = snap.time_s
             world = _world(snap, registry, state, released)
-            for vid, i in zip(world.ids, range(world.n)):
+            for i, vid in enumerate(world.ids):
                 if vid in new:
                     depart_front_s[vid] = float(world.s_m[i])
             controlled_cav = np.array([(info.is_cav and cav_controller is not None and vid not in released)

@@ -8,6 +8,7 @@ touches SUMO.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -99,18 +100,20 @@ class Scenario:
     net_file: str
     junctions: tuple[Junction, ...]
 
+    @cached_property
+    def _streams_by_id(self) -> dict[str, Stream]:
+        return {st.stream_id: st for j in self.junctions for st in j.streams}
+
+    @cached_property
+    def _junctions_by_id(self) -> dict[str, Junction]:
+        return {j.junction_id: j for j in self.junctions}
+
     def stream(self, stream_id: str) -> Stream:
-        junction_id = stream_id.split(":", 1)[0]
-        for j in self.junctions:
-            if j.junction_id == junction_id:
-                return j.stream(stream_id)
-        raise KeyError(stream_id)
+        """Look-up by id; called per vehicle and frame, hence the index."""
+        return self._streams_by_id[stream_id]
 
     def junction(self, junction_id: str) -> Junction:
-        for j in self.junctions:
-            if j.junction_id == junction_id:
-                return j
-        raise KeyError(junction_id)
+        return self._junctions_by_id[junction_id]
 
 
 @dataclass(frozen=True, eq=False)
