@@ -61,6 +61,7 @@ class GameConfig:
     starvation_s: float = 8.0
     per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
     queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController._static)
+    hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController._static)
     lattice: LatticeConfig = field(default_factory=LatticeConfig)
 
     def __post_init__(self) -> None:
@@ -166,6 +167,11 @@ class NCLController:
         early by speeding up to its v*. A queued HV is held by its leader, so its arrival is taken
         at constant speed too: assuming both early arrival and late exit would, for an HV
         creeping in a queue, block the area for a minute and starve the very CAVs it waits for.
+        An HV standing or crawling (below ``hv_crawl_mps``, the HV norm's waiting speed) before
+        the area is waiting (the HV norm, :mod:`ncl_sumo.models.hv_rules`): its position is
+        known and it starts from rest, so it reserves nothing there. Predicting it at its crawl
+        (arriving early, leaving at 0.1 m/s after minutes) held committed CAVs in the junction
+        while those HVs waited for them (case2 gridlocks).
         """
         lat = self.cfg.lattice
         rows: dict[tuple[Hashable, str], list] = {}
@@ -180,16 +186,16 @@ class NCLController:
                 lo, hi = z.s_in_m - lat.hv_margin_m, z.s_out_m + lat.hv_margin_m + L  # front enters / rear leaves
                 if s >= hi:
                     continue
-                if v > 1e-3:
+                if s < z.s_in_m and v < self.cfg.hv_crawl_mps:
+                    continue  # standing or crawling before it: waiting, its position is known
+                if v <= 1e-3:  # standing in the zone: there for good
+                    te, tx = -np.inf, np.inf
+                else:
                     if s >= lo:
                         te = -np.inf
                     else:
                         te = (lo - s) / v if queued[vh.i] else earliest_s(lo - s, v, vmax, lat.accel_max_mps2)
                     tx = (hi - s) / v
-                elif s >= z.s_in_m:  # standing in the zone: there for good
-                    te, tx = -np.inf, np.inf
-                else:  # standing before it: its position is known, the margin is for motion
-                    continue
                 rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s))
         return rows
 
