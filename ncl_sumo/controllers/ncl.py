@@ -274,6 +274,7 @@ class _Frame:
         self.final: dict[int, Plan] = {}
         self.level: dict[int, int] = {}
         self.memo: dict[tuple, Plan] = {}
+        self.shared: dict[tuple[int, str | None], list[tuple[int, Hashable]]] = {}
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
         self.committed = {i for i in self.planned if self._is_committed(i)}
@@ -342,17 +343,23 @@ class _Frame:
             self.tracks[key] = self.c._track(self.w, i, j, front, speed)
         return self.tracks[key]
 
+    def _shared(self, i: int, stream: str | None) -> list[tuple[int, Hashable]]:
+        """(index, key) of i's zones shared with ``stream``."""
+        hit = self.shared.get((i, stream))
+        if hit is None:
+            vh = self.vehs[i]
+            hit = [(k, z.key) for k, (z, other) in enumerate(zip(vh.zones, vh.others)) if other == stream]
+            self.shared[(i, stream)] = hit
+        return hit
+
     def plan(self, i: int, lead: LeaderTrack | None, avoid: list[tuple[int, Plan]]) -> Plan:
         """i's lattice plan behind ``lead`` keeping the CAV gap to the windows of ``avoid``."""
-        vh = self.vehs[i]
         z_idx, te, tx = [], [], []
         used = []
         for j, p in avoid:
-            sj = self.vehs[j].stream
-            for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
-                if other != sj:
-                    continue
-                win = p.window(z.key)
+            win_of = p.window_of
+            for k, key in self._shared(i, self.vehs[j].stream):
+                win = win_of.get(key)
                 if win is not None and win[0] < np.inf and win[1] > -np.inf:
                     z_idx.append(k)
                     te.append(win[0])
@@ -459,6 +466,7 @@ class _Frame:
         h = self.lat.n_horizon
         is_turn = {s: junction.stream(s).is_turn for s in ids}
         best = None
+        seen: set[tuple] = set()
         for alloc in self._admissible(allocations(ids), streams):
             avoid = {}
             for s in ids:
@@ -466,6 +474,12 @@ class _Frame:
                 ahead = [o for o in ids
                          if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
                 avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
+            # Allocations that make every stream avoid the same streams give the same plans and
+            # the same objective; the first of them is kept (ties keep the first anyway).
+            same = tuple((s, tuple(sorted(avoid[s]))) for s in ids)
+            if same in seen:
+                continue
+            seen.add(same)
             plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
             def plan_of(i: int) -> Plan:
                 return plans[i] if i in plans else self.final[i]

@@ -252,11 +252,12 @@ class Plan:
     fallback: bool = False
 
     def window(self, key: Hashable) -> tuple[float, float] | None:
-        try:
-            i = self.zone_keys.index(key)
-        except ValueError:
-            return None
-        return float(self.windows_s[i, 0]), float(self.windows_s[i, 1])
+        return self.window_of.get(key)
+
+    @functools.cached_property
+    def window_of(self) -> dict[Hashable, tuple[float, float]]:
+        """zone key → (t_enter, t_exit) (the game looks windows up many times per plan)."""
+        return {k: (float(w[0]), float(w[1])) for k, w in zip(self.zone_keys, self.windows_s)}
 
 
 def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thresholds_m: np.ndarray) -> np.ndarray:
