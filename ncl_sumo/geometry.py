@@ -12,9 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 from scipy.spatial import cKDTree
 
 STATION_SPACING_M = 0.1
+SMOOTHING_M = 1.0  # σ of the Gaussian that rounds SUMO lane-shape corners (Path.from_polyline)
 
 
 def _resample(points_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -63,11 +65,38 @@ class Path:
         lane_start_s_m: np.ndarray | None = None,
         lane_scale: np.ndarray | None = None,
         spacing_m: float = STATION_SPACING_M,
+        smoothing_m: float = 0.0,
     ) -> "Path":
+        """The path through ``points_xy``, its corners rounded by a Gaussian of σ = ``smoothing_m``
+        along the line (0: none; :func:`ncl_sumo.scenario.lanes_path` uses ``SMOOTHING_M``). SUMO's internal lanes are coarse polylines (a left turn is
+        four chords meeting at 0.39 rad corners, netconvert's default internal-link detail):
+        no vehicle with a bounded yaw rate follows such a corner, and a driver standing at
+        one could not start without leaving its path. Straight ends are kept exactly (the
+        padding is point-symmetric); the corners move by ~0.1 m. ``lane_start_s_m`` is given
+        on the raw polyline and mapped onto the smoothed one; ``lane_scale`` follows it."""
         points_xy = np.asarray(points_xy, dtype=float)
         if points_xy.ndim != 2 or points_xy.shape[0] < 2 or points_xy.shape[1] != 2:
             raise ValueError("a path needs at least two (x, y) points")
         s, xy = _resample(points_xy, spacing_m)
+        if smoothing_m > 0.0 and len(points_xy) > 2 and len(s) > 3:
+            raw = Path.from_polyline(points_xy, spacing_m=spacing_m, smoothing_m=0.0)
+            sigma = smoothing_m / (s[1] - s[0])
+            n = min(int(np.ceil(4.0 * sigma)), len(s) - 1)
+            pad = np.vstack([2.0 * xy[0] - xy[n:0:-1], xy, 2.0 * xy[-1] - xy[-2:-n - 2:-1]])
+            xy_s = gaussian_filter1d(pad, sigma, axis=0, mode="nearest")[n:n + len(xy)]
+            s, xy = _resample(xy_s, spacing_m)
+            if lane_start_s_m is not None and len(lane_start_s_m):
+                starts_raw = np.asarray(lane_start_s_m, float)
+                tmp = Path.from_polyline(xy, spacing_m=spacing_m, smoothing_m=0.0)
+                starts = tmp.to_frenet(raw.point(starts_raw))[0]
+                starts[0] = starts_raw[0]  # the start stays where it was
+                if lane_scale is not None:
+                    ends_raw = np.append(starts_raw[1:], raw.length_m)
+                    ends = np.append(starts[1:], tmp.length_m)
+                    with np.errstate(invalid="ignore", divide="ignore"):
+                        ratio = np.where(ends_raw - starts_raw > 1e-9, (ends - starts) / (ends_raw - starts_raw), 1.0)
+                    lane_scale = np.asarray(lane_scale, float) * ratio
+                lane_start_s_m = starts
         ds = s[1] - s[0]
         # Heading from a light smoothing of the resampled line: SUMO lane shapes have kinks at
         # lane joints, and a piecewise-constant heading would make the tracking yaw jump.
@@ -90,6 +119,14 @@ class Path:
     @property
     def length_m(self) -> float:
         return float(self.s_m[-1])
+
+    @property
+    def sumo_length_m(self) -> float:
+        """The sum of the path's lanes' SUMO lengths (its own length without lane data)."""
+        if not len(self.lane_ids):
+            return self.length_m
+        geom = np.diff(np.append(self.lane_start_s_m, self.length_m))
+        return float(np.sum(geom / self.lane_scale))
 
     def _interp(self, s_m: np.ndarray, values: np.ndarray) -> np.ndarray:
         return np.interp(np.clip(s_m, 0.0, self.length_m), self.s_m, values)

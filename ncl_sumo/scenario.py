@@ -16,7 +16,7 @@ import sumolib
 
 from ncl_sumo.config import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.errors import UserError
-from ncl_sumo.geometry import Path
+from ncl_sumo.geometry import SMOOTHING_M, Path
 from ncl_sumo.world import ConflictArea, Junction, Scenario, Stream
 
 UNSIGNALIZED_TYPES = frozenset({
@@ -73,7 +73,7 @@ def lanes_path(net: sumolib.net.Net, lane_ids: tuple[str, ...]) -> Path:
         scales.append(geom / max(net.getLane(lid).getLength(), 1e-9))
         pts.append(shp if not pts else shp[1:] if np.allclose(shp[0], pts[-1][-1]) else shp)
         s += geom
-    return Path.from_polyline(np.vstack(pts), lane_ids, np.array(starts), np.array(scales))
+    return Path.from_polyline(np.vstack(pts), lane_ids, np.array(starts), np.array(scales), smoothing_m=SMOOTHING_M)
 
 
 def _stream_of(net: sumolib.net.Net, node, conn) -> Stream:

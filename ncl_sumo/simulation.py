@@ -200,8 +200,10 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
             rows.append({
                 "veh_id": vid, "vtype": info.driver.name, "is_cav": info.is_cav, "stream": stream_id, "s_offset_m": offset,
                 "length_m": info.length_m, "width_m": info.width_m,
-                # distance driven in the study area: the path minus where the front bumper was inserted
-                "path_length_m": info.path.length_m - depart_front_s.get(vid, 0.0),
+                # distance driven in the study area: the route's length in SUMO's lane lengths (what
+                # SUMO's timeLoss counts; the path rounds SUMO's corners and is ~0.2 m shorter on
+                # a turn) minus where the front bumper was inserted
+                "path_length_m": info.path.sumo_length_m - depart_front_s.get(vid, 0.0),
                 "vstar_mps": info.driver.vstar_mps, "depart_s": departed_s.get(vid, np.nan),
                 "arrived_s": arrived_s.get(vid, np.nan),
             })

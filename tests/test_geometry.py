@@ -50,3 +50,23 @@ def test_sumo_angle_round_trip(angle_deg):
 def test_sumo_angle_convention():
     assert float(sumo_angle_deg(np.pi / 2)) == 0.0  # math +y is north
     assert float(sumo_angle_deg(0.0)) == 90.0  # math +x is east
+
+
+def test_sumo_style_corners_are_rounded_within_the_kinematic_limit():
+    # netconvert's default left turn: four chords meeting at 0.39 rad corners (R = 9.2 m).
+    th = np.linspace(0.0, np.pi / 2, 5)
+    arc = np.c_[9.2 * np.sin(th), 9.2 * (1.0 - np.cos(th))]
+    pts = np.vstack([[-40.0, 0.0], arc, [9.2, 49.2]])
+    raw_len = 40.0 + float(np.sum(np.hypot(*np.diff(arc, axis=0).T))) + 40.0
+    raw = Path.from_polyline(pts)
+    p = Path.from_polyline(pts, ("in", "via", "out"), np.array([0.0, 40.0, raw_len - 40.0]), np.ones(3),
+                           smoothing_m=1.0)
+    assert np.abs(raw.curvature_1pm).max() > 0.3
+    assert np.abs(p.curvature_1pm).max() < 0.25  # below the HV tracking's 1 / 4 m
+    # Straight ends are untouched; the turn's centre line moves by about a decimetre.
+    np.testing.assert_allclose(p.point(np.array([0.0, 30.0])), [[-40.0, 0.0], [-10.0, 0.0]], atol=1e-9)
+    np.testing.assert_allclose(p.xy_m[-1], [9.2, 49.2], atol=1e-9)
+    assert np.abs(raw.to_frenet(p.xy_m)[1]).max() < 0.2
+    # Lane starts follow the smoothed path; the SUMO length is kept.
+    assert abs(p.lane_start_s_m[1] - 40.0) < 0.05
+    assert abs(p.sumo_length_m - raw_len) < 1e-3 and p.length_m < raw_len - 0.1

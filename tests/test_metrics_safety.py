@@ -150,3 +150,20 @@ def test_blocking_spans_start_at_the_first_conflict_area():
              ConflictArea(1, "a", "c", "crossing", 45.2, 49.3, 45.8, 49.5)]
     spans = blocking_spans(areas, {"a": (40.0, 54.4), "b": (40.0, 54.4), "c": (40.0, 54.2), "d": (40.0, 54.0)})
     assert spans == {"a": (44.7, 54.4), "b": (47.9, 54.4), "c": (45.8, 54.2), "d": (40.0, 54.0)}
+
+
+def test_a_deadlock_while_the_junction_serves_others_is_not_a_gridlock() -> None:
+    # "wait" stands at the stop line (s = 39) from 5 s to 45 s: a 30 s stall. "through" crosses
+    # the junction (rear past 55 m) at ~25 s, during that wait: the junction was serving.
+    wait = stop_and_go("wait", 39.0, 5.0, 45.0, 60.0)
+    through = stop_and_go("through", 80.0, 26.0, 26.5, 60.0).assign(y_m=10.0)  # passes 59.5 m at ~20.9 s
+    vehicles = pd.DataFrame([{"veh_id": v, "stream": "J:a->b", "s_offset_m": 0.0, "length_m": 4.5, "width_m": 1.8}
+                             for v in ("wait", "through")])
+    served = deadlocks(pd.concat([wait, through], ignore_index=True), vehicles, SPANS)
+    assert served.ids == ("wait",) and served.gridlock_ids == ()
+    # Alone, nobody leaves the junction during its wait: a gridlock.
+    alone = deadlocks(wait, vehicles, SPANS)
+    assert alone.ids == ("wait",) and alone.gridlock_ids == ("wait",)
+    # A crossing after the wait does not count for it.
+    late = stop_and_go("through", 80.0, 55.0, 55.5, 60.0).assign(y_m=10.0)
+    assert deadlocks(pd.concat([wait, late], ignore_index=True), vehicles, SPANS).gridlock_ids == ("wait",)

@@ -18,7 +18,7 @@ VEH_COLUMNS = ["veh_id", "stream", "s_offset_m", "length_m", "width_m", "path_le
 KEYS = {"vehicles_departed", "vehicles_arrived", "avg_travel_speed_mps", "total_delay_s", "sumo_timeloss_total_s",
         "delay_vs_timeloss_rel_diff", "pet_s", "pet_classes", "min_pet_s", "ssm_pet_s", "ssm_pet_classes",
         "ssm_min_pet_s", "low_speed_share", "avg_travel_speed_by_vtype_mps", "collisions", "collision_pairs",
-        "sumo_collisions", "deadlocks", "deadlock_ids"}
+        "sumo_collisions", "deadlocks", "deadlock_ids", "gridlocks", "gridlock_ids"}
 
 
 def straight(veh_id: str, vtype: str, stream: str, depart_k: int, speed: float, y_m: float,

@@ -415,3 +415,30 @@ def test_vehicles_committed_in_the_same_frame_keep_their_order_at_the_shared_are
         assert not any(any_overlap(w) for w in sim.worlds)
         assert sim.events.get("fallback", 0) == 0
         assert sim.pets().pet_s.min() >= 1.31
+
+
+@pytest.mark.parametrize("hv_speed_mps, reserved", [(0.0, False), (0.2, False), (1.0, True)])
+def test_an_hv_crawling_before_the_area_is_waiting_not_arriving(hv_speed_mps: float, reserved: bool) -> None:
+    """Found in case 2 (ROP 0.6): an HV creeping at its stop line at 0.1 m/s was predicted to
+    arrive early (accelerating) and to leave at its crawl (after minutes), so a committed CAV
+    in the junction had no feasible plan and stood, while the HV waited for it. Slower than
+    ``hv_crawl_mps`` an HV before the area reserves nothing; faster, it is predicted as before."""
+    ctrl = NCLController(CROSS)
+    zone_b = [r for r in ctrl._zones[B.stream_id] if r[3] == A.stream_id][0]
+    zone_a = [r for r in ctrl._zones[A.stream_id] if r[3] == B.stream_id][0]
+    sim = Sim(CROSS, ctrl)
+    sim.add("hv", B, zone_b[1] - 2.5, hv_speed_mps, cav=False)
+    sim.add("cav", A, zone_a[1] - 1.0, 2.0)  # committed: cannot stop before the area
+    sim.step(0.0)
+    w = sim.worlds[-1]
+    vehs = [ctrl._vehicle(w, i) for i in range(w.n)]
+    rows = ctrl._static(w, vehs, np.array([False, True]), np.zeros(2, dtype=bool))
+    assert any(r[0] == "hv" for rr in rows.values() for r in rr) == reserved
+    if not reserved:
+        sim.state["hv"][1] = 0.0  # it keeps waiting
+        for k in range(1, 30):
+            sim.state["hv"][1] = hv_speed_mps if sim.state["hv"][0] < zone_b[1] - 1.0 else 0.0
+            sim.step(k * DT)
+        assert sim.events.get("fallback", 0) == 0
+        assert sim.trajectory("cav").s_m.max() > zone_a[2] + L  # through the area
+        assert not any(any_overlap(w) for w in sim.worlds)

@@ -18,6 +18,13 @@ Deadlocks are counted per vehicle, once, for either of two reasons:
   car standing where it blocks crossing traffic. A car waiting for a gap before the conflict
   areas, or a queue on the approach, is traffic, not a deadlock (and is caught by the 30 s
   rule if it waits that long). Without ``junction_spans`` this second test is skipped.
+
+Each deadlock is also classed (``DeadlockReport.gridlock_ids``): a *gridlock* if no vehicle
+left the junction of the waiting vehicle's stream (rear past the junction exit) during its
+wait (the first 30 s still window, or the last ``end_stop_s``); else the junction was serving
+others and the vehicle is a queue head of an oversaturated junction (the SPEC counts both as
+deadlocks; telling them apart says whether the control locked up or the demand exceeds what
+it can serve). Without ``junction_spans`` nothing is classed a gridlock.
 """
 from __future__ import annotations
 
@@ -122,6 +129,7 @@ class DeadlockReport:
 
     stalled_ids: tuple[str, ...]
     blocked_at_end_ids: tuple[str, ...]
+    gridlock_ids: tuple[str, ...] = ()  # of those, the ones during whose wait nobody left their junction
 
     @property
     def ids(self) -> tuple[str, ...]:
@@ -150,7 +158,8 @@ def junction_spans_of(scenario: Scenario) -> dict[str, tuple[float, float]]:
     return {st.stream_id: (st.junction_in_s_m, st.junction_out_s_m) for j in scenario.junctions for st in j.streams}
 
 
-def _stalled(traj: pd.DataFrame, still_s: float, still_disp_m: float) -> list[str]:
+def _stalled(traj: pd.DataFrame, still_s: float, still_disp_m: float) -> dict[str, tuple[float, float]]:
+    """Stalled vehicle → its first still window (start, end) [s]."""
     df = traj[["veh_id", "time_s", "x_m", "y_m"]].assign(veh_id=lambda f: f["veh_id"].astype(str))
     df = df.sort_values(["veh_id", "time_s"], kind="stable")
     codes = pd.factorize(df["veh_id"], sort=True)[0]
@@ -165,7 +174,38 @@ def _stalled(traj: pd.DataFrame, still_s: float, still_disp_m: float) -> list[st
     j = j[ok]
     x, y = df["x_m"].to_numpy(float), df["y_m"].to_numpy(float)
     still = np.hypot(x[j] - x[i], y[j] - y[i]) < still_disp_m
-    return sorted(set(df["veh_id"].to_numpy()[i[still]]))
+    out: dict[str, tuple[float, float]] = {}
+    for vid, a, b in zip(df["veh_id"].to_numpy()[i[still]], t[i[still]], t[j[still]]):
+        out.setdefault(str(vid), (float(a), float(b)))  # frames are sorted: the first window
+    return out
+
+
+def _junction_exits(traj: pd.DataFrame, vehicles: pd.DataFrame | None,
+                    spans: dict[str, tuple[float, float]]) -> dict[str, np.ndarray]:
+    """Junction id (the stream id's prefix before ':') → sorted times at which some vehicle's
+    rear passed that junction's exit on its stream (``vehicles`` gives each vehicle's streams
+    and their offsets on its path)."""
+    if vehicles is None or vehicles.empty or traj.empty:
+        return {}
+    v = vehicles.assign(veh_id=vehicles["veh_id"].astype(str), stream=vehicles["stream"].astype(str))
+    v = v[v["stream"].isin(list(spans))]
+    v = v.assign(j_out=v["stream"].map(lambda st: spans[st][1]) + v["s_offset_m"].astype(float),
+                 junction=v["stream"].str.split(":", n=1).str[0])
+    t = traj[["veh_id", "time_s", "s_m"]].assign(veh_id=traj["veh_id"].astype(str))
+    m = t.merge(v[["veh_id", "j_out", "junction", "length_m"]], on="veh_id")
+    m = m[m["s_m"] - m["length_m"] >= m["j_out"]]
+    first = m.groupby(["veh_id", "junction", "j_out"])["time_s"].min().reset_index()
+    return {str(j): np.sort(g["time_s"].to_numpy(float)) for j, g in first.groupby("junction")}
+
+
+def _gridlocked(windows: dict[str, tuple[float, float]], junction_of: dict[str, str],
+                exits: dict[str, np.ndarray]) -> list[str]:
+    out = []
+    for vid, (a, b) in windows.items():
+        times = exits.get(junction_of.get(vid, ""), np.zeros(0))
+        if not ((times >= a) & (times <= b)).any():
+            out.append(vid)
+    return sorted(out)
 
 
 def _blocked_at_end(traj: pd.DataFrame, vehicles: pd.DataFrame | None, spans: dict[str, tuple[float, float]],
@@ -209,7 +249,21 @@ def deadlocks(traj: pd.DataFrame, vehicles: pd.DataFrame | None = None,
         return DeadlockReport((), ())
     stalled = _stalled(traj, still_s, still_disp_m)
     blocked: list[str] = []
+    gridlock: list[str] = []
     if junction_spans:
         t_end = float(traj["time_s"].max()) if end_time_s is None else float(end_time_s)
         blocked = _blocked_at_end(traj, vehicles, junction_spans, t_end, end_stop_s, stop_speed_mps)
-    return DeadlockReport(tuple(stalled), tuple(blocked))
+        windows = dict(stalled)
+        for vid in blocked:
+            windows.setdefault(vid, (t_end - end_stop_s, t_end))
+        # The junction a vehicle waits at: that of its stream label when the wait began.
+        ids = traj["veh_id"].astype(str).to_numpy()
+        t = traj["time_s"].to_numpy(float)
+        label = traj["stream"].astype(str).to_numpy()
+        junction_of = {}
+        for vid, (a, _) in windows.items():
+            k = np.flatnonzero((ids == vid) & (np.abs(t - a) < 1e-6))
+            if k.size:
+                junction_of[vid] = label[k[0]].split(":", 1)[0]
+        gridlock = _gridlocked(windows, junction_of, _junction_exits(traj, vehicles, junction_spans))
+    return DeadlockReport(tuple(sorted(stalled)), tuple(blocked), tuple(gridlock))

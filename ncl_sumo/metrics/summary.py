@@ -67,7 +67,7 @@ def compute_metrics(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Seque
         vehicles_arrived, avg_travel_speed_mps, total_delay_s, sumo_timeloss_total_s,
         delay_vs_timeloss_rel_diff, pet_s, pet_classes, min_pet_s, ssm_pet_s, ssm_pet_classes,
         ssm_min_pet_s, low_speed_share, avg_travel_speed_by_vtype_mps, collisions,
-        collision_pairs, sumo_collisions, deadlocks, deadlock_ids``.
+        collision_pairs, sumo_collisions, deadlocks, deadlock_ids, gridlocks, gridlock_ids``.
     """
     trips = completed_trips(vehicles)
     departed = set(traj["veh_id"].astype(str)) if not traj.empty else set()
@@ -112,4 +112,6 @@ def compute_metrics(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Seque
         "sumo_collisions": sumo_coll,
         "deadlocks": dl.count,
         "deadlock_ids": list(dl.ids),
+        "gridlocks": len(dl.gridlock_ids),
+        "gridlock_ids": list(dl.gridlock_ids),
     })
