@@ -1,0 +1,354 @@
+"""One frame of the NCL game (:class:`Frame`): commitment, level-k planning of every
+allocation, the choice of the best one, and the commands (the steps are listed in
+:mod:`ncl_sumo.controllers.ncl`)."""
+from __future__ import annotations
+
+from collections.abc import Hashable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ncl_sumo.config import STEP_S
+from ncl_sumo.controllers.ncl_game import allocations, objective
+from ncl_sumo.geometry import Path, wrap_angle
+from ncl_sumo.models.lattice import (Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations, braking_distance_m,
+                                     make_planners)
+from ncl_sumo.world import Commands, Junction, World
+
+if TYPE_CHECKING:
+    from ncl_sumo.controllers.ncl import NCLController
+
+_TOL_M = 1e-6
+
+
+class Frame:
+    """Everything computed for one :meth:`NCLController.decide` call."""
+
+    def __init__(self, ctrl: NCLController, world: World, mask: np.ndarray):
+        self.c, self.w, self.mask = ctrl, world, mask
+        self.lat = ctrl.cfg.lattice
+        self.vehs = [ctrl._vehicle(world, i) for i in range(world.n)]
+        ctrl._remember_exits(world)
+        self.planned = [int(i) for i in np.flatnonzero(mask) if world.s_m[i] < world.info[i].path.length_m]
+        still = {}
+        for i in range(world.n):
+            if world.speed_mps[i] < ctrl.cfg.lattice.stop_speed_mps:
+                still[world.ids[i]] = ctrl._still_since.get(world.ids[i], world.time_s)
+        ctrl._still_since = still
+        self.leader = self._leaders()
+        queued = np.zeros(world.n, dtype=bool)
+        for i in range(world.n):
+            j = int(self.leader[i])
+            if j >= 0 and not mask[i]:
+                gap = float(world.s_m[j]) - world.info[j].length_m - float(world.s_m[i])  # approximate, own path
+                queued[i] = gap < ctrl.cfg.queue_gap_m
+        rows = ctrl._static(world, self.vehs, mask, queued)
+        mask_cav = {world.ids[i]: bool(mask[i]) for i in range(world.n)}
+        egos, statics = [], []
+        for i in self.planned:
+            egos.append(self._ego(i))
+            statics.append(ctrl._static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav))
+        self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
+        self.final: dict[int, Plan] = {}
+        self.level: dict[int, int] = {}
+        self.memo: dict[tuple, Plan] = {}
+        self.shared: dict[tuple[int, str | None], list[tuple[int, Hashable]]] = {}
+        self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
+        self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
+        self.committed = {i for i in self.planned if self._is_committed(i)}
+        since = ctrl._committed_at
+        ctrl._committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
+
+    def _is_committed(self, i: int) -> bool:
+        """[D12] A vehicle is committed once it can no longer stop before its first conflict area
+        (where the planner deems it entered, margin included) braking as hard as the lattice may:
+        it will enter that area whatever the allocation, so every allocation must plan around it."""
+        ego = self.planners[i].ego
+        if not np.isfinite(ego.junction_out_s_m) or not ego.zones:
+            return False
+        entry = ego.commit_s_m - self.lat.zone_margin_m
+        return ego.s_m + braking_distance_m(ego.v_mps, self.lat) > entry + _TOL_M
+
+    def _leaders(self) -> np.ndarray:
+        """The vehicle whose rear is nearest ahead on each planned vehicle's path (-1: none),
+        found through the path maps, so that vehicles on a diverging connection still count
+        until they are clear (SUMO's same-lane leader loses them as soon as the front turns)."""
+        w = self.w
+        lead = np.full(w.n, -1, dtype=int)
+        groups: dict[Path, list[int]] = {}
+        for j, inf in enumerate(w.info):
+            groups.setdefault(inf.path, []).append(j)
+        rears = {p: np.array([w.s_m[j] - w.info[j].length_m for j in js]) for p, js in groups.items()}
+        for i in range(w.n):  # planned CAVs follow their leaders; HVs' leaders tell who is queued
+            pa, s_i, rear_i = w.info[i].path, float(w.s_m[i]), float(w.s_m[i]) - w.info[i].length_m
+            best = np.inf
+            for pb, js in groups.items():
+                f = self.c._map(pa, pb)
+                if f is None:
+                    continue
+                r = f(rears[pb])
+                for j, rj in zip(js, r):
+                    if j != i and rj > rear_i and rj - s_i < best:  # NaN compares False
+                        best, lead[i] = rj - s_i, j
+        return lead
+
+    def _ego(self, i: int) -> Ego:
+        w, vh, info = self.w, self.vehs[i], self.w.info[i]
+        s, v = float(w.s_m[i]), max(float(w.speed_mps[i]), 0.0)
+        stops: tuple[float, ...] = ()
+        follow: tuple[float, ...] = ()
+        j = self.leader[i]
+        if j >= 0:  # behind the leader where it is now and where braking would leave it; its speed
+            s_pred, _ = self.c._prediction(w, j)
+            tr = self.c._track(w, i, j, np.array([w.s_m[j], s_pred[-1]]), np.zeros(2))
+            if tr is not None:
+                stops = tuple(float(x) - self.lat.min_gap_m for x in tr.rear_s_m if np.isfinite(x))
+                follow = (max(float(w.speed_mps[j]), 0.0),)
+        dd = v * float(np.sin(wrap_angle(w.yaw_rad[i] - info.path.heading(s))))
+        ddd = self.c._lateral_acc.get(info.veh_id, 0.0)
+        return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, ddd, info.driver.vstar_mps,
+                   info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow)
+
+    def leader_track(self, i: int, plans: dict[int, Plan] | None) -> LeaderTrack | None:
+        """Leader of i: its plan in this allocation, else its final plan, else a prediction."""
+        j = int(self.leader[i])
+        if j < 0:
+            return None
+        p = (plans or {}).get(j) or self.final.get(j)
+        key = (i, id(p) if p is not None else -1)
+        if key not in self.tracks:
+            front, speed = (p.s_m, p.v_mps) if p is not None else self.c._prediction(self.w, j)
+            self.tracks[key] = self.c._track(self.w, i, j, front, speed)
+        return self.tracks[key]
+
+    def _shared(self, i: int, stream: str | None) -> list[tuple[int, Hashable]]:
+        """(index, key) of i's zones shared with ``stream``."""
+        hit = self.shared.get((i, stream))
+        if hit is None:
+            vh = self.vehs[i]
+            hit = [(k, z.key) for k, (z, other) in enumerate(zip(vh.zones, vh.others)) if other == stream]
+            self.shared[(i, stream)] = hit
+        return hit
+
+    def plan(self, i: int, lead: LeaderTrack | None, avoid: list[tuple[int, Plan]]) -> Plan:
+        """i's lattice plan behind ``lead`` keeping the CAV gap to the windows of ``avoid``."""
+        z_idx, te, tx = [], [], []
+        used = []
+        for j, p in avoid:
+            win_of = p.window_of
+            for k, key in self._shared(i, self.vehs[j].stream):
+                win = win_of.get(key)
+                if win is not None and win[0] < np.inf and win[1] > -np.inf:
+                    z_idx.append(k)
+                    te.append(win[0])
+                    tx.append(win[1])
+                    used.append(id(p))
+        key = (i, id(lead), tuple(sorted(set(used))))
+        if key not in self.memo:
+            res = Reservations.of(z_idx, te, tx, self.lat.cav_gap_s) if z_idx else Reservations()
+            self.memo[key] = self.planners[i].plan(Occupancy(res, lead))
+        return self.memo[key]
+
+    def run(self) -> Commands:
+        w = self.w
+        by_junction: dict[str, dict[str, list[int]]] = {}
+        free = []
+        for i in self.planned:
+            sid = self.vehs[i].stream
+            if sid is None:
+                free.append(i)
+            else:
+                by_junction.setdefault(sid.split(":", 1)[0], {}).setdefault(sid, []).append(i)
+        for i in sorted(free, key=lambda i: -w.s_m[i]):  # cleared every junction: follow the leader
+            self.final[i] = self.plan(i, self.leader_track(i, None), [])
+            self.level[i] = -1
+        events = {"fallback": 0}
+        for jid in sorted(by_junction):
+            streams = {s: sorted(v, key=lambda i: -w.s_m[i]) for s, v in by_junction[jid].items()}
+            self._plan_committed([i for v in streams.values() for i in v if i in self.committed])
+            open_ = {s: [i for i in v if i not in self.committed] for s, v in streams.items()}
+            open_ = {s: v for s, v in open_.items() if v}
+            alloc, plans = self._play(self.c.scenario.junction(jid), open_, streams) if open_ else ({}, {})
+            self.c.allocation_log.append((w.time_s, jid, alloc))
+            for s, members in open_.items():
+                for i in members:
+                    self.final[i], self.level[i] = plans[i], alloc[s]
+        # A fallback is counted once when a vehicle falls back (a vehicle stuck in the junction
+        # falls back every frame until a gap opens); ``fallback_frames`` counts vehicle-frames.
+        now = {w.ids[i] for i in self.planned if self.final[i].fallback}
+        events["fallback"] = len(now - self.c._falling_back)
+        events["fallback_frames"] = len(now)
+        self.c._falling_back = now
+        return self._commands(events)
+
+    def _commit_order(self, members: list[int]) -> list[int]:
+        """The fixed order in which committed vehicles [D12] are planned: by when they became
+        committed (a later commitment never reorders, hence never slows, an earlier one), and
+        among those committed in the same frame by who their last plans had first at every
+        conflict area they share (those plans were separated when they were made, so this
+        order keeps them feasible); then by first entry, then furthest past the commitment point."""
+        w, c = self.w, self.c
+        entry = {i: c._last_zone_entry.get(w.ids[i], {}) for i in members}
+
+        def key(i: int) -> tuple:
+            return (c._last_entry.get(w.ids[i], np.inf), -(w.s_m[i] - self.planners[i].ego.commit_s_m), w.ids[i])
+
+        def before(j: int, i: int) -> bool:  # j's last plan entered a zone shared with i first
+            return any(t < entry[i][k] for k, t in entry[j].items() if k in entry[i])
+
+        groups: dict[float, list[int]] = {}
+        for i in members:
+            groups.setdefault(c._committed_at.get(w.ids[i], w.time_s), []).append(i)
+        order: list[int] = []
+        for t in sorted(groups):
+            todo = sorted(groups[t], key=key)
+            while todo:  # topological order of "before"; a cycle (rare) falls back to the key
+                head = next((i for i in todo if not any(before(j, i) for j in todo if j != i)), todo[0])
+                order.append(head)
+                todo.remove(head)
+        return order
+
+    def _plan_committed(self, members: list[int]) -> None:
+        """Committed vehicles [D12] are planned before the game, whatever the allocation, each
+        behind its leader and keeping the gap to the committed vehicles planned before it, in
+        :meth:`_commit_order`. A committed vehicle standing still (it could not keep a gap and
+        stopped) is where it is for everyone planned before it too: its standstill is avoided
+        until its own plan moves it. Their plans are level 0 (``self.level``) and every
+        allocation avoids them."""
+        w = self.w
+        order = self._commit_order(members)
+        standing = {i for i in order if w.speed_mps[i] < self.lat.stop_speed_mps}
+        done: list[tuple[int, Plan]] = []
+        for k, i in enumerate(order):
+            conflicting = self.c._conflicting.get(self.vehs[i].stream, ())
+            avoid = [(j, p) for j, p in done if self.vehs[j].stream in conflicting]
+            avoid += [(j, self.planners[j].fallback()) for j in order[k + 1:]
+                      if j in standing and self.vehs[j].stream in conflicting]
+            self.final[i] = self.plan(i, self.leader_track(i, None), avoid)
+            self.level[i] = 0
+            done.append((i, self.final[i]))
+
+    def _play(self, junction: Junction, streams: dict[str, list[int]],
+              members: dict[str, list[int]]) -> tuple[dict[str, int], dict[int, Plan]]:
+        """The game among the uncommitted vehicles ``streams``; ``members`` also holds each
+        stream's committed vehicles (planned already), which count in d̄."""
+        ids = sorted(streams)
+        conflicting = self.c._conflicting
+        # Level-0 plans (allocation independent) give the first-come order of level 2 [D10].
+        level0 = self._plans_for({s: 0 for s in ids}, streams, {})
+        arrival = {}
+        for s in ids:
+            win = level0[streams[s][0]].windows_s
+            arrival[s] = float(win[:, 0].min()) if win.size else np.inf
+        rank = {s: r for r, s in enumerate(sorted(ids, key=lambda s: (arrival[s], s)))}
+        h = self.lat.n_horizon
+        is_turn = {s: junction.stream(s).is_turn for s in ids}
+        best = None
+        seen: set[tuple] = set()
+        for alloc in self._admissible(allocations(ids), streams):
+            avoid = {}
+            for s in ids:
+                k = alloc[s]
+                ahead = [o for o in ids
+                         if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
+                avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
+            # Allocations that make every stream avoid the same streams give the same plans and
+            # the same objective; the first of them is kept (ties keep the first anyway).
+            same = tuple((s, tuple(sorted(avoid[s]))) for s in ids)
+            if same in seen:
+                continue
+            seen.add(same)
+            plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
+            def plan_of(i: int) -> Plan:
+                return plans[i] if i in plans else self.final[i]
+
+            if self.c.cfg.per_vehicle_objective:  # Σ over vehicles (another reading of Algorithm 2)
+                o = objective({(s, i): self._remaining(i, plan_of(i), h) for s in ids for i in members[s]},
+                              {(s, i): is_turn[s] for s in ids for i in members[s]}, self.c.cfg)
+            else:  # [D11]: d̄ per stream, mean over its vehicles
+                d_mean = {s: sum(self._remaining(i, plan_of(i), h) for i in members[s]) / len(members[s])
+                          for s in ids}
+                o = objective(d_mean, is_turn, self.c.cfg)
+            score = (sum(plans[i].fallback for s in ids for i in streams[s]), -o)
+            if best is None or score < best[0]:
+                best = (score, alloc, plans)
+        return best[1], best[2]
+
+    def _admissible(self, allocs: list[dict[str, int]], streams: dict[str, list[int]]) -> list[dict[str, int]]:
+        """Liveness guard (not in the paper): streams whose front CAV has stood still for
+        ``starvation_s`` go first — the longest-waiting at level 0, the next at level 1."""
+        limit = self.c.cfg.starvation_s
+        now = self.w.time_s
+        waited = {s: now - self.c._still_since.get(self.w.ids[v[0]], now) for s, v in streams.items()}
+        urgent = sorted((s for s in streams if waited[s] >= limit), key=lambda s: (-waited[s], s))
+        if not urgent or len(allocs) == 1:
+            return allocs
+        keep = [a for a in allocs if a[urgent[0]] == 0 and (len(urgent) < 2 or a[urgent[1]] == 1)]
+        return keep or allocs
+
+    def _remaining(self, i: int, p: Plan, h: int) -> float:
+        """Mean remaining path of plan p over the cost horizon's samples [m] (cached per plan)."""
+        key = id(p)
+        if key not in self.remain:
+            self.remain[key] = (p, self.w.info[i].path.length_m - float(p.s_m[: h + 1].mean()))
+        return self.remain[key][1]
+
+    def _plans_for(self, alloc: dict[str, int], streams: dict[str, list[int]],
+                   avoid: dict[str, list[str]]) -> dict[int, Plan]:
+        """Every vehicle's plan under one allocation; leaders and avoided streams first."""
+        plans: dict[int, Plan] = {}
+        busy: set[int] = set()
+        member = {i: s for s, v in streams.items() for i in v}
+        fixed = [(i, self.final[i]) for i in self.committed if i in self.final]  # [D12] committed go first
+
+        def get(i: int) -> Plan:
+            if i in plans:
+                return plans[i]
+            if i in busy:  # a dependency cycle (rare): fall back to the free plan
+                return self.plan(i, self.leader_track(i, None), [])
+            busy.add(i)
+            j = int(self.leader[i])
+            if j >= 0 and j in member:
+                get(j)
+            lead = self.leader_track(i, plans)
+            others = [(o_i, get(o_i)) for o in avoid.get(member[i], ()) for o_i in streams[o]]
+            mine = self.c._conflicting.get(member[i], ())
+            others += [(j, p) for j, p in fixed if self.vehs[j].stream in mine]
+            plans[i] = self.plan(i, lead, others)
+            busy.discard(i)
+            return plans[i]
+
+        for s in sorted(streams, key=lambda s: alloc[s]):
+            for i in streams[s]:
+                get(i)
+        return plans
+
+    def _commands(self, events: dict[str, int]) -> Commands:
+        w = self.w
+        idx = np.flatnonzero(self.mask)
+        m = idx.size
+        x, y, yaw, v, a, s, d = (np.zeros(m) for _ in range(7))
+        level = np.full(m, -1, dtype=int)
+        lat_acc: dict[str, float] = {}
+        for k, i in enumerate(idx):
+            p = self.final.get(i)
+            if p is None:  # released: straight on at the current speed
+                v[k] = w.speed_mps[i]
+                x[k] = w.x_m[i] + v[k] * np.cos(w.yaw_rad[i]) * STEP_S
+                y[k] = w.y_m[i] + v[k] * np.sin(w.yaw_rad[i]) * STEP_S
+                yaw[k], s[k], d[k] = w.yaw_rad[i], w.s_m[i] + v[k] * STEP_S, w.d_m[i]
+                continue
+            s[k], d[k] = p.s_m[1], p.d_m[1]
+            v[k], a[k] = max(float(p.v_mps[1]), 0.0), p.a_mps2[1]
+            xy, heading = w.info[i].path.to_cartesian(s[k], d[k])
+            x[k], y[k] = xy[0], xy[1]
+            yaw[k] = float(heading) + (float(np.arctan2(p.dd_mps[1], v[k])) if v[k] > 0.1 else 0.0)
+            level[k] = self.level.get(i, -1)
+            lat_acc[w.ids[i]] = float(p.ddd_mps2[1])
+        self.c._lateral_acc = lat_acc
+        # When each plan enters its first conflict area [s, absolute; −inf: entered]: the order of commitment.
+        self.c._last_entry = {w.ids[i]: w.time_s + float(p.windows_s[:, 0].min(initial=np.inf))
+                              for i, p in self.final.items()}
+        self.c._last_zone_entry = {w.ids[i]: {k: w.time_s + float(e) for k, e in zip(p.zone_keys, p.windows_s[:, 0])}
+                                   for i, p in self.final.items()}
+        return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events)

@@ -1,0 +1,63 @@
+"""The parts of the NCL game that do not depend on a frame (SPEC §5): its settings, the
+k-allocations of Algorithm 2 and the normalised objective (Eqs. 14–17 with [D11])."""
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from ncl_sumo.errors import UserError
+from ncl_sumo.models.lattice import LatticeConfig, Zone
+
+
+@dataclass(frozen=True)
+class GameConfig:
+    """NCL game settings; ``normalized=False`` gives CL."""
+
+    normalized: bool = True
+    turn_slope: float = 1.44  # Eq. 17 as fixed by [D11]: d_turn = 1.44 d_gs − 25.4
+    turn_intercept_m: float = 25.4
+    min_distance_m: float = 1.0  # O sums 1 / max(d̄, this)
+    exit_memory_s: float = 10.0  # how long a conflict-area exit is remembered for the gap
+    # a stream whose front CAV stood still this long goes first (inf: off); below the 10 s after
+    # which a vehicle standing inside a junction counts as blocked (SPEC §7 deadlocks)
+    starvation_s: float = 8.0
+    per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
+    queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController._static)
+    hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController._static)
+    lattice: LatticeConfig = field(default_factory=LatticeConfig)
+
+    def __post_init__(self) -> None:
+        if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0:
+            raise UserError("NCL game: turn_slope, min_distance_m, starvation_s must be > 0, exit_memory_s >= 0")
+
+
+def allocations(stream_ids: Sequence[str]) -> list[dict[str, int]]:
+    """Algorithm 2's ``A ← A²_lane`` [D9]: one stream at level 0, another at 1, the rest at 2."""
+    ids = list(stream_ids)
+    if len(ids) <= 1:
+        return [{s: 0 for s in ids}] if ids else []
+    return [{s: 0 if s == a else 1 if s == b else 2 for s in ids} for a, b in itertools.permutations(ids, 2)]
+
+
+def straight_equivalent_m(d_mean_m: float, is_turn: bool, cfg: GameConfig) -> float:
+    """[D11] d_gs = (d̄_turn + 25.4) / 1.44 for turning streams under NCL; d̄ otherwise."""
+    if cfg.normalized and is_turn:
+        return (d_mean_m + cfg.turn_intercept_m) / cfg.turn_slope
+    return d_mean_m
+
+
+def objective(d_mean_m: dict[str, float], is_turn: dict[str, bool], cfg: GameConfig) -> float:
+    """Eq. 17 with [D11]: O = Σ_j 1 / max(d_gs,j, 1 m)."""
+    return sum(1.0 / max(straight_equivalent_m(d, is_turn[j], cfg), cfg.min_distance_m) for j, d in d_mean_m.items())
+
+
+@dataclass
+class GameVehicle:
+    """One vehicle in this frame, in the terms the game needs."""
+
+    i: int
+    stream: str | None  # current junction stream
+    zones: tuple[Zone, ...]  # that stream's conflict areas on the vehicle's own path
+    others: tuple[str, ...]  # per zone: the other stream of the area
+    junction_out_s_m: float
