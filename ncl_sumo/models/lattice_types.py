@@ -1,0 +1,289 @@
+"""The lattice planner's vocabulary (:mod:`ncl_sumo.models.lattice`): its settings, the ego
+state, what others occupy (zones, reservations, a leader's track), plans and their
+conflict-area windows, and the window arithmetic shared by every caller."""
+from __future__ import annotations
+
+import functools
+from collections.abc import Hashable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ncl_sumo.config import CAV, STEP_S, VEHICLE_LENGTH_M
+from ncl_sumo.errors import UserError
+from ncl_sumo.geometry import Path
+
+_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class LatticeConfig:
+    """Sampling, limits and margins of the lattice."""
+
+    step_s: float = STEP_S
+    horizon_s: float = 5.0  # cost (and the game's d̄) horizon
+    lookahead_s: float = 10.0  # grid on which plans are checked and kept (stops may take longer)
+    tail_step_s: float = 0.5  # grid spacing between horizon_s and lookahead_s
+    horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
+    stop_horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0)
+    n_speeds: int = 7
+    wide_horizons_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0)
+    wide_stop_horizons_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0)
+    wide_n_speeds: int = 13
+    wide_stop_step_m: float = 2.0  # widened lattice: extra stop points every 2 m ahead ...
+    wide_stop_range_m: float = 24.0  # ... up to this far
+    lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
+    # A standing vehicle also samples "wait, then go to v*" (not in the paper): without it a
+    # waiting vehicle's only plans are to stay put or go now, so it can never claim a later
+    # slot in a conflicting stream's flow and the game could starve it.
+    start_delays_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0)
+    start_horizons_s: tuple[float, ...] = (2.0, 3.0, 4.0)
+    accel_min_mps2: float = -4.0  # Table 2's "brake"
+    brake_decels_mps2: tuple[float, ...] = (1.0, 2.0, 4.0)  # constant-deceleration stops sampled too
+    accel_max_mps2: float = 2.0  # Table 2's "accelerate"
+    curvature_max_1pm: float = 0.3
+    # A zone counts as entered this far before s_in and as left this far after s_out (station
+    # spacing and oblique footprints); stop points sit a little further back still.
+    zone_margin_m: float = 0.25
+    stop_margin_m: float = 0.35
+    stop_speed_mps: float = 0.1  # slower than this (and not accelerating) counts as stopped
+    # Gap to the leader's rear >= min_gap + (v² − v_lead²)⁺ / (2 |accel_min|) + headway · v: it
+    # can always stop behind a leader that brakes as hard as it can (Gipps-like safe distance).
+    min_gap_m: float = 2.0
+    headway_s: float = 0.0
+    cav_gap_s: float = 1.5  # SPEC §5: CAV–CAV time gap at every shared conflict area
+    hv_gap_s: float = 1.5
+    hv_margin_m: float = 1.0  # predicted HV occupancy is widened by this at both ends
+    lane_half_width_m: float = 1.6
+    tau_min_s: float = 0.5  # SPEC §2
+    safety_horizon_s: float = 1.0  # SPEC §2's evaluation horizon H [D4]: TTC is taken over it
+    accel_weight: float = 1e-3  # tie-break only: mean a² over the horizon
+
+    def __post_init__(self) -> None:
+        for h in (self.horizon_s, self.lookahead_s):
+            n = h / self.step_s
+            if not (self.step_s > 0 and h > 0 and abs(n - round(n)) < 1e-9):
+                raise UserError(f"lattice: horizon {h} s must be a positive multiple of the step {self.step_s} s")
+        if self.lookahead_s < self.horizon_s:
+            raise UserError("lattice: lookahead_s must be >= horizon_s")
+        n_tail = (self.lookahead_s - self.horizon_s) / self.tail_step_s if self.tail_step_s > 0 else -1.0
+        if n_tail < 0 or abs(n_tail - round(n_tail)) > 1e-9:
+            raise UserError("lattice: lookahead_s - horizon_s must be a multiple of tail_step_s > 0")
+        for hs in (self.horizons_s, self.wide_horizons_s, self.lateral_horizons_s, self.stop_horizons_s,
+                   self.wide_stop_horizons_s):
+            if not hs or min(hs) <= 0 or max(hs) > self.lookahead_s + 1e-9:
+                raise UserError(f"lattice: sampled durations {hs} must lie in (0, lookahead={self.lookahead_s}] s")
+        if any(not 0 < d < self.lookahead_s for d in self.start_delays_s) or min(self.start_horizons_s, default=1) <= 0:
+            raise UserError("lattice: start delays must lie in (0, lookahead_s) and start horizons be > 0")
+        if self.n_speeds < 2 or self.wide_n_speeds < 2:
+            raise UserError("lattice: need at least two sampled target speeds")
+        if not self.accel_min_mps2 < 0 < self.accel_max_mps2:
+            raise UserError("lattice: need accel_min < 0 < accel_max")
+        if min(self.min_gap_m, self.headway_s, self.cav_gap_s, self.hv_gap_s, self.hv_margin_m, self.zone_margin_m) < 0:
+            raise UserError("lattice: gaps and margins must be >= 0")
+        if self.stop_margin_m <= self.zone_margin_m:
+            raise UserError("lattice: stop_margin_m must exceed zone_margin_m (stop points must lie outside the zones)")
+        if not self.brake_decels_mps2 or not all(0 < b <= -self.accel_min_mps2 for b in self.brake_decels_mps2):
+            raise UserError(f"lattice: brake_decels_mps2 must lie in (0, {-self.accel_min_mps2}] m/s²")
+        if not 0 < self.safety_horizon_s <= self.horizon_s:
+            raise UserError("lattice: safety_horizon_s must lie in (0, horizon_s]")
+
+    @property
+    def n_horizon(self) -> int:
+        """Grid index of the cost horizon's end."""
+        return int(round(self.horizon_s / self.step_s))
+
+    @functools.cached_property
+    def t_s(self) -> np.ndarray:
+        """(N,) the planning grid [s]: every step up to horizon_s, then every tail_step_s."""
+        head = np.arange(self.n_horizon + 1) * self.step_s
+        n_tail = int(round((self.lookahead_s - self.horizon_s) / self.tail_step_s))
+        t = np.concatenate([head, self.horizon_s + np.arange(1, n_tail + 1) * self.tail_step_s])
+        t.setflags(write=False)
+        return t
+
+
+@dataclass(frozen=True)
+class Zone:
+    """A stretch of the ego path that others may occupy (a conflict area): front enters at
+    ``s_in_m``, rear leaves at ``s_out_m`` [m, ego path]."""
+
+    key: Hashable
+    s_in_m: float
+    s_out_m: float
+
+
+@dataclass(frozen=True)
+class Reservations:
+    """Windows others occupy at the ego's zones; arrays of shape (k,).
+
+    ``zone`` indexes ``Ego.zones``; times are relative to now [s] (−inf: in the past, +inf:
+    never); ``gap_s`` is the separation the ego must keep from that window.
+    """
+
+    zone: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    t_enter_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    t_exit_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gap_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def size(self) -> int:
+        return int(self.zone.size)
+
+    @staticmethod
+    def of(zone, t_enter_s, t_exit_s, gap_s) -> "Reservations":
+        """From row lists/arrays; windows that impose nothing (never entered, or entered and
+        left in the past without a gap) are dropped."""
+        z = np.asarray(zone, dtype=int).ravel()
+        te, tx = np.asarray(t_enter_s, dtype=float).ravel(), np.asarray(t_exit_s, dtype=float).ravel()
+        g = np.full(z.shape, float(gap_s)) if np.ndim(gap_s) == 0 else np.asarray(gap_s, dtype=float).ravel()
+        keep = (te < np.inf) & (tx > -np.inf)
+        if keep.all():
+            return Reservations(z, te, tx, g)
+        return Reservations(z[keep], te[keep], tx[keep], g[keep])
+
+    @staticmethod
+    def concat(parts: list["Reservations"]) -> "Reservations":
+        parts = [p for p in parts if p.size]
+        if not parts:
+            return Reservations()
+        if len(parts) == 1:
+            return parts[0]
+        names = ("zone", "t_enter_s", "t_exit_s", "gap_s")
+        return Reservations(*(np.concatenate([getattr(p, n) for p in parts]) for n in names))
+
+    def key(self) -> bytes:
+        """Content key (row order does not matter), for caching plans per constraint set."""
+        if not self.size:
+            return b""
+        rows = np.column_stack([self.zone, self.t_enter_s, self.t_exit_s, self.gap_s]).round(3)
+        return rows[np.lexsort(rows.T[::-1])].tobytes()
+
+
+@dataclass(frozen=True, eq=False)
+class LeaderTrack:
+    """The same-lane leader on the ego's time grid: rear bumper on the ego path [m] (NaN where it
+    is not on the ego path) and speed [m/s], shapes (N,)."""
+
+    rear_s_m: np.ndarray
+    speed_mps: np.ndarray
+
+
+@dataclass(frozen=True)
+class Occupancy:
+    """What others occupy, in the ego's terms."""
+
+    windows: Reservations = field(default_factory=Reservations)
+    leader: LeaderTrack | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Ego:
+    """The planning vehicle: Frenet state on its own path, preferences, and its zones.
+
+    ``junction_out_s_m``: where the junction ends on the ego path; with the first zone's
+    ``s_in`` it bounds where stopping is forbidden ([D12]). ``stop_points_m`` and
+    ``follow_speeds_mps``: extra stop targets and target speeds (behind / at the leader's).
+    """
+
+    path: Path
+    s_m: float
+    v_mps: float
+    a_mps2: float = 0.0
+    d_m: float = 0.0
+    dd_mps: float = 0.0
+    ddd_mps2: float = 0.0
+    vstar_mps: float = CAV.vstar_mps
+    theta: tuple[float, float, float] = CAV.theta
+    length_m: float = VEHICLE_LENGTH_M
+    zones: tuple[Zone, ...] = ()
+    junction_out_s_m: float = -np.inf
+    stop_points_m: tuple[float, ...] = ()
+    follow_speeds_mps: tuple[float, ...] = ()
+
+    @property
+    def commit_s_m(self) -> float:
+        """Front position past which the vehicle is committed ([D12]): the first zone's entry."""
+        return min((z.s_in_m for z in self.zones), default=np.inf)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One trajectory on the grid ``t_s`` (N,) from now; ``windows_s`` (Z, 2) its
+    ``(t_enter, t_exit)`` at each of ``zone_keys`` (front reaches ``s_in − zone_margin`` / rear
+    passes ``s_out + zone_margin``; −inf in the past, +inf never; beyond the grid at the end
+    speed)."""
+
+    t_s: np.ndarray
+    s_m: np.ndarray
+    v_mps: np.ndarray
+    a_mps2: np.ndarray
+    d_m: np.ndarray
+    dd_mps: np.ndarray
+    ddd_mps2: np.ndarray
+    zone_keys: tuple[Hashable, ...]
+    windows_s: np.ndarray
+    cost: float
+    fallback: bool = False
+
+    def window(self, key: Hashable) -> tuple[float, float] | None:
+        return self.window_of.get(key)
+
+    @functools.cached_property
+    def window_of(self) -> dict[Hashable, tuple[float, float]]:
+        """zone key → (t_enter, t_exit) (the game looks windows up many times per plan)."""
+        return {k: (float(w[0]), float(w[1])) for k, w in zip(self.zone_keys, self.windows_s)}
+
+
+def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thresholds_m: np.ndarray) -> np.ndarray:
+    """First time each (non-decreasing) trajectory reaches each threshold.
+
+    Args: s_m (C, N); v_end_mps (C,) speed after the grid; t_s (N,); thresholds_m (Z,) or (C, Z).
+    Returns (C, Z): −inf if already reached at t = 0, interpolated on the grid, extrapolated at
+    the end speed after it, +inf if never.
+    """
+    C, N = s_m.shape
+    thr = np.broadcast_to(np.asarray(thresholds_m, dtype=float), (C, np.shape(thresholds_m)[-1]))
+    # One searchsorted over all rows: each row is shifted by row · span, so that the rows are
+    # sorted one after another (a running maximum absorbs tolerance-sized dips in s).
+    s_m = np.maximum.accumulate(s_m, axis=1)
+    finite = thr[np.isfinite(thr)]
+    lo = min(float(s_m.min()), float(finite.min(initial=np.inf)))
+    span = max(float(s_m.max()), float(finite.max(initial=-np.inf))) - lo + 1.0
+    base = (np.arange(C) * N)[:, None]
+    shift = (np.arange(C) * span)[:, None]
+    j = np.searchsorted((s_m - lo + shift).ravel(), (thr - lo + shift).ravel(), side="left").reshape(thr.shape)
+    n_below = np.minimum(j - base, N)  # samples of the row below the threshold; (C, Z)
+    i1 = np.clip(n_below, 1, N - 1)
+    flat = s_m.ravel()
+    s0, s1 = flat[base + i1 - 1], flat[base + i1]
+    ds = s1 - s0
+    safe = ds > 1e-12
+    frac = np.clip((thr - s0) / np.where(safe, ds, 1.0), 0.0, 1.0)
+    t_in = t_s[i1 - 1] + np.where(safe, frac, 1.0) * (t_s[i1] - t_s[i1 - 1])
+    moving = v_end_mps[:, None] > 1e-6
+    t_ext = t_s[-1] + (thr - s_m[:, -1:]) / np.where(moving, v_end_mps[:, None], 1.0)
+    t_ext = np.where(moving, t_ext, np.inf)
+    return np.where(n_below == 0, -np.inf, np.where(n_below == N, t_ext, t_in))
+
+
+def separated(windows_s: np.ndarray, res: Reservations) -> np.ndarray:
+    """(C,) True where a candidate's windows (C, Z, 2) keep every reservation's gap: it enters
+    after the other left plus the gap, or leaves the gap before the other enters. A zone the
+    ego is already in (entry −inf) is not judged against windows that ended before now: that
+    gap was kept, or not, when it entered."""
+    if not res.size:
+        return np.ones(windows_s.shape[0], dtype=bool)
+    e = windows_s[:, res.zone, 0]
+    x = windows_s[:, res.zone, 1]
+    ok = (e >= res.t_exit_s + res.gap_s) | (x + res.gap_s <= res.t_enter_s) | ((e == -np.inf) & (res.t_exit_s <= 0.0))
+    return ok.all(axis=1)
+
+
+def braking_distance_m(v_mps: float, cfg: LatticeConfig) -> float:
+    """Distance of the lattice's hardest constant-deceleration stop from ``v_mps`` (its duration
+    rounded up to the grid, as the candidates have it): a vehicle whose stop point lies before a
+    conflict area can always still stop there."""
+    v = max(v_mps, 0.0)
+    t_stop = max(np.ceil(v / max(cfg.brake_decels_mps2) / cfg.step_s - 1e-9), 1.0) * cfg.step_s
+    return 0.5 * v * t_stop
