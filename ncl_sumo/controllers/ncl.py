@@ -76,11 +76,12 @@ class NCLController:
         info, s = world.info[i], float(world.s_m[i])
         cur = info.stream_at(s, self.scenario) if s < info.path.length_m else None
         if cur is None:
-            return GameVehicle(i, None, (), (), -np.inf)
+            return GameVehicle(i, None, (), (), -np.inf, np.inf)
         sid, off = cur
         rows = self._zones.get(sid, [])
         zones = tuple(Zone(k, s_in + off, s_out + off) for k, s_in, s_out, _ in rows)
-        return GameVehicle(i, sid, zones, tuple(r[3] for r in rows), self.scenario.stream(sid).junction_out_s_m + off)
+        st = self.scenario.stream(sid)
+        return GameVehicle(i, sid, zones, tuple(r[3] for r in rows), st.junction_out_s_m + off, st.junction_in_s_m + off)
 
     def _remember_exits(self, world: World) -> None:
         """Record when each vehicle's rear leaves each conflict area on its path (all its
@@ -104,8 +105,9 @@ class NCLController:
 
     def _static(self, world: World, vehs: list[GameVehicle], mask: np.ndarray,
                 queued: np.ndarray) -> dict[tuple[Hashable, str], list]:
-        """Rows (veh, t_enter, t_exit, gap) per (zone, stream of the occupant): predicted HVs and
-        recent exits of everybody.
+        """Rows (veh, t_enter, t_exit, gap, yields) per (zone, stream of the occupant): predicted
+        HVs and recent exits of everybody; ``yields``: an HV that can still stop before its
+        junction entry (see :meth:`_static_for`).
 
         An HV leaves a zone as at constant speed; a free one (``queued`` False) may also arrive
         early by speeding up to its v*. A queued HV is held by its leader, so its arrival is taken
@@ -120,12 +122,13 @@ class NCLController:
         lat = self.cfg.lattice
         rows: dict[tuple[Hashable, str], list] = {}
         for (vid, key), (t_exit, sid) in self._exits.items():
-            rows.setdefault((key, sid), []).append((vid, -np.inf, t_exit - world.time_s, None))
+            rows.setdefault((key, sid), []).append((vid, -np.inf, t_exit - world.time_s, None, False))
         for vh in vehs:
             if mask[vh.i] or vh.stream is None:
                 continue
             s, v, L = float(world.s_m[vh.i]), max(float(world.speed_mps[vh.i]), 0.0), world.info[vh.i].length_m
             vmax = max(world.info[vh.i].driver.vstar_mps, v)
+            yields = s + v * v / (2.0 * self.cfg.hv_commit_decel_mps2) < vh.junction_in_s_m
             for z in vh.zones:
                 lo, hi = z.s_in_m - lat.hv_margin_m, z.s_out_m + lat.hv_margin_m + L  # front enters / rear leaves
                 if s >= hi:
@@ -140,19 +143,24 @@ class NCLController:
                     else:
                         te = (lo - s) / v if queued[vh.i] else earliest_s(lo - s, v, vmax, lat.accel_max_mps2)
                     tx = (hi - s) / v
-                rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s))
+                rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s, yields))
         return rows
 
-    def _static_for(self, vid: str, s_m: float, vh: GameVehicle, rows: dict, mask_cav: dict[str, bool]) -> Reservations:
+    def _static_for(self, vid: str, s_m: float, vh: GameVehicle, rows: dict, mask_cav: dict[str, bool],
+                    committed: bool) -> Reservations:
         """The static rows that concern vehicle ``vid`` at ``s_m``. Zones it has entered are
-        skipped: the gap to whoever left before was checked when it entered."""
+        skipped: the gap to whoever left before was checked when it entered. A committed CAV
+        [D12] does not plan around HVs that can still stop before their junction entry: under
+        the HV norm (:mod:`ncl_sumo.models.hv_rules`) they wait there for a committed vehicle,
+        and a CAV that cannot stop any more has no plan that would give them the area (it
+        fell back to emergency braking inside the junction, where it then blocked everyone)."""
         lat = self.cfg.lattice
         z_idx, te, tx, gap = [], [], [], []
         for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
             if s_m >= z.s_in_m:
                 continue
-            for owner, a, b, g in rows.get((z.key, other), ()):
-                if owner == vid:
+            for owner, a, b, g, yields in rows.get((z.key, other), ()):
+                if owner == vid or (committed and yields):
                     continue
                 z_idx.append(k)
                 te.append(a)

@@ -44,10 +44,10 @@ class Frame:
                 queued[i] = gap < ctrl.cfg.queue_gap_m
         rows = ctrl._static(world, self.vehs, mask, queued)
         mask_cav = {world.ids[i]: bool(mask[i]) for i in range(world.n)}
-        egos, statics = [], []
-        for i in self.planned:
-            egos.append(self._ego(i))
-            statics.append(ctrl._static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav))
+        egos = [self._ego(i) for i in self.planned]
+        committed = [self._committed_ego(e) for e in egos]
+        statics = [ctrl._static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav, c)
+                   for i, c in zip(self.planned, committed)]
         self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
         self.final: dict[int, Plan] = {}
         self.level: dict[int, int] = {}
@@ -55,15 +55,14 @@ class Frame:
         self.shared: dict[tuple[int, str | None], list[tuple[int, Hashable]]] = {}
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
-        self.committed = {i for i in self.planned if self._is_committed(i)}
+        self.committed = {i for i, c in zip(self.planned, committed) if c}
         since = ctrl._committed_at
         ctrl._committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
 
-    def _is_committed(self, i: int) -> bool:
+    def _committed_ego(self, ego: Ego) -> bool:
         """[D12] A vehicle is committed once it can no longer stop before its first conflict area
         (where the planner deems it entered, margin included) braking as hard as the lattice may:
         it will enter that area whatever the allocation, so every allocation must plan around it."""
-        ego = self.planners[i].ego
         if not np.isfinite(ego.junction_out_s_m) or not ego.zones:
             return False
         entry = ego.commit_s_m - self.lat.zone_margin_m

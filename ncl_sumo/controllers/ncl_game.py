@@ -6,6 +6,8 @@ import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ncl_sumo.errors import UserError
 from ncl_sumo.models.lattice import LatticeConfig, Zone
 
@@ -24,6 +26,9 @@ class GameConfig:
     starvation_s: float = 8.0
     per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
     queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController._static)
+    # an HV that can still stop before its junction entry braking at this (the HV norm's
+    # commitment, hv_rules.RightOfWayParams.commit_decel_mps2) yields to committed CAVs
+    hv_commit_decel_mps2: float = 2.0
     hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController._static)
     lattice: LatticeConfig = field(default_factory=LatticeConfig)
 
@@ -61,3 +66,4 @@ class GameVehicle:
     zones: tuple[Zone, ...]  # that stream's conflict areas on the vehicle's own path
     others: tuple[str, ...]  # per zone: the other stream of the area
     junction_out_s_m: float
+    junction_in_s_m: float = np.inf
