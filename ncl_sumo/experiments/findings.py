@@ -310,7 +310,8 @@ def f14(t):
         return m, Verdict.NOT_MEASURED
     sub = t[t["role"] == "ncl"]
     c, sc, d = _sum(sub, "collisions"), _sum(sub, "sumo_collisions"), _sum(sub, "deadlocks")
-    text = f"{len(sub)} runs: {c} collisions (ours), {sc} (SUMO), {d} deadlocks"
+    g = _sum(sub, "gridlocks")
+    text = f"{len(sub)} runs: {c} collisions (ours), {sc} (SUMO), {d} deadlocks ({g} of them gridlocks)"
     return text, Verdict.HOLDS if c == sc == d == 0 else Verdict.FAILS
 
 

@@ -48,7 +48,8 @@ def _cell(text: str) -> str:
 
 
 def _runs_table(tables: dict[str, pd.DataFrame]) -> list[str]:
-    lines = ["| case | runs | vehicles departed / run | completed trips | collisions (ours / SUMO) | deadlocks | fallbacks |",
+    lines = ["| case | runs | vehicles departed / run | completed trips | collisions (ours / SUMO) | deadlocks "
+             "(gridlocks) | fallbacks |",
              "|---|---|---|---|---|---|---|"]
     for case, t in tables.items():
         if t.empty:
@@ -61,7 +62,8 @@ def _runs_table(tables: dict[str, pd.DataFrame]) -> list[str]:
         dep, arr = total("vehicles_departed"), total("vehicles_arrived")
         share = f"{arr / dep:.0%}" if dep else "n/a"
         lines.append(f"| {case} | {len(t)} | {dep / len(t):.1f} | {share} | {total('collisions'):.0f} / "
-                     f"{total('sumo_collisions'):.0f} | {total('deadlocks'):.0f} | {total('fallbacks'):.0f} |")
+                     f"{total('sumo_collisions'):.0f} | {total('deadlocks'):.0f} ({total('gridlocks'):.0f}) | "
+                     f"{total('fallbacks'):.0f} |")
     return lines
 
 
