@@ -69,6 +69,9 @@ def main() -> None:
     print("# Bundled networks\n")
     print("Built from the plain-XML sources in `src/` by `python tools/build_networks.py`; this page by "
           "`python tools/describe_network.py networks/xxjh.net.xml networks/tjunction.net.xml > networks/README.md`.\n")
+    print("Lengths and s-ranges are on the vehicles' expected paths: SUMO's lane centre lines with the corners of "
+          "the internal lanes rounded (`ncl_sumo.geometry.SMOOTHING_M`), so a turn is ~0.2 m shorter than SUMO's "
+          "lane lengths.\n")
     print("\n".join(describe(n) for n in args.nets))
 
 
