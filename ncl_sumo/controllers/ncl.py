@@ -66,7 +66,7 @@ class NCLController:
         self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}
         self._lateral_acc: dict[str, float] = {}  # last commanded lateral acceleration (not in World)
         self._falling_back: set[str] = set()  # vehicles on their fallback plan in the last frame
-        self._still_since: dict[str, float] = {}  # when each vehicle last stood still after moving
+        self._still_since: dict[str, float] = {}  # since when each vehicle has been waiting (slow)
         self._last_entry: dict[str, float] = {}  # first conflict-area entry of each vehicle's last plan
         self._last_zone_entry: dict[str, dict[Hashable, float]] = {}  # per zone, of the last plan [s, absolute]
         self._committed_at: dict[str, float] = {}  # when each committed vehicle became committed [s]

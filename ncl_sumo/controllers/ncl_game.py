@@ -24,6 +24,7 @@ class GameConfig:
     # a stream whose front CAV stood still this long goes first (inf: off); below the 10 s after
     # which a vehicle standing inside a junction counts as blocked (SPEC §7 deadlocks)
     starvation_s: float = 8.0
+    waiting_speed_mps: float = 0.5  # slower than this counts as waiting, for starvation_s
     per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
     queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController._static)
     # an HV that can still stop before its junction entry braking at this (the HV norm's
