@@ -8,7 +8,9 @@ game (``--method ncl --rop 0``), and — unless ``--no-sumo`` — the same deman
 own junction model (``--method sumo``), the reference for what the demand does to a junction.
 It prints one Markdown row per (mix, driver model): deadlocks per seed, of them gridlocks
 (nobody left the junction during the wait; the rest are queue heads of a junction that was
-serving others), collisions (ours / SUMO's) and the mean travel speed. Runs go to ``--out``
+serving others), collisions (ours / SUMO's), the mean travel speed, and the demand (vehicles
+generated) against the vehicles that crossed the junction, per minute: a junction that crosses
+fewer than it is offered is oversaturated, and its queue heads wait ever longer. Runs go to ``--out``
 (default: a temporary directory), two at a time in separate processes.
 """
 from __future__ import annotations
@@ -30,9 +32,17 @@ KEYS = ("deadlocks", "gridlocks", "collisions", "sumo_collisions", "avg_travel_s
 
 
 def one(cfg: RunConfig) -> dict:
+    """One run's metrics, plus how many vehicles crossed the junction (its rear past the exit)."""
+    import pandas as pd
+
+    from ncl_sumo.metrics.safety import _junction_exits, junction_spans_of
     from ncl_sumo.run import run
-    _, m = run(cfg)
-    return {k: m.get(k) for k in KEYS}
+    from ncl_sumo.scenario import load_scenario
+    run_dir, m = run(cfg)
+    spans = junction_spans_of(load_scenario(cfg.net_file)[0])
+    exits = _junction_exits(pd.read_csv(run_dir / "trajectories.csv"), pd.read_csv(run_dir / "vehicles.csv"), spans)
+    return {**{k: m.get(k) for k in KEYS}, "served": sum(len(t) for t in exits.values()),
+            "generated": m.get("vehicles_generated")}
 
 
 def main() -> int:
@@ -61,8 +71,10 @@ def main() -> int:
         res = {k: f.result() for k, f in jobs.items()}
     print(f"All HV, {args.volume:g} veh/h per lane, {args.duration:g} s, seeds {' '.join(map(str, args.seeds))}, "
           f"{args.net.name} (runs in {out})\n")
-    print("| mix | drivers | deadlocks per seed | total | of them gridlocks | collisions (ours / SUMO) | speed [m/s] |")
-    print("|---|---|---|---|---|---|---|")
+    per_min = 60.0 / args.duration
+    print("| mix | drivers | deadlocks per seed | total | of them gridlocks | collisions (ours / SUMO) | speed [m/s] "
+          "| demand / crossed [veh/min] |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in args.mixes:
         for method in methods:
             rs = [res[(name, method, s)] for s in args.seeds]
@@ -71,7 +83,9 @@ def main() -> int:
             who = "HV game" if method is Method.NCL else "SUMO's own"
             print(f"| {name} | {who} | {' / '.join(map(str, dl))} | {sum(dl)} | {sum(r['gridlocks'] for r in rs)} | "
                   f"{sum(r['collisions'] for r in rs)} / {sum(r['sumo_collisions'] for r in rs)} | "
-                  f"{sum(speeds) / max(len(speeds), 1):.2f} |")
+                  f"{sum(speeds) / max(len(speeds), 1):.2f} | "
+                  f"{per_min * sum(r['generated'] for r in rs) / len(rs):.1f} / "
+                  f"{per_min * sum(r['served'] for r in rs) / len(rs):.1f} |")
     return 0
 
 
