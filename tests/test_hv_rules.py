@@ -155,3 +155,36 @@ def test_vehicles_let_through_by_a_gap_do_not_extend_it() -> None:
             None)
     assert right_of_way_stops(*args, time_s=2.0)[2] == np.inf          # committed before the claim: a gap
     assert right_of_way_stops(*args, time_s=0.5)[2] == pytest.approx(ENTRY_M - P.entry_margin_m)  # after it
+
+
+def test_a_longer_claimant_that_went_first_makes_a_gap_for_the_compatible_streams() -> None:
+    # The gap scene, the blocker committed after the claim began (t = 0.5): had it gone through
+    # the gap (a shorter claim: 0.2 s over its patience), it would not extend it; it committed as
+    # the longer claimant (2 s over), so vehicle 2 may use the time the claimant waits for it.
+    rows = np.array([[50.0, 53.0, 8, 0, ENTRY_M], [41.0, 44.0, 8, 1, ENTRY_M],
+                     [42.0, 44.0, 7, 0, ENTRY_M], [42.0, 44.0, 7, 2, ENTRY_M]])
+    owner = np.array([0, 1, 0, 2])
+    args = (np.array([39.5, 40.5, 39.5]), np.zeros(3), np.full(3, 4.5), rows, owner,
+            np.array([np.nan, 0.0, np.nan, np.nan]), np.array([1.0, -1.0, 1.0, -1.0]), P, np.array([4.0, 0.5, 4.0]),
+            None, 0.5)
+    shorter = np.array([np.nan, 0.2, np.nan, np.nan])
+    longer = np.array([np.nan, 2.0, np.nan, np.nan])
+    assert right_of_way_stops(*args, shorter)[2] == pytest.approx(ENTRY_M - P.entry_margin_m)
+    assert right_of_way_stops(*args, longer)[2] == np.inf
+
+
+def test_a_claimant_enters_behind_a_committed_vehicle_that_clears_before_it_gets_there() -> None:
+    # Claimant 0 at its entry shares area 8 (s 50–53 on its path, 10.5 m ahead) with committed
+    # vehicle 1, whose rear leaves the area in (44 + 4.5 − 42) / v1 s. At v* = 1.6 m/s the
+    # claimant needs 6.6 s to get there: it may start now behind a vehicle moving at 2 m/s
+    # (3.25 s); it waits at the entry for one creeping at 0.6 m/s (10.8 s), or standing still.
+    rows = np.array([[50.0, 53.0, 8, 0, ENTRY_M], [41.0, 44.0, 8, 1, ENTRY_M]])
+    owner = np.array([0, 1])
+    s = np.array([39.5, 42.0])
+    commit = np.array([np.nan, 0.0])
+    vstar = np.array([1.6, 4.0])
+    at_entry = ENTRY_M - P.entry_margin_m
+    for v1_mps, stop_expected in ((2.0, np.inf), (0.6, at_entry), (0.0, at_entry)):
+        for overdue, claimant in ((np.array([1.0, -1.0]), True), (NEVER, False)):
+            stop = right_of_way_stops(s, np.array([0.0, v1_mps]), LENGTH[:2], rows, owner, commit, overdue, P, vstar)
+            assert stop[0] == pytest.approx(stop_expected if claimant else at_entry), (v1_mps, claimant)

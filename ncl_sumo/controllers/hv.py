@@ -182,6 +182,7 @@ class HVController:
         self._conflicts: dict[str, np.ndarray] = {}
         self._codes: dict[object, int] = {}
         self._commit_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → when it committed
+        self._claim_at_commit: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → overdue when it committed [s]
         self._waited_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → time waited at the entry
 
     # --- per-vehicle data -------------------------------------------------------------
@@ -233,6 +234,7 @@ class HVController:
         iv = [self._conflict_intervals(world, i) for i in range(world.n)]
         if not any(len(x) for x in iv):
             self._commit_s.clear()
+            self._claim_at_commit.clear()
             return penalty
         owner = np.repeat(np.arange(world.n), [len(x) for x in iv])
         rows = np.concatenate(iv)
@@ -240,16 +242,21 @@ class HVController:
         keys = [(world.ids[o], int(st)) for o, st in zip(owner, rows[:, STREAM])]
         # A commitment lasts (a vehicle pushed back before the entry stays committed).
         since = self._commit_s
-        for key, c in zip(keys, committed):
-            if c:
-                since.setdefault(key, world.time_s)
+        rw = self.params.right_of_way
+        safety_normal = self.params.assumed_theta[SAFETY]
+        patience = np.array([rw.patience_s * world.info[o].driver.theta[SAFETY] / safety_normal for o in owner])
+        for key, c, pat in zip(keys, committed, patience):
+            if c and key not in since:
+                since[key] = world.time_s
+                # the claim it committed with (its wait is reset below, once committed)
+                self._claim_at_commit[key] = self._waited_s.get(key, 0.0) - pat
         commit_time = np.array([since.get(key, np.nan) for key in keys])
+        claim_at_commit = np.array([self._claim_at_commit.get(key, np.nan) for key in keys])
         if len(since) > 4096:
             live = set(keys)
             for key in [k for k in since if k not in live]:
                 del since[key]
-        # Waiting time at each entry, beyond the driver's patience (hv_rules: patience).
-        rw = self.params.right_of_way
+                self._claim_at_commit.pop(key, None)
         # Waiting time at each entry; kept while the vehicle creeps, reset once it has committed.
         waiting = waiting_rows(world.s_m, speed, rows, owner, rw) & ~committed
         near = (rows[:, ENTRY] - world.s_m[owner] <= rw.waiting_zone_m) & ~committed
@@ -257,8 +264,6 @@ class HVController:
         dt = self.params.tracking.dt_s
         for key, w, keep in set(zip(keys, waiting, near)):
             waited[key] = waited.get(key, 0.0) + dt if w else (waited.get(key, 0.0) if keep else 0.0)
-        safety_normal = self.params.assumed_theta[SAFETY]
-        patience = np.array([rw.patience_s * world.info[o].driver.theta[SAFETY] / safety_normal for o in owner])
         overdue = np.array([waited[key] for key in keys]) - patience
         # A vehicle queued right behind its leader waits for the leader, not for the junction:
         # its claim would hold the others while it cannot go itself (e.g. behind a vehicle of
@@ -273,7 +278,7 @@ class HVController:
         vstar = np.array([inf.driver.vstar_mps for inf in world.info])
         aside = np.array([inf.is_cav for inf in world.info]) & (speed < rw.waiting_speed_mps)
         stop = right_of_way_stops(world.s_m, speed, length, rows, owner, commit_time, overdue, rw, vstar, aside,
-                                  world.time_s)
+                                  world.time_s, claim_at_commit)
         k = np.flatnonzero((local >= 0) & np.isfinite(stop))
         if len(k):
             # The stop must stay reachable with the brake after the horizon too: judged on the

@@ -26,7 +26,13 @@ controller penalises rollouts that pass them, so the Nash solver still picks the
   claimant (starting now, plus ``gap_margin_s``) before the claimant can reach them once the
   committed vehicles it is itself waiting for have released theirs: gap acceptance. Without it, with slow drivers a claimant
   stuck behind a crossing vehicle also stops the compatible streams, the junction serves one
-  vehicle at a time and the queue heads wait beyond 30 s.
+  vehicle at a time and the queue heads wait beyond 30 s. A vehicle that committed as the
+  longer claimant counts among those the claimant waits for (it went by the claims' order, not
+  through the gap). And a claimant does not wait at its entry for a moving committed vehicle
+  that will have cleared their shared area before the claimant can reach it: it starts behind
+  it (the first-committed rule still stops it before the area if it has not cleared). With
+  both, all-HV runs at 300 veh/h (seeds 0–4) went from 17 to 0 deadlocks with conservative
+  drivers and from 2 to 0 with the XXJH mix, and the junction crossed 50 % / 18 % more cars.
 - **vehicles outside the norm**: a CAV follows its own planner, which may stop it inside the
   junction to let the HVs waiting at their entries go first. A committed vehicle that stands
   aside like that (the caller says which) does not go first, where it does not occupy the
@@ -107,7 +113,7 @@ def waiting_rows(s_m: np.ndarray, speed_mps: np.ndarray, rows: np.ndarray, owner
 def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndarray, rows: np.ndarray, owner: np.ndarray,
                        commit_time_s: np.ndarray, overdue_s: np.ndarray, params: RightOfWayParams,
                        vstar_mps: np.ndarray | None = None, standing_aside: np.ndarray | None = None,
-                       time_s: float | None = None) -> np.ndarray:
+                       time_s: float | None = None, claim_at_commit_s: np.ndarray | None = None) -> np.ndarray:
     """(n,) the farthest each vehicle's front may go under the norm (module docstring); ∞: free.
 
     ``s_m``, ``speed_mps``, ``length_m`` (n,) per vehicle; ``rows``, ``owner`` as
@@ -121,7 +127,10 @@ def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndar
     waiting for others by their own planner): for claimants, they go first only where they
     occupy an area. ``time_s``: now; then only vehicles committed before the claim began
     make the claimant wait in the gap acceptance (the vehicles let through do not extend the
-    gap, else a stream of them starves the claimant)."""
+    gap, else a stream of them starves the claimant). ``claim_at_commit_s`` (R,): how long the
+    row's vehicle had been over its patience when it committed (NaN: not committed): a vehicle
+    that committed as the longer claimant went first by the claims' order, not through the gap,
+    so it makes the claimant wait in the gap acceptance too (None: not known)."""
     n = len(s_m)
     stop = np.full(n, np.inf)
     if len(rows) == 0:
@@ -165,12 +174,30 @@ def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndar
         # and when the claimant then reaches the area it shares with the other vehicle.
         blocked = ~committed[mine] & first
         if time_s is not None:
-            blocked &= commit_time_s[theirs] <= time_s - np.maximum(claim_mine, 0.0)
+            before = commit_time_s[theirs] <= time_s - np.maximum(claim_mine, 0.0)
+            if claim_at_commit_s is not None:
+                # Found in an all-HV XXJH run: a claimant waiting for a longer claimant that had
+                # just gone held the compatible stream too, and its queue head waited 30 s.
+                before |= claim_at_commit_s[theirs] > claim_mine - (time_s - commit_time_s[theirs])
+            blocked &= before
         free_at = np.zeros(n)
         np.maximum.at(free_at, o1[blocked], clear_s[theirs[blocked]])
         arrive_s = free_at[o2] + np.maximum(rows[theirs, S_IN] - s[theirs], 0.0) / vs[theirs]
         claim &= go_clear_s[mine] + params.gap_margin_s > arrive_s
-    wait_entry = ~committed[mine] & (first | claim)
+    first_at_entry = first
+    if vstar_mps is not None:
+        # A claimant may enter behind a moving committed vehicle that, at its present speed,
+        # will have cleared the shared area before the claimant can reach it at v* (the
+        # wait-area rule below still stops it before the area if not). Waiting at the entry
+        # for it instead, the claimant let the junction stand idle while the vehicles let
+        # through its gap passed.
+        vs_mine = np.maximum(vstar_mps[o1], 0.1)
+        reach_s = np.maximum(rows[mine, S_IN] - s[mine], 0.0) / vs_mine
+        moving = speed_mps[o2] >= params.waiting_speed_mps
+        clear_now_s = np.maximum(rows[theirs, S_OUT] + length_m[o2] - s[theirs], 0.0) / np.maximum(speed_mps[o2], 0.1)
+        behind = (claim_mine >= 0.0) & moving & ~occupied[mine] & (clear_now_s + params.gap_margin_s <= reach_s)
+        first_at_entry = first & ~behind
+    wait_entry = ~committed[mine] & (first_at_entry | claim)
     wait_area = (committed[mine] & ~entered[mine]
                  & ((first & (rank[theirs] < rank[mine])) | occupied[theirs]) & ~holds[o1, o2])
     limit = np.full(len(mine), np.inf)
