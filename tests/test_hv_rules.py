@@ -188,3 +188,13 @@ def test_a_claimant_enters_behind_a_committed_vehicle_that_clears_before_it_gets
         for overdue, claimant in ((np.array([1.0, -1.0]), True), (NEVER, False)):
             stop = right_of_way_stops(s, np.array([0.0, v1_mps]), LENGTH[:2], rows, owner, commit, overdue, P, vstar)
             assert stop[0] == pytest.approx(stop_expected if claimant else at_entry), (v1_mps, claimant)
+
+
+def test_a_claimant_does_not_start_behind_a_vehicle_outside_the_norm() -> None:
+    # The scene above with vehicle 1 a CAV: its planner may stop it for the claimant, so the
+    # claimant keeps waiting at its entry however fast the CAV goes.
+    rows = np.array([[50.0, 53.0, 8, 0, ENTRY_M], [41.0, 44.0, 8, 1, ENTRY_M]])
+    args = (np.array([39.5, 42.0]), np.array([0.0, 2.0]), LENGTH[:2], rows, np.array([0, 1]), np.array([np.nan, 0.0]),
+            np.array([1.0, -1.0]), P, np.array([1.6, 4.0]), None, None, None)
+    assert right_of_way_stops(*args, np.array([True, True]))[0] == np.inf
+    assert right_of_way_stops(*args, np.array([True, False]))[0] == pytest.approx(ENTRY_M - P.entry_margin_m)

@@ -444,22 +444,6 @@ def test_an_hv_crawling_before_the_area_is_waiting_not_arriving(hv_speed_mps: fl
         assert not any(any_overlap(w) for w in sim.worlds)
 
 
-def test_a_car_standing_at_its_stop_point_waits_uncommitted() -> None:
-    """Found at 500 veh/h: a car that stopped a few cm past its commitment threshold counted as
-    committed one frame and not the next, each time queued behind every car committed before
-    it; its left turn waited 31 s. Standing short of its first area it is not committed."""
-    zone_in = min(r[1] for r in NCLController(CROSS)._zones[A.stream_id])
-    committed = {}
-    for v_mps in (0.0, 2.0):
-        ctrl = NCLController(CROSS)
-        sim = Sim(CROSS, ctrl)
-        sim.add("a0", A, zone_in - 0.2, v_mps)  # 5 cm past the stop point's margin
-        sim.add("b0", B, zone_in - 12.0, CAV.vstar_mps)
-        sim.step(0.0)
-        committed[v_mps] = A.stream_id not in ctrl.allocation_log[-1][2]
-    assert committed == {0.0: False, 2.0: True}
-
-
 def test_a_queued_front_waits_for_the_other_stream_ahead_of_it() -> None:
     """Found at 500 veh/h: a straight car queued behind a left turner on the same lane had waited
     longest, so the starvation guard gave the straight stream level 0 — which moved nobody, as

@@ -276,9 +276,10 @@ class HVController:
             for key in [k for k in waited if k not in live]:
                 del waited[key]
         vstar = np.array([inf.driver.vstar_mps for inf in world.info])
-        aside = np.array([inf.is_cav for inf in world.info]) & (speed < rw.waiting_speed_mps)
+        is_cav = np.array([inf.is_cav for inf in world.info])
+        aside = is_cav & (speed < rw.waiting_speed_mps)
         stop = right_of_way_stops(world.s_m, speed, length, rows, owner, commit_time, overdue, rw, vstar, aside,
-                                  world.time_s, claim_at_commit)
+                                  world.time_s, claim_at_commit, ~is_cav)
         k = np.flatnonzero((local >= 0) & np.isfinite(stop))
         if len(k):
             # The stop must stay reachable with the brake after the horizon too: judged on the

@@ -3,7 +3,6 @@ allocation, the choice of the best one, and the commands (the steps are listed i
 :mod:`ncl_sumo.controllers.ncl`)."""
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Hashable
 from typing import TYPE_CHECKING
 
@@ -65,12 +64,6 @@ class Frame:
         (where the planner deems it entered, margin included) braking as hard as the lattice may:
         it will enter that area whatever the allocation, so every allocation must plan around it."""
         if not np.isfinite(ego.junction_out_s_m) or not ego.zones:
-            return False
-        if ego.v_mps < self.lat.stop_speed_mps and ego.s_m < ego.commit_s_m:
-            # Standing short of the area (within the planning margin, where a stop crept a few
-            # cm past its point): it can stay there. Counted committed, a car waiting at 44.16 m
-            # for a 44.15 m threshold flickered in and out of commitment, each time behind every
-            # car committed before it: a left turner waited 31 s at 500 veh/h.
             return False
         entry = ego.commit_s_m - self.lat.zone_margin_m
         return ego.s_m + braking_distance_m(ego.v_mps, self.lat) > entry + _TOL_M
@@ -241,9 +234,8 @@ class Frame:
         ids = sorted(streams)
         conflicting = self.c._conflicting
         urgent = self._urgent(streams)
-        claim = self._claim(streams[urgent[0]][0]) if urgent else None
         # Level-0 plans (allocation independent) give the first-come order of level 2 [D10].
-        level0 = self._plans_for({s: 0 for s in ids}, streams, {}, claim)
+        level0 = self._plans_for({s: 0 for s in ids}, streams, {})
         arrival = {}
         for s in ids:
             win = level0[streams[s][0]].windows_s
@@ -266,7 +258,7 @@ class Frame:
             if same in seen:
                 continue
             seen.add(same)
-            plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid, claim)
+            plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
             def plan_of(i: int) -> Plan:
                 return plans[i] if i in plans else self.final[i]
 
@@ -283,7 +275,9 @@ class Frame:
         return best[1], best[2]
 
     def _urgent(self, streams: dict[str, list[int]]) -> list[str]:
-        """Streams whose front CAV has stood still for ``starvation_s``, longest wait first. A
+        """Streams whose front CAV has waited (slower than ``waiting_speed_mps``: creeping up a
+        few cm reset the clock of a left turner that waited 31 s at 500 veh/h) for
+        ``starvation_s``, longest wait first. A
         front queued right behind a vehicle of another stream (same lane, another movement)
         waits for that one: its wait counts for the stream in front (giving the queued stream
         level 0 moved nobody while the left turner ahead of it starved)."""
@@ -307,15 +301,6 @@ class Frame:
         keep = [a for a in allocs if a[urgent[0]] == 0 and (len(urgent) < 2 or a[urgent[1]] == 1)]
         return keep or allocs
 
-    def _claim(self, i: int) -> tuple[int, Plan]:
-        """The starving front CAV i claims its conflict areas from now on: a pseudo-plan that
-        every uncommitted CAV of a conflicting stream avoids, so they stop before the areas they
-        share with it. Level 0 alone was not enough at 500 veh/h: a left turner waiting for a
-        committed crossing car found the next one committed before its turn came, for 31 s."""
-        p = self.planners[i].fallback()
-        windows = np.column_stack([np.zeros(len(p.zone_keys)), np.full(len(p.zone_keys), np.inf)])
-        return i, dataclasses.replace(p, windows_s=windows)
-
     def _remaining(self, i: int, p: Plan, h: int) -> float:
         """Mean remaining path of plan p over the cost horizon's samples [m] (cached per plan)."""
         key = id(p)
@@ -323,10 +308,9 @@ class Frame:
             self.remain[key] = (p, self.w.info[i].path.length_m - float(p.s_m[: h + 1].mean()))
         return self.remain[key][1]
 
-    def _plans_for(self, alloc: dict[str, int], streams: dict[str, list[int]], avoid: dict[str, list[str]],
-                   claim: tuple[int, Plan] | None = None) -> dict[int, Plan]:
-        """Every vehicle's plan under one allocation; leaders and avoided streams first; the
-        streams conflicting with a ``claim`` (:meth:`_claim`) avoid it too."""
+    def _plans_for(self, alloc: dict[str, int], streams: dict[str, list[int]],
+                   avoid: dict[str, list[str]]) -> dict[int, Plan]:
+        """Every vehicle's plan under one allocation; leaders and avoided streams first."""
         plans: dict[int, Plan] = {}
         busy: set[int] = set()
         member = {i: s for s, v in streams.items() for i in v}
@@ -345,8 +329,6 @@ class Frame:
             others = [(o_i, get(o_i)) for o in avoid.get(member[i], ()) for o_i in streams[o]]
             mine = self.c._conflicting.get(member[i], ())
             others += [(j, p) for j, p in fixed if self.vehs[j].stream in mine]
-            if claim is not None and self.vehs[claim[0]].stream in mine and member[i] != self.vehs[claim[0]].stream:
-                others.append(claim)
             plans[i] = self.plan(i, lead, others)
             busy.discard(i)
             return plans[i]

@@ -113,7 +113,8 @@ def waiting_rows(s_m: np.ndarray, speed_mps: np.ndarray, rows: np.ndarray, owner
 def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndarray, rows: np.ndarray, owner: np.ndarray,
                        commit_time_s: np.ndarray, overdue_s: np.ndarray, params: RightOfWayParams,
                        vstar_mps: np.ndarray | None = None, standing_aside: np.ndarray | None = None,
-                       time_s: float | None = None, claim_at_commit_s: np.ndarray | None = None) -> np.ndarray:
+                       time_s: float | None = None, claim_at_commit_s: np.ndarray | None = None,
+                       follows_norm: np.ndarray | None = None) -> np.ndarray:
     """(n,) the farthest each vehicle's front may go under the norm (module docstring); ∞: free.
 
     ``s_m``, ``speed_mps``, ``length_m`` (n,) per vehicle; ``rows``, ``owner`` as
@@ -130,7 +131,9 @@ def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndar
     gap, else a stream of them starves the claimant). ``claim_at_commit_s`` (R,): how long the
     row's vehicle had been over its patience when it committed (NaN: not committed): a vehicle
     that committed as the longer claimant went first by the claims' order, not through the gap,
-    so it makes the claimant wait in the gap acceptance too (None: not known)."""
+    so it makes the claimant wait in the gap acceptance too (None: not known). ``follows_norm``
+    (n,) bool: vehicles that follow this norm (HVs; None: all); a claimant starts behind a
+    committed one only if it does — a CAV's planner may stop it for the claimant instead."""
     n = len(s_m)
     stop = np.full(n, np.inf)
     if len(rows) == 0:
@@ -194,6 +197,10 @@ def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndar
         vs_mine = np.maximum(vstar_mps[o1], 0.1)
         reach_s = np.maximum(rows[mine, S_IN] - s[mine], 0.0) / vs_mine
         moving = speed_mps[o2] >= params.waiting_speed_mps
+        if follows_norm is not None:
+            # Found in case 2 (ROP 0.6): an HV started behind a committed CAV, whose planner then
+            # stopped it for the HV (predicted at constant speed): both stood in the junction.
+            moving &= follows_norm[o2]
         clear_now_s = np.maximum(rows[theirs, S_OUT] + length_m[o2] - s[theirs], 0.0) / np.maximum(speed_mps[o2], 0.1)
         behind = (claim_mine >= 0.0) & moving & ~occupied[mine] & (clear_now_s + params.gap_margin_s <= reach_s)
         first_at_entry = first & ~behind
