@@ -1,0 +1,95 @@
+"""Safety and liveness per experiment point, from a finished ``python -m ncl_sumo experiment`` directory.
+
+    python tools/safety_table.py runs/experiments                  # every case found there
+    python tools/safety_table.py /work/expall3 --cases case1 case2 --methods ncl
+
+One Markdown row per (case, method, ROP, volume, HV mix): runs, collisions (footprint overlaps,
+ours / SUMO's), of ours those involving a CAV, deadlocks (of them gridlocks), fallbacks, the
+smallest PET and the smallest CAV–CAV PET (both vehicles CAVs) with how many CAV–CAV PETs fall
+below 1.31 s (the paper's "slight" threshold). Everything is read from each run's
+``metrics.json``, ``vehicles.csv`` and ``trajectories.csv``; nothing is recomputed from SUMO.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+SLIGHT_S = 1.31  # Qi et al.'s general/slight boundary (SPEC §7)
+
+
+def cav_cav_pets(run_dir: Path) -> list[float]:
+    """PETs of the run's conflict pairs in which both vehicles are CAVs (recomputed with the
+    project's PET code from the run's own trajectory table and scenario)."""
+    import pandas as pd
+
+    from ncl_sumo.metrics.pet import pet_pairs
+    from ncl_sumo.scenario import load_scenario
+
+    veh = pd.read_csv(run_dir / "vehicles.csv")
+    traj = pd.read_csv(run_dir / "trajectories.csv")
+    scenario, _ = load_scenario(run_dir / "net.net.xml")
+    conflicts = [c for j in scenario.junctions for c in j.conflicts]
+    pairs = pet_pairs(traj, veh, conflicts)
+    if pairs.empty:
+        return []
+    cav = set(veh.loc[veh["is_cav"].astype(bool), "veh_id"].astype(str))
+    both = pairs["first_id"].astype(str).isin(cav) & pairs["second_id"].astype(str).isin(cav)
+    return [float(x) for x in pairs.loc[both, "pet_s"]]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("experiment_dir", type=Path)
+    ap.add_argument("--cases", nargs="+", default=None)
+    ap.add_argument("--methods", nargs="+", default=None)
+    args = ap.parse_args()
+    import pandas as pd
+    if not args.experiment_dir.is_dir():
+        print(f"error: {args.experiment_dir} is not a directory; pass the --out of 'python -m ncl_sumo experiment'",
+              file=sys.stderr)
+        return 2
+    rows: dict[tuple, list[tuple[dict, Path]]] = defaultdict(list)
+    cases = args.cases or sorted(p.name for p in args.experiment_dir.iterdir() if (p / "runs").is_dir())
+    for case in cases:
+        for mfile in sorted((args.experiment_dir / case / "runs").glob("*/metrics.json")):
+            m = json.loads(mfile.read_text())
+            if args.methods and m["method"] not in args.methods:
+                continue
+            mix = ",".join(f"{k}={v:g}" for k, v in sorted(m["hv_mix"].items())) if m["rop"] < 1 else "-"
+            rows[(case, m["method"], m["rop"], m["volume_veh_h"], mix)].append((m, mfile.parent))
+    if not rows:
+        print(f"no finished runs under {args.experiment_dir}", file=sys.stderr)
+        return 2
+    print("| case | method | ROP | veh/h/lane | HV mix | runs | collisions (ours / SUMO) | of ours with a CAV | "
+          "deadlocks (gridlocks) | fallbacks | min PET [s] | min CAV–CAV PET [s] | CAV–CAV PETs < 1.31 s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for key in sorted(rows):
+        runs = rows[key]
+        n_coll = sum(m["collisions"] for m, _ in runs)
+        sumo_coll = sum(m["sumo_collisions"] for m, _ in runs)
+        with_cav = 0
+        cc: list[float] = []
+        for m, d in runs:
+            if m["collision_pairs"]:
+                veh = pd.read_csv(d / "vehicles.csv")
+                cav = set(veh.loc[veh["is_cav"].astype(bool), "veh_id"].astype(str))
+                with_cav += sum(1 for a, b, _ in m["collision_pairs"] if a in cav or b in cav)
+            if m["rop"] > 0:
+                cc += cav_cav_pets(d)
+        pets = [m["min_pet_s"] for m, _ in runs if m.get("min_pet_s") is not None]
+        case, method, rop, vol, mix = key
+        print(f"| {case} | {method} | {rop:g} | {vol:g} | {mix} | {len(runs)} | {n_coll} / {sumo_coll} | {with_cav} | "
+              f"{sum(m['deadlocks'] for m, _ in runs)} ({sum(m.get('gridlocks', 0) for m, _ in runs)}) | "
+              f"{sum(m['fallbacks'] for m, _ in runs)} | {(f'{min(pets):.2f}' if pets else '-')} | "
+              f"{(f'{min(cc):.2f}' if cc else '-')} | {sum(p < SLIGHT_S for p in cc)} of {len(cc)} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
