@@ -1,6 +1,10 @@
 """The quick preset with the paper's real methods (no substitutes), end to end through the CLI."""
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import pandas as pd
 import pytest
 
@@ -21,3 +25,16 @@ def test_interaction8_with_ncl_and_batch(tmp_path, xxjh_net):
     report = (out / "REPORT.md").read_text()
     assert "F6" in report
     assert list((out / "figures").glob("*.png"))
+
+    # tools/safety_table.py reads the same runs back: one row per method, no collision.
+    tool = Path(__file__).resolve().parent.parent / "tools" / "safety_table.py"
+    res = subprocess.run([sys.executable, str(tool), str(tmp_path)], capture_output=True, text=True, check=True)
+    rows = [r for r in res.stdout.splitlines() if r.startswith("| interaction8 |")]
+    assert [r.split("|")[2].strip() for r in rows] == ["batch", "ncl"]
+    for r in rows:
+        cells = [c.strip() for c in r.split("|")]
+        assert cells[6] == "1" and cells[7] == "0 / 0" and cells[8] == "0"
+        assert cells[11] == cells[12]  # 100 % CAV: every PET is a CAV–CAV PET
+        assert int(cells[13].split()[-1]) >= 1
+    ncl = [c.strip() for c in rows[1].split("|")]
+    assert float(ncl[12]) >= 1.31 and ncl[13].startswith("0 of")  # NCL's 1.5 s CAV–CAV gap
