@@ -145,14 +145,19 @@ def test_a_cav_standing_aside_in_the_junction_does_not_hold_the_hvs_for_good() -
     assert inside[0] == pytest.approx(ENTRY_M - P.entry_margin_m)
 
 
-def test_vehicles_let_through_by_a_gap_do_not_extend_it() -> None:
-    # The gap scene above: blocker 1 committed at t = 0, the claim (overdue 1 s) began at t − 1.
-    rows = np.array([[50.0, 53.0, 8, 0, ENTRY_M], [41.0, 44.0, 8, 1, ENTRY_M],
-                     [42.0, 44.0, 7, 0, ENTRY_M], [42.0, 44.0, 7, 2, ENTRY_M]])
-    owner = np.array([0, 1, 0, 2])
-    args = (np.array([39.5, 40.5, 39.5]), np.zeros(3), np.full(3, 4.5), rows, owner,
+# The gap scene: claimant 0 (overdue 1 s) waits for vehicle 1, committed at t = 0, slow to clear
+# area 8; vehicle 2 shares only area 7 with the claimant. Arguments of right_of_way_stops up to
+# ``standing_aside``.
+GAP_ARGS = (np.array([39.5, 40.5, 39.5]), np.zeros(3), np.full(3, 4.5),
+            np.array([[50.0, 53.0, 8, 0, ENTRY_M], [41.0, 44.0, 8, 1, ENTRY_M],
+                      [42.0, 44.0, 7, 0, ENTRY_M], [42.0, 44.0, 7, 2, ENTRY_M]]), np.array([0, 1, 0, 2]),
             np.array([np.nan, 0.0, np.nan, np.nan]), np.array([1.0, -1.0, 1.0, -1.0]), P, np.array([4.0, 0.5, 4.0]),
             None)
+
+
+def test_vehicles_let_through_by_a_gap_do_not_extend_it() -> None:
+    # The claim began at t − 1.
+    args = GAP_ARGS
     assert right_of_way_stops(*args, time_s=2.0)[2] == np.inf          # committed before the claim: a gap
     assert right_of_way_stops(*args, time_s=0.5)[2] == pytest.approx(ENTRY_M - P.entry_margin_m)  # after it
 
@@ -161,12 +166,7 @@ def test_a_longer_claimant_that_went_first_makes_a_gap_for_the_compatible_stream
     # The gap scene, the blocker committed after the claim began (t = 0.5): had it gone through
     # the gap (a shorter claim: 0.2 s over its patience), it would not extend it; it committed as
     # the longer claimant (2 s over), so vehicle 2 may use the time the claimant waits for it.
-    rows = np.array([[50.0, 53.0, 8, 0, ENTRY_M], [41.0, 44.0, 8, 1, ENTRY_M],
-                     [42.0, 44.0, 7, 0, ENTRY_M], [42.0, 44.0, 7, 2, ENTRY_M]])
-    owner = np.array([0, 1, 0, 2])
-    args = (np.array([39.5, 40.5, 39.5]), np.zeros(3), np.full(3, 4.5), rows, owner,
-            np.array([np.nan, 0.0, np.nan, np.nan]), np.array([1.0, -1.0, 1.0, -1.0]), P, np.array([4.0, 0.5, 4.0]),
-            None, 0.5)
+    args = (*GAP_ARGS, 0.5)
     shorter = np.array([np.nan, 0.2, np.nan, np.nan])
     longer = np.array([np.nan, 2.0, np.nan, np.nan])
     assert right_of_way_stops(*args, shorter)[2] == pytest.approx(ENTRY_M - P.entry_margin_m)
