@@ -35,12 +35,12 @@ def one(cfg: RunConfig) -> dict:
     """One run's metrics, plus how many vehicles crossed the junction (its rear past the exit)."""
     import pandas as pd
 
-    from ncl_sumo.metrics.safety import _junction_exits, junction_spans_of
+    from ncl_sumo.metrics.safety import junction_exits, junction_spans_of
     from ncl_sumo.run import run
     from ncl_sumo.scenario import load_scenario
     run_dir, m = run(cfg)
     spans = junction_spans_of(load_scenario(cfg.net_file)[0])
-    exits = _junction_exits(pd.read_csv(run_dir / "trajectories.csv"), pd.read_csv(run_dir / "vehicles.csv"), spans)
+    exits = junction_exits(pd.read_csv(run_dir / "trajectories.csv"), pd.read_csv(run_dir / "vehicles.csv"), spans)
     return {**{k: m.get(k) for k in KEYS}, "served": sum(len(t) for t in exits.values()),
             "generated": m.get("vehicles_generated")}
 

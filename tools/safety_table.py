@@ -23,7 +23,14 @@ sys.path.insert(0, str(ROOT))
 SLIGHT_S = 1.31  # Qi et al.'s general/slight boundary (SPEC §7)
 
 
-def cav_cav_pets(run_dir: Path) -> list[float]:
+def cav_ids(run_dir: Path) -> set[str]:
+    """Ids of the run's CAVs (``vehicles.csv``)."""
+    import pandas as pd
+    veh = pd.read_csv(run_dir / "vehicles.csv")
+    return set(veh.loc[veh["is_cav"].astype(bool), "veh_id"].astype(str))
+
+
+def cav_cav_pets(run_dir: Path, cavs: set[str]) -> list[float]:
     """PETs of the run's conflict pairs in which both vehicles are CAVs (recomputed with the
     project's PET code from the run's own trajectory table and scenario)."""
     import pandas as pd
@@ -31,15 +38,12 @@ def cav_cav_pets(run_dir: Path) -> list[float]:
     from ncl_sumo.metrics.pet import pet_pairs
     from ncl_sumo.scenario import load_scenario
 
-    veh = pd.read_csv(run_dir / "vehicles.csv")
-    traj = pd.read_csv(run_dir / "trajectories.csv")
     scenario, _ = load_scenario(run_dir / "net.net.xml")
     conflicts = [c for j in scenario.junctions for c in j.conflicts]
-    pairs = pet_pairs(traj, veh, conflicts)
+    pairs = pet_pairs(pd.read_csv(run_dir / "trajectories.csv"), pd.read_csv(run_dir / "vehicles.csv"), conflicts)
     if pairs.empty:
         return []
-    cav = set(veh.loc[veh["is_cav"].astype(bool), "veh_id"].astype(str))
-    both = pairs["first_id"].astype(str).isin(cav) & pairs["second_id"].astype(str).isin(cav)
+    both = pairs["first_id"].astype(str).isin(cavs) & pairs["second_id"].astype(str).isin(cavs)
     return [float(x) for x in pairs.loc[both, "pet_s"]]
 
 
@@ -49,7 +53,6 @@ def main() -> int:
     ap.add_argument("--cases", nargs="+", default=None)
     ap.add_argument("--methods", nargs="+", default=None)
     args = ap.parse_args()
-    import pandas as pd
     if not args.experiment_dir.is_dir():
         print(f"error: {args.experiment_dir} is not a directory; pass the --out of 'python -m ncl_sumo experiment'",
               file=sys.stderr)
@@ -76,12 +79,11 @@ def main() -> int:
         with_cav = 0
         cc: list[float] = []
         for m, d in runs:
-            if m["collision_pairs"]:
-                veh = pd.read_csv(d / "vehicles.csv")
-                cav = set(veh.loc[veh["is_cav"].astype(bool), "veh_id"].astype(str))
-                with_cav += sum(1 for a, b, _ in m["collision_pairs"] if a in cav or b in cav)
-            if m["rop"] > 0:
-                cc += cav_cav_pets(d)
+            if m["rop"] == 0:
+                continue
+            cavs = cav_ids(d)
+            with_cav += sum(1 for a, b, _ in m["collision_pairs"] if a in cavs or b in cavs)
+            cc += cav_cav_pets(d, cavs)
         pets = [m["min_pet_s"] for m, _ in runs if m.get("min_pet_s") is not None]
         case, method, rop, vol, mix = key
         print(f"| {case} | {method} | {rop:g} | {vol:g} | {mix} | {len(runs)} | {n_coll} / {sumo_coll} | {with_cav} | "

@@ -277,10 +277,10 @@ class Frame:
     def _urgent(self, streams: dict[str, list[int]]) -> list[str]:
         """Streams whose front CAV has waited (slower than ``waiting_speed_mps``: creeping up a
         few cm reset the clock of a left turner that waited 31 s at 500 veh/h) for
-        ``starvation_s``, longest wait first. A
-        front queued right behind a vehicle of another stream (same lane, another movement)
-        waits for that one: its wait counts for the stream in front (giving the queued stream
-        level 0 moved nobody while the left turner ahead of it starved)."""
+        ``starvation_s``, longest wait first. A front queued right behind a vehicle of another
+        stream (same lane, another movement) waits for that one: its wait counts for the stream
+        in front (giving the queued stream level 0 moved nobody while the left turner ahead of
+        it starved)."""
         limit, now, w = self.c.cfg.starvation_s, self.w.time_s, self.w
         waited = {s: now - self.c._still_since.get(w.ids[v[0]], now) for s, v in streams.items()}
         member = {i: s for s, v in streams.items() for i in v}

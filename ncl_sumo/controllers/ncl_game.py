@@ -21,7 +21,7 @@ class GameConfig:
     turn_intercept_m: float = 25.4
     min_distance_m: float = 1.0  # O sums 1 / max(d̄, this)
     exit_memory_s: float = 10.0  # how long a conflict-area exit is remembered for the gap
-    # a stream whose front CAV stood still this long goes first (inf: off); below the 10 s after
+    # a stream whose front CAV waited (below waiting_speed_mps) this long goes first (inf: off); below the 10 s after
     # which a vehicle standing inside a junction counts as blocked (SPEC §7 deadlocks)
     starvation_s: float = 8.0
     waiting_speed_mps: float = 0.5  # slower than this counts as waiting, for starvation_s

@@ -180,7 +180,7 @@ def _stalled(traj: pd.DataFrame, still_s: float, still_disp_m: float) -> dict[st
     return out
 
 
-def _junction_exits(traj: pd.DataFrame, vehicles: pd.DataFrame | None,
+def junction_exits(traj: pd.DataFrame, vehicles: pd.DataFrame | None,
                     spans: dict[str, tuple[float, float]]) -> dict[str, np.ndarray]:
     """Junction id (the stream id's prefix before ':') → sorted times at which some vehicle's
     rear passed that junction's exit on its stream (``vehicles`` gives each vehicle's streams
@@ -265,5 +265,5 @@ def deadlocks(traj: pd.DataFrame, vehicles: pd.DataFrame | None = None,
             k = np.flatnonzero((ids == vid) & (np.abs(t - a) < 1e-6))
             if k.size:
                 junction_of[vid] = label[k[0]].split(":", 1)[0]
-        gridlock = _gridlocked(windows, junction_of, _junction_exits(traj, vehicles, junction_spans))
+        gridlock = _gridlocked(windows, junction_of, junction_exits(traj, vehicles, junction_spans))
     return DeadlockReport(tuple(sorted(stalled)), tuple(blocked), tuple(gridlock))

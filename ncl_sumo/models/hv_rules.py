@@ -31,8 +31,9 @@ controller penalises rollouts that pass them, so the Nash solver still picks the
   through the gap). And a claimant does not wait at its entry for a moving committed vehicle
   that will have cleared their shared area before the claimant can reach it: it starts behind
   it (the first-committed rule still stops it before the area if it has not cleared). With
-  both, all-HV runs at 300 veh/h (seeds 0–4) went from 17 to 0 deadlocks with conservative
-  drivers and from 2 to 0 with the XXJH mix, and the junction crossed 50 % / 18 % more cars.
+  both, all-HV runs at 300 veh/h (``tools/hv_check.py``, seeds 0–9) went from 24 to 0
+  deadlocks with conservative drivers and from 13 to 5 with the XXJH mix, and the junction
+  crossed 9.6 instead of 6.3 (conservative) and 10.4 instead of 8.7 (XXJH) cars per minute.
 - **vehicles outside the norm**: a CAV follows its own planner, which may stop it inside the
   junction to let the HVs waiting at their entries go first. A committed vehicle that stands
   aside like that (the caller says which) does not go first, where it does not occupy the
