@@ -38,3 +38,13 @@ def test_interaction8_with_ncl_and_batch(tmp_path, xxjh_net):
         assert int(cells[13].split()[-1]) >= 1
     ncl = [c.strip() for c in rows[1].split("|")]
     assert float(ncl[12]) >= 1.31 and ncl[13].startswith("0 of")  # NCL's 1.5 s CAV–CAV gap
+
+
+def test_safety_table_reports_an_unreadable_run_in_one_line(tmp_path):
+    run_dir = tmp_path / "case1" / "runs" / "ncl_rop1_v300_s0"
+    run_dir.mkdir(parents=True)
+    (run_dir / "metrics.json").write_text("{not json")
+    tool = Path(__file__).resolve().parent.parent / "tools" / "safety_table.py"
+    res = subprocess.run([sys.executable, str(tool), str(tmp_path)], capture_output=True, text=True)
+    assert res.returncode == 2 and res.stdout == ""
+    assert res.stderr.count("\n") == 1 and "unreadable" in res.stderr and "Traceback" not in res.stderr

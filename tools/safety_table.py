@@ -20,7 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-SLIGHT_S = 1.31  # Qi et al.'s general/slight boundary (SPEC §7)
+from ncl_sumo.metrics.pet import PET_CLASS_BOUNDS_S  # noqa: E402
+
+SLIGHT_S = PET_CLASS_BOUNDS_S[1]  # Qi et al.'s general/slight boundary, 1.31 s (SPEC §7)
 
 
 def cav_ids(run_dir: Path) -> set[str]:
@@ -57,40 +59,53 @@ def main() -> int:
         print(f"error: {args.experiment_dir} is not a directory; pass the --out of 'python -m ncl_sumo experiment'",
               file=sys.stderr)
         return 2
-    rows: dict[tuple, list[tuple[dict, Path]]] = defaultdict(list)
-    cases = args.cases or sorted(p.name for p in args.experiment_dir.iterdir() if (p / "runs").is_dir())
-    for case in cases:
-        for mfile in sorted((args.experiment_dir / case / "runs").glob("*/metrics.json")):
-            m = json.loads(mfile.read_text())
-            if args.methods and m["method"] not in args.methods:
-                continue
-            mix = ",".join(f"{k}={v:g}" for k, v in sorted(m["hv_mix"].items())) if m["rop"] < 1 else "-"
-            rows[(case, m["method"], m["rop"], m["volume_veh_h"], mix)].append((m, mfile.parent))
+    try:
+        rows = points(args.experiment_dir, args.cases, args.methods)
+        table = [row(key, rows[key]) for key in sorted(rows)]
+    except (OSError, ValueError, KeyError) as e:  # JSON and pandas parser errors are ValueErrors
+        print(f"error: a run under {args.experiment_dir} is unreadable ({type(e).__name__}: {e}); "
+              "rerun that experiment point", file=sys.stderr)
+        return 2
     if not rows:
-        print(f"no finished runs under {args.experiment_dir}", file=sys.stderr)
+        print(f"error: no finished runs under {args.experiment_dir}", file=sys.stderr)
         return 2
     print("| case | method | ROP | veh/h/lane | HV mix | runs | collisions (ours / SUMO) | of ours with a CAV | "
           "deadlocks (gridlocks) | fallbacks | min PET [s] | min CAV–CAV PET [s] | CAV–CAV PETs < 1.31 s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for key in sorted(rows):
-        runs = rows[key]
-        n_coll = sum(m["collisions"] for m, _ in runs)
-        sumo_coll = sum(m["sumo_collisions"] for m, _ in runs)
-        with_cav = 0
-        cc: list[float] = []
-        for m, d in runs:
-            if m["rop"] == 0:
-                continue
-            cavs = cav_ids(d)
-            with_cav += sum(1 for a, b, _ in m["collision_pairs"] if a in cavs or b in cavs)
-            cc += cav_cav_pets(d, cavs)
-        pets = [m["min_pet_s"] for m, _ in runs if m.get("min_pet_s") is not None]
-        case, method, rop, vol, mix = key
-        print(f"| {case} | {method} | {rop:g} | {vol:g} | {mix} | {len(runs)} | {n_coll} / {sumo_coll} | {with_cav} | "
-              f"{sum(m['deadlocks'] for m, _ in runs)} ({sum(m.get('gridlocks', 0) for m, _ in runs)}) | "
-              f"{sum(m['fallbacks'] for m, _ in runs)} | {(f'{min(pets):.2f}' if pets else '-')} | "
-              f"{(f'{min(cc):.2f}' if cc else '-')} | {sum(p < SLIGHT_S for p in cc)} of {len(cc)} |")
+    print("\n".join(table))
     return 0
+
+
+def points(experiment_dir: Path, cases: list[str] | None, methods: list[str] | None) -> dict[tuple, list[tuple[dict, Path]]]:
+    """(case, method, ROP, volume, HV mix) -> [(metrics, run directory)] of the finished runs."""
+    rows: dict[tuple, list[tuple[dict, Path]]] = defaultdict(list)
+    for case in cases or sorted(p.name for p in experiment_dir.iterdir() if (p / "runs").is_dir()):
+        for mfile in sorted((experiment_dir / case / "runs").glob("*/metrics.json")):
+            m = json.loads(mfile.read_text())
+            if methods and m["method"] not in methods:
+                continue
+            mix = ",".join(f"{k}={v:g}" for k, v in sorted(m["hv_mix"].items())) if m["rop"] < 1 else "-"
+            rows[(case, m["method"], m["rop"], m["volume_veh_h"], mix)].append((m, mfile.parent))
+    return rows
+
+
+def row(key: tuple, runs: list[tuple[dict, Path]]) -> str:
+    """The Markdown row of one experiment point."""
+    with_cav = 0
+    cc: list[float] = []
+    for m, d in runs:
+        if m["rop"] == 0:
+            continue
+        cavs = cav_ids(d)
+        with_cav += sum(1 for a, b, _ in m["collision_pairs"] if a in cavs or b in cavs)
+        cc += cav_cav_pets(d, cavs)
+    pets = [m["min_pet_s"] for m, _ in runs if m.get("min_pet_s") is not None]
+    case, method, rop, vol, mix = key
+    return (f"| {case} | {method} | {rop:g} | {vol:g} | {mix} | {len(runs)} | "
+            f"{sum(m['collisions'] for m, _ in runs)} / {sum(m['sumo_collisions'] for m, _ in runs)} | {with_cav} | "
+            f"{sum(m['deadlocks'] for m, _ in runs)} ({sum(m.get('gridlocks', 0) for m, _ in runs)}) | "
+            f"{sum(m['fallbacks'] for m, _ in runs)} | {(f'{min(pets):.2f}' if pets else '-')} | "
+            f"{(f'{min(cc):.2f}' if cc else '-')} | {sum(p < SLIGHT_S for p in cc)} of {len(cc)} |")
 
 
 if __name__ == "__main__":
