@@ -241,7 +241,7 @@ class Frame:
             win = level0[streams[s][0]].windows_s
             arrival[s] = float(win[:, 0].min()) if win.size else np.inf
         rank = {s: r for r, s in enumerate(sorted(ids, key=lambda s: (arrival[s], s)))}
-        h = self.lat.n_horizon
+        h = self.lat.cost_index
         is_turn = {s: junction.stream(s).is_turn for s in ids}
         best = None
         seen: set[tuple] = set()
@@ -302,10 +302,12 @@ class Frame:
         return keep or allocs
 
     def _remaining(self, i: int, p: Plan, h: int) -> float:
-        """Mean remaining path of plan p over the cost horizon's samples [m] (cached per plan)."""
+        """Time-mean remaining path of plan p over the cost horizon [m] (cached per plan)."""
         key = id(p)
         if key not in self.remain:
-            self.remain[key] = (p, self.w.info[i].path.length_m - float(p.s_m[: h + 1].mean()))
+            t, s = p.t_s[: h + 1], p.s_m[: h + 1]
+            mean_s = float(np.sum(0.5 * (s[1:] + s[:-1]) * np.diff(t)) / t[-1])
+            self.remain[key] = (p, self.w.info[i].path.length_m - mean_s)
         return self.remain[key][1]
 
     def _plans_for(self, alloc: dict[str, int], streams: dict[str, list[int]],

@@ -35,6 +35,7 @@ from ncl_sumo.config import CAV, VEHICLE_LENGTH_M
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.lattice_types import (_TOL, Ego, LatticeConfig, LeaderTrack, Occupancy, Plan, Reservations, Zone,
                                            braking_distance_m, crossing_times, separated)
+from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s
 from ncl_sumo.models.polynomials import evaluate, quartic, quintic
 
 __all__ = ["Ego", "EgoPlanner", "LatticeConfig", "LeaderTrack", "Occupancy", "Plan", "Reservations", "Zone",
@@ -60,6 +61,35 @@ def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
         n = int(cfg.wide_stop_range_m / cfg.wide_stop_step_m + 1e-9)
         stops += [ego.s_m + k * cfg.wide_stop_step_m for k in range(1, n + 1)]
     return np.array(sorted({round(x, 3) for x in stops if x > ego.s_m + _TOL}), dtype=float)
+
+
+def _slot_arrivals(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(K, N) s, v, a of candidates that reach the first conflict area's entry at chosen times
+    with the speed to cross it [D14] (None once the vehicle is at or past that entry): a car
+    that must wait for a slot slows down early and arrives as it opens, instead of stopping
+    at the line and starting again from rest."""
+    if not ego.zones or not np.isfinite(ego.junction_out_s_m):
+        return None
+    d = ego.commit_s_m - cfg.zone_margin_m - ego.s_m
+    if d <= _TOL:
+        return None
+    lim = SpeedLimits(float(ego.vstar_mps), cfg.accel_max_mps2, cfg.slot_decel_mps2)
+    t0 = earliest_arrival_s(d, ego.v_mps, lim)
+    prof = arrival_profiles(d, ego.v_mps, t0 + np.arange(int(cfg.slot_span_s / cfg.slot_step_s + 1e-9) + 1)
+                            * cfg.slot_step_s, lim)
+    if not prof.valid.any():
+        return None
+    s, v, a = prof.state_at(cfg.t_s)
+    keep = prof.valid
+    return ego.s_m + s[keep], v[keep], a[keep]
+
+
+def _extra_rows(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The candidates that are not polynomials: wait-then-go and slot arrivals."""
+    parts = [x for x in (_delayed_starts(ego, cfg), _slot_arrivals(ego, cfg)) if x is not None]
+    if not parts:
+        return None
+    return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))  # type: ignore[return-value]
 
 
 def _delayed_starts(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -118,7 +148,7 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     coeffs[brake, 0], coeffs[brake, 1] = x0[brake], np.maximum(vv0[brake], 0.0)
     coeffs[brake, 2] = -0.5 * np.maximum(vv0[brake], 0.0) / T_all[brake]
     s, v, a = evaluate(coeffs, t, T_all)
-    extra = [_delayed_starts(e, cfg) for e in egos]
+    extra = [_extra_rows(e, cfg) for e in egos]
     if any(x is not None for x in extra):  # insert each ego's wait-then-go rows into its block
         cut = np.concatenate([[0], np.cumsum(n_rows)])
         n_rows = n_rows.copy()
@@ -161,7 +191,9 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
         windows = np.zeros((s.shape[0], 0, 2))
     D = np.array([max(e.path.length_m, 1.0) for e in egos])[owner]
     th_eff = np.array([e.theta[0] for e in egos])[owner]
-    cost = th_eff * (D - s[:, h]) / D + cfg.accel_weight * np.mean(a[:, : h + 1] ** 2, axis=1)
+    k_end = cfg.cost_index
+    lag = np.maximum(vstar[owner] - v[:, k_end], 0.0) ** 2 / (2.0 * cfg.accel_max_mps2)  # distance lost regaining v*
+    cost = th_eff * (D - s[:, k_end] + lag) / D + cfg.accel_weight * np.mean(a[:, : h + 1] ** 2, axis=1)
     bounds = np.concatenate([[0], np.cumsum(n_rows)])
     out = []
     for i, e in enumerate(egos):

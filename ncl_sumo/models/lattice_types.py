@@ -21,7 +21,12 @@ class LatticeConfig:
     """Sampling, limits and margins of the lattice."""
 
     step_s: float = STEP_S
-    horizon_s: float = 5.0  # cost (and the game's d̄) horizon
+    horizon_s: float = 5.0  # fine grid (every step_s) up to here; comfort and tie-break horizon
+    # Efficiency is valued at cost_horizon_s, counting the distance a vehicle still loses
+    # regaining v* from its end speed ((v* − v)² / (2 a_max)): valued at 5 s by position alone,
+    # a car that must wait hurries to the stop line and stands there, then needs 5–6 s of free
+    # time to cross from rest (measured on the bundled net); the game's d̄ uses the same horizon.
+    cost_horizon_s: float = 10.0
     lookahead_s: float = 10.0  # grid on which plans are checked and kept (stops may take longer)
     tail_step_s: float = 0.5  # grid spacing between horizon_s and lookahead_s
     horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
@@ -33,6 +38,12 @@ class LatticeConfig:
     wide_stop_step_m: float = 2.0  # widened lattice: extra stop points every 2 m ahead ...
     wide_stop_range_m: float = 24.0  # ... up to this far
     lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
+    # [D14] Slot-reaching candidates: reach the first conflict area's entry at chosen times
+    # (every slot_step_s from the earliest reachable one, over slot_span_s) with the speed to
+    # cross it — models/arrival.py's closed-form profiles, the ones FCFS and Batch drive.
+    slot_step_s: float = 0.25
+    slot_span_s: float = 10.0
+    slot_decel_mps2: float = 2.0  # Table 2's "decelerate": how hard a slot profile may slow down
     # A standing vehicle also samples "wait, then go to v*" (not in the paper): without it a
     # waiting vehicle's only plans are to stay put or go now, so it can never claim a later
     # slot in a conflicting stream's flow and the game could starve it.
@@ -85,6 +96,10 @@ class LatticeConfig:
             raise UserError("lattice: stop_margin_m must exceed zone_margin_m (stop points must lie outside the zones)")
         if not self.brake_decels_mps2 or not all(0 < b <= -self.accel_min_mps2 for b in self.brake_decels_mps2):
             raise UserError(f"lattice: brake_decels_mps2 must lie in (0, {-self.accel_min_mps2}] m/s²")
+        if not self.horizon_s <= self.cost_horizon_s <= self.lookahead_s + 1e-9 or self.cost_index is None:
+            raise UserError("lattice: cost_horizon_s must be a grid time in [horizon_s, lookahead_s]")
+        if self.slot_step_s <= 0 or self.slot_span_s < 0 or not 0 < self.slot_decel_mps2 <= -self.accel_min_mps2:
+            raise UserError("lattice: need slot_step_s > 0, slot_span_s >= 0, 0 < slot_decel_mps2 <= |accel_min|")
         if not 0 < self.safety_horizon_s <= self.horizon_s:
             raise UserError("lattice: safety_horizon_s must lie in (0, horizon_s]")
 
@@ -92,6 +107,12 @@ class LatticeConfig:
     def n_horizon(self) -> int:
         """Grid index of the cost horizon's end."""
         return int(round(self.horizon_s / self.step_s))
+
+    @property
+    def cost_index(self) -> int | None:
+        """Grid index of ``cost_horizon_s`` (None if it is not a grid time)."""
+        k = int(np.argmin(np.abs(self.t_s - self.cost_horizon_s)))
+        return k if abs(float(self.t_s[k]) - self.cost_horizon_s) < 1e-9 else None
 
     @functools.cached_property
     def t_s(self) -> np.ndarray:
