@@ -170,3 +170,59 @@ def test_pet_matches_reference_and_is_label_symmetric(specs: list[tuple[str, int
     got_renamed = {frozenset((back[r.first_id], back[r.second_id])): r.pet_s
                    for r in pet_pairs(traj2, veh2, [area]).itertuples()}
     assert got_renamed == pytest.approx(got)
+
+
+# --- issue 14, item 1: area ids restart at 0 per junction ----------------------------------------
+
+J1_AREA = ConflictArea(0, "J1:a_0->b_0", "J1:c_0->d_0", "crossing", 50.0, 53.0, 40.3, 43.3)
+J2_AREA = ConflictArea(0, "J2:e_0->f_0", "J2:g_0->h_0", "crossing", 50.0, 53.0, 40.3, 43.3)
+
+
+def test_areas_with_the_same_id_at_two_junctions_are_kept_apart() -> None:
+    # At J1, a (enters 10.0 s) and c (enters 3 + 40.3/4.3 s) interact: PET 0.872 s as above. At J2,
+    # e crosses alone at the same times as c would (one stream only: no pair), and g long after.
+    # Grouped by area id alone, J1 and J2 area 0 were one area of four streams (skipped, so the real
+    # J1 pair was lost) or, with J2's two streams crossed against J1's, a PET between cars 100 m apart.
+    traj, veh = build([constant_speed("a", "J1:a_0->b_0", 0, 5.0), constant_speed("c", "J1:c_0->d_0", 30, 4.3),
+                       constant_speed("e", "J2:e_0->f_0", 31, 5.0), constant_speed("g", "J2:g_0->h_0", 400, 4.3)])
+    pets = pet_pairs(traj, veh, [J1_AREA, J2_AREA])
+    assert pets[["junction", "area_id", "first_id", "second_id"]].values.tolist() == [["J1", 0, "a", "c"]]
+    assert pets["pet_s"].iloc[0] == pytest.approx(3.0 + 40.3 / 4.3 - 11.5, abs=1e-9)
+    cross = area_crossings(traj, veh, [J1_AREA, J2_AREA])
+    assert dict(zip(cross.veh_id, cross.junction)) == {"a": "J1", "c": "J1", "e": "J2", "g": "J2"}
+
+
+def test_two_junction_pairs_only_within_their_junction() -> None:
+    # Both junctions busy at the same moments: every pair stays inside its junction.
+    vehs = [constant_speed("a", "J1:a_0->b_0", 0, 5.0), constant_speed("c", "J1:c_0->d_0", 30, 4.3),
+            constant_speed("e", "J2:e_0->f_0", 2, 5.0), constant_speed("g", "J2:g_0->h_0", 31, 4.3)]
+    pets = pet_pairs(*build(vehs), [J1_AREA, J2_AREA])
+    got = {(r.junction, r.first_id, r.second_id): round(r.pet_s, 6) for r in pets.itertuples()}
+    assert got == {("J1", "a", "c"): round(3.0 + 40.3 / 4.3 - 11.5, 6),
+                   ("J2", "e", "g"): round(3.1 + 40.3 / 4.3 - 11.7, 6)}
+
+
+# --- issue 14, item 2: a vehicle SUMO moved to another lane is off its path ----------------------
+
+def test_pair_with_a_vehicle_off_its_path_is_not_comparable() -> None:
+    traj, veh = build([constant_speed("a", "A", 0, 5.0), constant_speed("b", "B", 5, 4.3)])
+    assert pet_pairs(traj, veh, [CROSS])["pet_s"].tolist() == [0.0]  # on their paths: overlapping, PET 0
+    # b is in the next lane (3.2 m to the side), as after a SUMO lane change: its s is a projection
+    traj.loc[traj.veh_id == "b", "d_m"] = 3.2
+    assert pet_pairs(traj, veh, [CROSS]).empty
+    both = pet_pairs(traj, veh, [CROSS], include_not_comparable=True)
+    assert both["comparable"].tolist() == [False]
+    cross = area_crossings(traj, veh, [CROSS]).set_index("veh_id")
+    assert cross.loc["a", "on_path"] and not cross.loc["b", "on_path"]
+    # off its path only long before the area (e.g. a detour on the approach): still comparable
+    traj.loc[traj.veh_id == "b", "d_m"] = np.where(traj.loc[traj.veh_id == "b", "s_m"] < 20.0, 3.2, 0.0)
+    assert pet_pairs(traj, veh, [CROSS])["comparable"].tolist() == [True]
+
+
+def test_metrics_count_the_pairs_left_out(tmp_path) -> None:
+    from ncl_sumo.metrics.summary import compute_metrics
+
+    traj, veh = build([constant_speed("a", "A", 0, 5.0), constant_speed("b", "B", 5, 4.3)])
+    traj.loc[traj.veh_id == "b", "d_m"] = -3.2
+    m = compute_metrics(traj, veh, [CROSS], None, None, None)
+    assert m["pet_s"] == [] and m["pet_not_comparable"] == 1 and m["min_pet_s"] is None

@@ -16,7 +16,7 @@ TRAJ_COLUMNS = ["time_s", "veh_id", "vtype", "stream", "x_m", "y_m", "s_m", "d_m
 VEH_COLUMNS = ["veh_id", "stream", "s_offset_m", "length_m", "width_m", "path_length_m", "vstar_mps", "depart_s",
                "arrived_s"]
 KEYS = {"vehicles_departed", "vehicles_arrived", "avg_travel_speed_mps", "total_delay_s", "sumo_timeloss_total_s",
-        "delay_vs_timeloss_rel_diff", "pet_s", "pet_classes", "min_pet_s", "ssm_pet_s", "ssm_pet_classes",
+        "delay_vs_timeloss_rel_diff", "pet_s", "pet_classes", "min_pet_s", "pet_not_comparable", "ssm_pet_s", "ssm_pet_classes",
         "ssm_min_pet_s", "low_speed_share", "avg_travel_speed_by_vtype_mps", "collisions", "collision_pairs",
         "sumo_collisions", "deadlocks", "deadlock_ids", "gridlocks", "gridlock_ids"}
 

@@ -12,8 +12,26 @@ make the PET distribution depend on traffic volume rather than on behaviour. 5 s
 every class boundary of Qi et al. (the "potential" class starts at 2.25 s), so no class loses
 members it should have.
 
+Areas are keyed by (junction, area id): SUMO's conflict-area ids restart at 0 at every junction,
+so on a net with several junctions area 0 of one junction and area 0 of the next are different
+places, and only vehicles of the same area's two streams are ever paired. The ``junction``
+column is the junction id, the prefix of the stream ids (``"<junction>:<from>-><to>"``).
+
+Off the path (``--method sumo`` on multi-lane roads): SUMO may change a vehicle's lane, and its
+``s_m`` is then its position projected on its *original* path, ``d_m`` its lateral offset from
+it (about one lane width, 3.2 m). The areas of that path are not where the vehicle drove, so a
+crossing during which the vehicle was more than ``OFF_PATH_M`` (half a lane, 1.6 m) off its path
+is marked ``on_path = False``; it still takes part in partner selection (it did pass there in
+time, roughly), but every pair it is in is *not comparable* (``comparable = False``): such pairs
+are dropped from ``pet_pairs`` unless asked for, and counted as ``pet_not_comparable`` in
+metrics.json. We chose this over re-deriving the vehicle's streams from the lanes it drove: a
+SUMO lane change is a jump between two parallel paths, and no single path of ours describes the
+trip; the count says how many pairs this leaves out. Controlled vehicles stay within 0.7 m of
+their paths (the HV norm), so this affects only vehicles SUMO drives.
+
 Tables used (pandas):
-    traj: one row per vehicle per frame, columns ``time_s, veh_id, vtype, s_m`` (at least).
+    traj: one row per vehicle per frame, columns ``time_s, veh_id, vtype, s_m`` (at least;
+        with ``d_m`` the off-path test is made, without it every crossing is on the path).
     vehicles: one row per (vehicle, stream on its path), columns ``veh_id, stream,
         s_offset_m, length_m`` (vehicle path s = stream path s + s_offset_m).
 """
@@ -27,13 +45,19 @@ import pandas as pd
 from ncl_sumo.world import ConflictArea
 
 PET_WINDOW_S = 5.0
+OFF_PATH_M = 1.6  # half a lane width: beyond it the vehicle's centre is in another lane
 # Qi et al. PET classes: serious < 0.7 <= general < 1.31 <= slight < 2.25 <= potential.
 PET_CLASS_BOUNDS_S: tuple[float, float, float] = (0.7, 1.31, 2.25)
 PET_CLASSES: tuple[str, str, str, str] = ("serious", "general", "slight", "potential")
 
-CROSSING_COLUMNS = ["area_id", "kind", "stream", "veh_id", "vtype", "entry_s", "exit_s"]
+CROSSING_COLUMNS = ["area_id", "kind", "stream", "veh_id", "vtype", "entry_s", "exit_s", "junction", "on_path"]
 PET_COLUMNS = ["area_id", "kind", "first_id", "second_id", "first_vtype", "second_vtype", "pet_s", "pet_class",
-               "first_exit_s", "second_entry_s"]
+               "first_exit_s", "second_entry_s", "junction", "comparable"]
+
+
+def junction_of(stream_id: str) -> str:
+    """The junction id of a stream id ``"<junction>:<from>-><to>"`` ("" when there is no prefix)."""
+    return stream_id.split(":", 1)[0] if ":" in stream_id else ""
 
 
 def threshold_crossing_times(traj: pd.DataFrame, veh_ids: np.ndarray, thresholds_m: np.ndarray) -> np.ndarray:
@@ -87,23 +111,32 @@ def area_crossings(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequen
     """Entry and exit time of every vehicle at every conflict area on its path.
 
     Returns:
-        DataFrame with columns ``area_id, kind, stream, veh_id, vtype, entry_s, exit_s``, one
-        row per (area, vehicle) whose front reached ``s_in``. ``exit_s`` is the rear passing
+        DataFrame with columns ``area_id, kind, stream, veh_id, vtype, entry_s, exit_s,
+        junction, on_path``, one row per (area, vehicle) whose front reached ``s_in``. ``exit_s`` is the rear passing
         ``s_out``; a vehicle that entered but left the recording before its rear cleared the
         area (still inside at the end of the run, or removed) gets its last recorded time, so a
-        vehicle that entered while it was still inside gets PET 0.
+        vehicle that entered while it was still inside gets PET 0. ``on_path`` is False when
+        the vehicle was more than ``OFF_PATH_M`` off its path between entry and exit. Rows are
+        sorted by (junction, area_id, entry_s, exit_s).
     """
+    return _crossings(traj, vehicles, conflicts).drop(columns="_area")
+
+
+def _crossings(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequence[ConflictArea]) -> pd.DataFrame:
+    """:func:`area_crossings` plus ``_area``: the index of the area in ``conflicts`` (one per
+    (junction, area id), whatever the ids)."""
     if not conflicts or traj.empty or vehicles.empty:
-        return pd.DataFrame(columns=CROSSING_COLUMNS)
+        return pd.DataFrame(columns=[*CROSSING_COLUMNS, "_area"])
     sides = pd.DataFrame(
-        [(c.area_id, c.kind, c.stream_a, c.s_in_a_m, c.s_out_a_m) for c in conflicts]
-        + [(c.area_id, c.kind, c.stream_b, c.s_in_b_m, c.s_out_b_m) for c in conflicts],
-        columns=["area_id", "kind", "stream", "s_in_m", "s_out_m"])
+        [(k, c.area_id, c.kind, c.stream_a, c.s_in_a_m, c.s_out_a_m) for k, c in enumerate(conflicts)]
+        + [(k, c.area_id, c.kind, c.stream_b, c.s_in_b_m, c.s_out_b_m) for k, c in enumerate(conflicts)],
+        columns=["_area", "area_id", "kind", "stream", "s_in_m", "s_out_m"])
+    sides["junction"] = sides["stream"].astype(str).map(junction_of)
     veh = vehicles[["veh_id", "stream", "s_offset_m", "length_m"]].copy()
     veh["veh_id"] = veh["veh_id"].astype(str)
     q = sides.merge(veh, on="stream", how="inner")
     if q.empty:
-        return pd.DataFrame(columns=CROSSING_COLUMNS)
+        return pd.DataFrame(columns=[*CROSSING_COLUMNS, "_area"])
     ids = q["veh_id"].to_numpy()
     q["entry_s"] = threshold_crossing_times(traj, ids, (q["s_in_m"] + q["s_offset_m"]).to_numpy(float))
     q["exit_s"] = threshold_crossing_times(
@@ -115,9 +148,27 @@ def area_crossings(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequen
     q["exit_s"] = q["exit_s"].fillna(q["veh_id"].map(last_seen))
     q["exit_s"] = np.maximum(q["exit_s"], q["entry_s"])
     q["vtype"] = q["veh_id"].map(vtype).astype(str)
+    q["on_path"] = _on_path(traj, q)
     # Sorted by exit within equal entries, so that a tie picks the later-exiting partner
     # (the smaller, more cautious PET).
-    return q[CROSSING_COLUMNS].sort_values(["area_id", "entry_s", "exit_s"], kind="stable").reset_index(drop=True)
+    return (q[[*CROSSING_COLUMNS, "_area"]].sort_values(["junction", "area_id", "_area", "entry_s", "exit_s"], kind="stable")
+            .reset_index(drop=True))
+
+
+def _on_path(traj: pd.DataFrame, q: pd.DataFrame) -> np.ndarray:
+    """(len(q),) bool: no frame of the crossing's vehicle within [entry_s, exit_s] is more than
+    ``OFF_PATH_M`` off its path (only the few off-path frames are looked at)."""
+    ok = np.ones(len(q), dtype=bool)
+    if "d_m" not in traj.columns or q.empty:
+        return ok
+    off = traj.loc[np.abs(traj["d_m"].to_numpy(float)) > OFF_PATH_M, ["veh_id", "time_s"]]
+    if off.empty:
+        return ok
+    off = off.assign(veh_id=off["veh_id"].astype(str))
+    m = q[["veh_id", "entry_s", "exit_s"]].reset_index(drop=True).reset_index().merge(off, on="veh_id")
+    hit = m.loc[(m["time_s"] >= m["entry_s"] - 1e-9) & (m["time_s"] <= m["exit_s"] + 1e-9), "index"].unique()
+    ok[hit] = False
+    return ok
 
 
 def classify_pet(pet_s: np.ndarray | Sequence[float]) -> np.ndarray:
@@ -140,21 +191,24 @@ def _partners(entry_other: np.ndarray, entry_self: np.ndarray) -> np.ndarray:
 
 
 def pet_pairs(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequence[ConflictArea],
-              pet_window_s: float = PET_WINDOW_S) -> pd.DataFrame:
+              pet_window_s: float = PET_WINDOW_S, include_not_comparable: bool = False) -> pd.DataFrame:
     """PET of every interacting pair at every conflict area (crossings and merges).
 
     Returns:
         DataFrame with columns ``area_id, kind, first_id, second_id, first_vtype,
-        second_vtype, pet_s, pet_class, first_exit_s, second_entry_s``, one row per unordered
-        pair per area (two vehicles entering at the same instant are one pair, PET 0), sorted by
-        ``second_entry_s``. Only pairs with ``pet_s <= pet_window_s`` are kept.
+        second_vtype, pet_s, pet_class, first_exit_s, second_entry_s, junction, comparable``,
+        one row per unordered pair per (junction, area) (two vehicles entering at the same
+        instant are one pair, PET 0), sorted by ``second_entry_s``. Only pairs with
+        ``pet_s <= pet_window_s`` are kept; pairs with a vehicle off its path (``comparable``
+        False, see the module docstring) only with ``include_not_comparable``.
     """
-    if pet_window_s < 0:
+    if not pet_window_s >= 0:  # also refuses NaN
         raise ValueError(f"pet_window_s must be >= 0, got {pet_window_s}")
-    cross = area_crossings(traj, vehicles, conflicts)
+    cross = _crossings(traj, vehicles, conflicts)
     parts: list[pd.DataFrame] = []
-    # A loop over areas (tens), each vectorised over its vehicles.
-    for area_id, grp in cross.groupby("area_id", sort=True):
+    # A loop over areas (tens per junction), each vectorised over its vehicles.
+    for _, grp in cross.groupby("_area", sort=True):
+        area_id = grp["area_id"].iloc[0]
         streams = grp["stream"].unique()
         if len(streams) != 2:
             continue
@@ -174,6 +228,9 @@ def pet_pairs(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequence[Co
                 "pet_s": np.maximum(0.0, b["entry_s"].to_numpy() - a["exit_s"].to_numpy()),
                 "first_exit_s": a["exit_s"].to_numpy(),
                 "second_entry_s": b["entry_s"].to_numpy(),
+                "junction": b["junction"].to_numpy(),
+                "comparable": a["on_path"].to_numpy(bool) & b["on_path"].to_numpy(bool),
+                "_area": b["_area"].to_numpy(),
             }))
     if not parts:
         return pd.DataFrame(columns=PET_COLUMNS)
@@ -182,8 +239,11 @@ def pet_pairs(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequence[Co
     first = out["first_id"].to_numpy(dtype=str)
     second = out["second_id"].to_numpy(dtype=str)
     lo, hi = np.where(first < second, first, second), np.where(first < second, second, first)
-    out = out.assign(_lo=lo, _hi=hi).drop_duplicates(["area_id", "_lo", "_hi"]).drop(columns=["_lo", "_hi"])
-    out = out[out["pet_s"] <= pet_window_s].copy()
+    out = out.assign(_lo=lo, _hi=hi).drop_duplicates(["_area", "_lo", "_hi"]).drop(columns=["_lo", "_hi"])
+    keep = out["pet_s"] <= pet_window_s
+    if not include_not_comparable:
+        keep &= out["comparable"]
+    out = out[keep].copy()
     out["pet_class"] = classify_pet(out["pet_s"].to_numpy())
-    out = out.sort_values(["second_entry_s", "area_id"], kind="stable").reset_index(drop=True)
+    out = out.sort_values(["second_entry_s", "junction", "area_id"], kind="stable").reset_index(drop=True)
     return out[PET_COLUMNS]

@@ -65,7 +65,8 @@ def compute_metrics(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Seque
     Returns:
         dict of plain Python values (no numpy scalars, no NaN): ``vehicles_departed,
         vehicles_arrived, avg_travel_speed_mps, total_delay_s, sumo_timeloss_total_s,
-        delay_vs_timeloss_rel_diff, pet_s, pet_classes, min_pet_s, ssm_pet_s, ssm_pet_classes,
+        delay_vs_timeloss_rel_diff, pet_s, pet_classes, min_pet_s, pet_not_comparable (pairs
+        left out of ``pet_s`` because a vehicle was off its path, see :mod:`ncl_sumo.metrics.pet`), ssm_pet_s, ssm_pet_classes,
         ssm_min_pet_s, low_speed_share, avg_travel_speed_by_vtype_mps, collisions,
         collision_pairs, sumo_collisions, deadlocks, deadlock_ids, gridlocks, gridlock_ids``.
     """
@@ -77,7 +78,8 @@ def compute_metrics(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Seque
     delay = float(trips["delay_s"].sum())
     rel_diff = (delay - timeloss) / timeloss if timeloss else None
 
-    pets = pet_pairs(traj, vehicles, conflicts, pet_window_s)
+    all_pets = pet_pairs(traj, vehicles, conflicts, pet_window_s, include_not_comparable=True)
+    pets = all_pets[all_pets["comparable"].astype(bool)]
     pet_list = [float(p) for p in pets["pet_s"]]
     ssm = read_ssm_pets(ssm_path)
     ssm_list = [float(p) for p in ssm["pet_s"]]
@@ -102,6 +104,7 @@ def compute_metrics(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Seque
         "pet_s": pet_list,
         "pet_classes": pet_class_counts(pet_list),
         "min_pet_s": _min_or_none(pet_list),
+        "pet_not_comparable": int(len(all_pets) - len(pets)),
         "ssm_pet_s": ssm_list,
         "ssm_pet_classes": pet_class_counts(ssm_list),
         "ssm_min_pet_s": _min_or_none(ssm_list),
