@@ -5,15 +5,19 @@ Bad input never shows a traceback: it is one line on stderr and exit code 2.
 from __future__ import annotations
 
 import argparse
+import math
+import signal
 import sys
+import threading
 from pathlib import Path as FsPath
 
-from ncl_sumo.config import DriverPopulation, Method, RunConfig, parse_hv_mix
-from ncl_sumo.errors import UserError
+from ncl_sumo.config import (MAX_DURATION_S, MAX_SEED, MAX_VOLUME_VEH_H, STEP_S, DriverPopulation, Method, RunConfig,
+                             mix_is_normalised, parse_hv_mix_shares)
+from ncl_sumo.errors import Terminated, UserError
 
 DEFAULT_NET = FsPath("networks/xxjh.net.xml")
 DEFAULT_METHOD = Method.NCL
-SUBCOMMANDS = ("run", "calibrate", "experiment", "metrics")
+SUBCOMMANDS = ("run", "calibrate", "experiment", "metrics", "settings")
 
 
 def default_net() -> FsPath:
@@ -23,12 +27,39 @@ def default_net() -> FsPath:
     return DEFAULT_NET
 
 
-def _float(name: str):
+def _float(name: str, low: float | None = None, high: float | None = None):
+    """A finite number, optionally in [low, high] (the message names the range)."""
     def conv(text: str) -> float:
         try:
-            return float(text)
+            value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} takes a number, got {text!r}") from None
+        rng = f" in [{low:g}, {high:g}]" if low is not None and high is not None else ""
+        if not math.isfinite(value) or (low is not None and value < low) or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number{rng}, got {text!r}")
+        return value
+    return conv
+
+
+def _int(name: str, low: int, high: int):
+    def conv(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} takes a whole number, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{name} must be in [{low}, {high}], got {value}")
+        return value
+    return conv
+
+
+def _path(name: str):
+    def conv(text: str) -> FsPath:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"{name} takes a path, got an empty text")
+        if "\x00" in text:
+            raise argparse.ArgumentTypeError(f"{name}: a path cannot contain a NUL character")
+        return FsPath(text)
     return conv
 
 
@@ -42,31 +73,77 @@ class OneLineParser(argparse.ArgumentParser):
 def run_parser() -> argparse.ArgumentParser:
     p = OneLineParser(prog="python -m ncl_sumo", description=(
         "Simulate an unsignalized intersection in SUMO with CAVs (NCL game, CL game, FCFS, Batch) and human drivers "
-        "(non-cooperative game). Sub-commands: calibrate, experiment, metrics (see 'python -m ncl_sumo SUB --help')."))
-    p.add_argument("--net", type=FsPath, default=None, help="SUMO .net.xml (default networks/xxjh.net.xml)")
+        "(non-cooperative game). Sub-commands: calibrate, experiment, metrics, settings (see 'python -m ncl_sumo SUB --help')."))
+    p.add_argument("--net", type=_path("--net"), default=None, help="SUMO .net.xml (default networks/xxjh.net.xml)")
     p.add_argument("--method", choices=[m.value for m in Method], default=DEFAULT_METHOD.value,
                    help="CAV control: ncl (default), cl, fcfs, batch; sumo = SUMO drives everyone; "
                         "follower = loop scaffold (IDM path follower for every vehicle)")
-    p.add_argument("--rop", type=_float("--rop"), default=1.0, help="rate of penetration: share of CAVs in [0, 1] (default 1)")
-    p.add_argument("--volume", type=_float("--volume"), default=300.0, help="veh/h per incoming lane (default 300)")
-    p.add_argument("--hv-mix", default="normal=1", help="HV type shares, e.g. aggressive=0.13,normal=0.41,conservative=0.46")
-    p.add_argument("--drivers", type=FsPath, default=None, help="driver-types JSON written by 'calibrate' (default: paper Tables 1, 3)")
-    p.add_argument("--duration", type=_float("--duration"), default=120.0, help="simulated time [s] (default 120)")
-    p.add_argument("--seed", type=int, default=0, help="random seed for demand and SUMO (default 0)")
-    p.add_argument("--out", type=FsPath, default=None, help="run directory (default runs/<method>_rop<rop>_v<volume>_s<seed>)")
+    p.add_argument("--rop", type=_float("--rop", 0.0, 1.0), default=1.0,
+                   help="rate of penetration: share of CAVs in [0, 1] (default 1)")
+    p.add_argument("--volume", type=_float("--volume", 0.0, MAX_VOLUME_VEH_H), default=300.0,
+                   help=f"veh/h per incoming lane, in [0, {MAX_VOLUME_VEH_H:g}] (default 300)")
+    p.add_argument("--hv-mix", default="normal=1",
+                   help="HV type shares, e.g. aggressive=0.13,normal=0.41,conservative=0.46 (normalised to sum 1, "
+                        "with a note when they do not)")
+    p.add_argument("--drivers", type=_path("--drivers"), default=None,
+                   help="driver-types JSON written by 'calibrate' (default: paper Tables 1, 3)")
+    p.add_argument("--duration", type=_float("--duration", STEP_S, MAX_DURATION_S), default=120.0,
+                   help=f"simulated time [s], in [{STEP_S:g}, {MAX_DURATION_S:g}] (default 120)")
+    p.add_argument("--seed", type=_int("--seed", 0, MAX_SEED), default=0,
+                   help=f"random seed for demand and SUMO, in [0, {MAX_SEED}] (default 0)")
+    add_set_option(p)
+    p.add_argument("--out", type=_path("--out"), default=None,
+                   help="run directory (default runs/<method>_rop<rop>_v<volume>_s<seed>)")
+    p.add_argument("--overwrite", action="store_true", help="replace a finished run at --out (atomically)")
+    p.add_argument("--dry-run", action="store_true", help="check the options, net, drivers and settings; run nothing")
     p.add_argument("--gui", action="store_true", help="open sumo-gui on the finished run's replay")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
+def add_set_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
+                   help="a controller setting, repeatable: <controller>.<field>[.<field>]=VALUE or separation_s=S "
+                        "(e.g. --set fcfs.grant.buffer_s=1.2); 'python -m ncl_sumo settings' lists the keys")
+
+
+def hv_mix_option(text: str) -> tuple[tuple[tuple[str, float], ...], tuple[tuple[str, float], ...] | None]:
+    """(normalised mix, the shares as given if they did not sum to 1); says so on stderr."""
+    given = parse_hv_mix_shares(text)
+    total = sum(s for _, s in given)
+    mix = tuple((n, s / total) for n, s in given)
+    if mix_is_normalised(given):
+        return mix, None
+    print(f"ncl_sumo: note: --hv-mix shares sum to {total:g}, not 1; normalised to "
+          + ",".join(f"{n}={s:.4g}" for n, s in mix), file=sys.stderr)
+    return mix, given
+
+
 def _config(args: argparse.Namespace) -> RunConfig:
+    from ncl_sumo.settings import parse_settings
+
     net = args.net if args.net is not None else default_net()
     method = Method(args.method)
     out = args.out or FsPath("runs") / f"{method.value}_rop{args.rop:g}_v{args.volume:g}_s{args.seed}"
     population = DriverPopulation.load(args.drivers) if args.drivers else DriverPopulation()
+    settings = parse_settings(args.settings)
+    mix, given = hv_mix_option(args.hv_mix)
     return RunConfig(net_file=net, out_dir=out, method=method, rop=args.rop, volume_veh_h=args.volume,
-                     hv_mix=parse_hv_mix(args.hv_mix), duration_s=args.duration, seed=args.seed,
-                     population=population, gui=args.gui)
+                     hv_mix=mix, duration_s=args.duration, seed=args.seed, population=population, gui=args.gui,
+                     settings=settings, overwrite=args.overwrite, hv_mix_given=given)
+
+
+def dry_run(cfg: RunConfig) -> str:
+    """Everything a run checks before simulating (net, controllers with their settings, --out), nothing written."""
+    from ncl_sumo import rundir
+    from ncl_sumo.controllers.registry import build_controllers
+    from ncl_sumo.scenario import load_scenario
+
+    rundir.check_out(cfg.out_dir, cfg.overwrite)
+    scenario, _ = load_scenario(cfg.net_file)
+    build_controllers(cfg.method, scenario, cfg.settings)
+    return (f"ok: {cfg.method.value} on {FsPath(cfg.net_file).name}, rop {cfg.rop:g}, {cfg.volume_veh_h:g} veh/h, "
+            f"{cfg.duration_s:g} s, seed {cfg.seed} -> {cfg.out_dir} (dry run: nothing simulated)")
 
 
 def _summary(run_dir: FsPath, m: dict) -> str:
@@ -89,6 +166,9 @@ def _summary(run_dir: FsPath, m: dict) -> str:
 def cmd_run(argv: list[str]) -> int:
     args = run_parser().parse_args(argv)
     cfg = _config(args)
+    if args.dry_run:
+        print(dry_run(cfg))
+        return 0
     from ncl_sumo.run import run
 
     bar = None
@@ -115,12 +195,40 @@ def cmd_run(argv: list[str]) -> int:
     return 0
 
 
+def cmd_settings(argv: list[str]) -> int:
+    p = OneLineParser(prog="python -m ncl_sumo settings",
+                      description="List every --set key with its type, default, unit and meaning.")
+    p.parse_args(argv)
+    from ncl_sumo.settings import table
+    print(table())
+    return 0
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    # SIGTERM unwinds like Ctrl-C: the run in progress removes its partial directory
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() else None
     try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str]) -> int:
+    try:
+        if argv and argv[0] == "settings":
+            return cmd_settings(argv[1:])
         if argv and argv[0] == "calibrate":
             from ncl_sumo.calibration.cli import main as calibrate_main
             return calibrate_main(argv[1:])
+        if argv and argv[0] == "export-tracks":
+            from ncl_sumo.calibration.export import main as export_main
+            return export_main(argv[1:])
         if argv and argv[0] == "experiment":
             from ncl_sumo.experiments.cli import main as experiment_main
             return experiment_main(argv[1:])
@@ -133,9 +241,10 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"ncl_sumo: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("ncl_sumo: interrupted; unfinished runs were removed", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        how = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"ncl_sumo: {how}; unfinished runs were removed", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
 
 
 if __name__ == "__main__":

@@ -7,14 +7,20 @@ from __future__ import annotations
 
 import enum
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
 from ncl_sumo.errors import UserError
+from ncl_sumo.settings import Settings
 
 VEHICLE_LENGTH_M = 4.5
 VEHICLE_WIDTH_M = 1.8
 STEP_S = 0.1
+# Upper bounds of the run options (an unbounded value would run, or build demand, forever)
+MAX_VOLUME_VEH_H = 3600.0  # one vehicle per second per lane, about twice a lane's saturation flow
+MAX_DURATION_S = 86400.0  # one simulated day (864,000 frames)
+MAX_SEED = 2**31 - 1  # SUMO's --seed is a signed 32-bit int
 
 
 class Method(str, enum.Enum):
@@ -45,12 +51,18 @@ class DriverType:
     color: tuple[int, int, int]
 
     def __post_init__(self) -> None:
-        if not self.name.isidentifier():
+        if not isinstance(self.name, str) or not self.name.isidentifier():
             raise UserError(f"driver type name {self.name!r} must be a plain identifier (letters, digits, _)")
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (self.v0_mps, self.vstar_mps)):
+            raise UserError(f"driver type {self.name}: v0 and v* must be finite numbers, got v0={self.v0_mps}, v*={self.vstar_mps}")
         if not (0.0 <= self.v0_mps <= self.vstar_mps and self.vstar_mps > 0.0):
             raise UserError(f"driver type {self.name}: need 0 <= v0 <= v* and v* > 0, got v0={self.v0_mps}, v*={self.vstar_mps}")
-        if len(self.theta) != 3 or any(t < 0 for t in self.theta):
-            raise UserError(f"driver type {self.name}: theta must be three non-negative weights, got {self.theta}")
+        if (len(self.theta) != 3 or not all(isinstance(t, (int, float)) and math.isfinite(t) and t >= 0 for t in self.theta)
+                or not sum(self.theta) > 0):
+            raise UserError(f"driver type {self.name}: theta must be three finite non-negative weights, not all 0, "
+                            f"got {self.theta}")
+        if len(self.color) != 3 or not all(isinstance(c, int) and 0 <= c <= 255 for c in self.color):
+            raise UserError(f"driver type {self.name}: color must be three integers 0..255 (RGB), got {self.color}")
 
 
 # Paper Table 1 (cluster centres of the XXJH data) and Table 3 (IRL weights).
@@ -70,29 +82,50 @@ class DriverPopulation:
     hv_types: tuple[DriverType, ...] = DEFAULT_HV_TYPES
     cav: DriverType = CAV
 
+    def __post_init__(self) -> None:
+        names = [t.name for t in self.hv_types]
+        if not names:
+            raise UserError("driver types: no HV type given")
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise UserError(f"driver types: the name {dup[0]!r} is given twice; give each HV type its own name")
+        if self.cav.name in names:
+            raise UserError(f"driver types: an HV type may not be named {self.cav.name!r} (that is the CAV type)")
+
     def hv(self, name: str) -> DriverType:
         for t in self.hv_types:
             if t.name == name:
                 return t
-        raise UserError(f"unknown HV type {name!r}; known: {', '.join(t.name for t in self.hv_types)}")
+        raise UserError(f"--hv-mix: unknown HV type {name!r}; known: {', '.join(t.name for t in self.hv_types)}")
 
     @staticmethod
     def load(path: FsPath) -> "DriverPopulation":
         """Read a driver-types JSON file (as written by ``ncl_sumo calibrate``)."""
+        path = FsPath(path)
         try:
-            data = json.loads(FsPath(path).read_text())
+            data = json.loads(path.read_text(encoding="utf-8"))
             types = tuple(
                 DriverType(t["name"], float(t["v0_mps"]), float(t["vstar_mps"]),
-                           tuple(float(x) for x in t["theta"]), tuple(int(c) for c in t.get("color", (200, 200, 200))))
+                           tuple(float(x) for x in t["theta"]), tuple(_color(c) for c in t.get("color", (200, 200, 200))))
                 for t in data["hv_types"]
             )
         except FileNotFoundError:
             raise UserError(f"--drivers: no such file {path}") from None
-        except (ValueError, KeyError, TypeError) as exc:
-            raise UserError(f"--drivers: {path} is not a driver-types file ({exc}); write one with 'python -m ncl_sumo calibrate'") from None
+        except IsADirectoryError:
+            raise UserError(f"--drivers: {path} is a directory; give the driver_types.json file") from None
+        except OSError as exc:
+            raise UserError(f"--drivers: cannot read {path} ({exc.strerror})") from None
+        except UserError as exc:
+            raise UserError(f"--drivers: {path}: {exc}") from None
+        except (ValueError, KeyError, TypeError, AttributeError, OverflowError) as exc:
+            raise UserError(f"--drivers: {path} is not a driver-types file ({type(exc).__name__}: {exc}); "
+                            "write one with 'python -m ncl_sumo calibrate'") from None
         if not types:
             raise UserError(f"--drivers: {path} lists no HV types")
-        return DriverPopulation(hv_types=types, cav=CAV)
+        try:
+            return DriverPopulation(hv_types=types, cav=CAV)
+        except UserError as exc:
+            raise UserError(f"--drivers: {path}: {exc}") from None
 
     def dump(self) -> dict:
         return {"hv_types": [
@@ -100,8 +133,14 @@ class DriverPopulation:
             for t in self.hv_types]}
 
 
-def parse_hv_mix(text: str) -> tuple[tuple[str, float], ...]:
-    """``"aggressive=0.13,normal=0.41,conservative=0.46"`` → normalised (name, share) pairs."""
+def _color(c) -> int:
+    if isinstance(c, bool) or not isinstance(c, (int, float)) or not float(c).is_integer():
+        raise ValueError(f"colour component {c!r} is not an integer")
+    return int(c)
+
+
+def parse_hv_mix_shares(text: str) -> tuple[tuple[str, float], ...]:
+    """``"aggressive=0.13,normal=0.41,conservative=0.46"`` → (name, share) pairs as given (finite, >= 0)."""
     pairs: list[tuple[str, float]] = []
     for part in text.split(","):
         name, sep, value = part.partition("=")
@@ -109,14 +148,26 @@ def parse_hv_mix(text: str) -> tuple[tuple[str, float], ...]:
             share = float(value)
         except ValueError:
             share = float("nan")
-        if not sep or not name.strip() or not (share >= 0.0):
-            raise UserError(f"--hv-mix: {part!r} is not NAME=SHARE; write e.g. 'aggressive=0.13,normal=0.41,conservative=0.46'")
+        if not sep or not name.strip() or not (math.isfinite(share) and share >= 0.0):
+            raise UserError(f"--hv-mix: {part!r} is not NAME=SHARE with a finite share >= 0; "
+                            "write e.g. 'aggressive=0.13,normal=0.41,conservative=0.46'")
         pairs.append((name.strip(), share))
     total = sum(s for _, s in pairs)
-    if total <= 0.0:
+    if not total > 0.0:
         raise UserError("--hv-mix: the shares sum to zero; give at least one positive share")
     if len({n for n, _ in pairs}) != len(pairs):
         raise UserError("--hv-mix: a type is named twice")
+    return tuple(pairs)
+
+
+def mix_is_normalised(pairs: tuple[tuple[str, float], ...]) -> bool:
+    return abs(sum(s for _, s in pairs) - 1.0) <= 1e-6
+
+
+def parse_hv_mix(text: str) -> tuple[tuple[str, float], ...]:
+    """``"aggressive=0.13,normal=0.41,conservative=0.46"`` → normalised (name, share) pairs."""
+    pairs = parse_hv_mix_shares(text)
+    total = sum(s for _, s in pairs)
     return tuple((n, s / total) for n, s in pairs)
 
 
@@ -136,19 +187,21 @@ class RunConfig:
     gui: bool = False
     route_file: FsPath | None = None  # an existing route file instead of generated demand
     turn_shares: tuple[tuple[str, float], ...] = ()  # optional per-stream weights
+    settings: Settings = field(default_factory=Settings)  # --set (ncl_sumo.settings)
+    overwrite: bool = False  # replace a finished run at out_dir
+    hv_mix_given: tuple[tuple[str, float], ...] | None = None  # --hv-mix as given, when it had to be normalised
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.rop <= 1.0:
             raise UserError(f"--rop must be in [0, 1] (the share of CAVs), got {self.rop}")
-        if not self.volume_veh_h >= 0.0:
-            raise UserError(f"--volume must be >= 0 veh/h per incoming lane, got {self.volume_veh_h}")
-        if not self.duration_s > 0.0:
-            raise UserError(f"--duration must be > 0 s, got {self.duration_s}")
-        if self.seed < 0:
-            raise UserError(f"--seed must be >= 0, got {self.seed}")
-        if self.rop < 1.0:
-            for name, _ in self.hv_mix:
-                self.population.hv(name)  # raises with the list of known names
+        if not 0.0 <= self.volume_veh_h <= MAX_VOLUME_VEH_H:
+            raise UserError(f"--volume must be in [0, {MAX_VOLUME_VEH_H:g}] veh/h per incoming lane, got {self.volume_veh_h}")
+        if not STEP_S <= self.duration_s <= MAX_DURATION_S:
+            raise UserError(f"--duration must be in [{STEP_S:g}, {MAX_DURATION_S:g}] s, got {self.duration_s}")
+        if not 0 <= self.seed <= MAX_SEED:
+            raise UserError(f"--seed must be in [0, {MAX_SEED}] (SUMO takes a 32-bit seed), got {self.seed}")
+        for name, _ in self.hv_mix:
+            self.population.hv(name)  # raises with the list of known names, at any ROP
 
     @property
     def steps(self) -> int:

@@ -9,7 +9,7 @@ from pathlib import Path as FsPath
 import numpy as np
 import pandas as pd
 
-from ncl_sumo import __version__, rundir
+from ncl_sumo import __version__, rundir, settings
 from ncl_sumo.config import STEP_S, RunConfig
 from ncl_sumo.controllers.registry import build_controllers
 from ncl_sumo.demand import adopt_routes, generate_routes, write_vtypes
@@ -50,9 +50,10 @@ def run(cfg: RunConfig, progress=None) -> tuple[FsPath, dict]:
     from ncl_sumo.metrics.summary import compute_metrics
 
     t_start = time.perf_counter()
+    rundir.check_out(cfg.out_dir, cfg.overwrite)  # before any work: a finished run is kept unless --overwrite
     scenario, net = load_scenario(cfg.net_file)
-    cav_ctrl, hv_ctrl = build_controllers(cfg.method, scenario)
-    partial = rundir.prepare(cfg.out_dir)
+    cav_ctrl, hv_ctrl = build_controllers(cfg.method, scenario, cfg.settings)
+    partial = rundir.prepare(cfg.out_dir, cfg.overwrite)
     try:
         shutil.copyfile(cfg.net_file, partial / "net.net.xml")
         if cfg.route_file is not None:
@@ -83,7 +84,10 @@ def run(cfg: RunConfig, progress=None) -> tuple[FsPath, dict]:
             "decision_ms_p50": _percentile(res.decision_ms, 50),
             "decision_ms_p99": _percentile(res.decision_ms, 99),
             "ncl_sumo_version": __version__,
+            "settings": settings.record(cfg.settings, cfg.method.value),
         }
+        if cfg.hv_mix_given is not None:
+            metrics["hv_mix_given"] = dict(cfg.hv_mix_given)  # the shares did not sum to 1; hv_mix is normalised
         rundir.finalize(partial, cfg.out_dir, metrics)
     except BaseException:
         rundir.abandon(partial)

@@ -3,6 +3,11 @@
 A run is built in a hidden sibling ``.<name>.partial`` and renamed to its final name only
 when everything, ``metrics.json`` last, has been written, so an interrupted run never leaves a
 directory that looks finished.
+
+A finished run (its ``metrics.json``) is replaced only when asked (``--overwrite``), and then
+without a moment in which neither exists: the old run is renamed aside to ``.<name>.old``, the
+new one renamed in, then the old one deleted. A kill between the two renames leaves both
+complete; the next :func:`prepare` at that name puts the old run back.
 """
 from __future__ import annotations
 
@@ -21,16 +26,52 @@ RUN_FILES = frozenset({
 })
 
 
-def prepare(out_dir: FsPath) -> FsPath:
-    """Create the partial directory for ``out_dir``; refuse to replace anything that is not a run."""
+def _old(out_dir: FsPath) -> FsPath:
+    return out_dir.parent / f".{out_dir.name}.old"
+
+
+def recover(out_dir: FsPath) -> None:
+    """Finish a replacement that a kill interrupted: put the old run back if the new one is not in place."""
+    old = _old(out_dir)
+    try:
+        if old.is_dir() and not old.is_symlink():
+            if out_dir.exists():
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(old, out_dir)
+    except OSError:
+        pass
+
+
+def check_out(out_dir: FsPath, overwrite: bool = False) -> None:
+    """Refuse an ``--out`` that is a file, holds other files, or is a finished run (unless ``overwrite``)."""
     out_dir = FsPath(out_dir)
-    if out_dir.exists():
+    recover(out_dir)
+    if out_dir.exists() or out_dir.is_symlink():
         if not out_dir.is_dir():
             raise UserError(f"--out: {out_dir} exists and is a file; choose a directory path")
-        foreign = [p.name for p in out_dir.iterdir() if p.name not in RUN_FILES]
+        try:
+            names = [p.name for p in out_dir.iterdir()]
+        except OSError as exc:
+            raise UserError(f"--out: cannot read {out_dir} ({exc.strerror}); choose another directory") from None
+        foreign = [n for n in names if n not in RUN_FILES]
         if foreign:
             raise UserError(f"--out: {out_dir} exists and holds files that are not an ncl_sumo run ({foreign[0]}, ...); "
                             "choose a new directory")
+        if "metrics.json" in names and not overwrite:
+            raise UserError(f"--out: {out_dir} holds a finished run; pass --overwrite to replace it or choose another --out")
+    for parent in out_dir.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise UserError(f"--out: {parent} is a file, so {out_dir} cannot be created; choose a directory path")
+            break
+
+
+def prepare(out_dir: FsPath, overwrite: bool = False) -> FsPath:
+    """Create the partial directory for ``out_dir``; refuse to replace anything that is not a run,
+    or a finished run unless ``overwrite``."""
+    out_dir = FsPath(out_dir)
+    check_out(out_dir, overwrite)
     partial = out_dir.parent / f".{out_dir.name}.partial"
     try:
         out_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -50,9 +91,16 @@ def finalize(partial: FsPath, out_dir: FsPath, metrics: dict) -> None:
     tmp = partial / "metrics.json.tmp"
     tmp.write_text(json.dumps(metrics, indent=2, sort_keys=False) + "\n")
     os.replace(tmp, partial / "metrics.json")
+    out_dir = FsPath(out_dir)
+    old = _old(out_dir)
     if out_dir.exists():
-        shutil.rmtree(out_dir)
-    os.replace(partial, out_dir)
+        if old.exists():
+            shutil.rmtree(old)
+        os.replace(out_dir, old)  # from here until the next rename both runs are complete
+        os.replace(partial, out_dir)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(partial, out_dir)
 
 
 def abandon(partial: FsPath) -> None:

@@ -2,6 +2,8 @@
 
 ``--method`` chooses the CAV controller; HVs always decide by the non-cooperative game, except
 under ``sumo`` (SUMO drives everyone) and ``follower`` (the loop scaffold drives everyone).
+Each controller gets its effective parameters from :mod:`ncl_sumo.settings` (defaults, then
+``separation_s``, then ``--set <controller>.<field>=...``).
 """
 from __future__ import annotations
 
@@ -11,20 +13,23 @@ from ncl_sumo.controllers.fcfs import FCFSController
 from ncl_sumo.controllers.follower import PathFollower
 from ncl_sumo.controllers.hv import HVController
 from ncl_sumo.controllers.ncl import NCLController
+from ncl_sumo.settings import Settings, params_for
 from ncl_sumo.world import Controller, Scenario
 
 
-def build_controllers(method: Method, scenario: Scenario) -> tuple[Controller | None, Controller | None]:
+def build_controllers(method: Method, scenario: Scenario,
+                      settings: Settings | None = None) -> tuple[Controller | None, Controller | None]:
     """(CAV controller, HV controller); None means SUMO drives that class itself."""
     if method is Method.SUMO:
         return None, None
     if method is Method.FOLLOWER:
         return PathFollower(), PathFollower()
     cav: Controller
+    params = params_for(method.value, settings)
     if method in (Method.NCL, Method.CL):
-        cav = NCLController(scenario, normalized=method is Method.NCL)
+        cav = NCLController(scenario, normalized=method is Method.NCL, config=params)
     elif method is Method.FCFS:
-        cav = FCFSController(scenario)
+        cav = FCFSController(scenario, params)
     else:
-        cav = BatchController(scenario)
-    return cav, HVController(scenario)
+        cav = BatchController(scenario, params)
+    return cav, HVController(scenario, params_for("hv", settings))

@@ -11,12 +11,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
-from ncl_sumo.config import DriverPopulation, Method, RunConfig
+from ncl_sumo.config import MAX_DURATION_S, STEP_S, DriverPopulation, Method, RunConfig
 from ncl_sumo.errors import UserError
+from ncl_sumo.settings import Settings
 
 DEFAULT_DURATION_S = 120.0  # paper §V-A: 2 minutes = 1200 frames
 QUICK_DURATION_S = 40.0
 QUICK_SEEDS = 2
+MAX_SEEDS = 1000  # seeds 0..N-1 per point
 XXJH_MIX = (("aggressive", 0.13), ("normal", 0.41), ("conservative", 0.46))  # paper §V-D, XXJH data
 
 
@@ -134,6 +136,7 @@ class RunSpec:
     run_dir: FsPath
     demand: str = "random"
     drivers_file: FsPath | None = None
+    settings: Settings = Settings()
 
     @property
     def key(self) -> str:
@@ -141,9 +144,13 @@ class RunSpec:
 
     def config(self) -> RunConfig:
         population = DriverPopulation.load(self.drivers_file) if self.drivers_file else DriverPopulation()
+        mix = self.hv_mix
+        known = {t.name for t in population.hv_types}
+        if self.rop >= 1.0 and not {n for n, _ in mix} <= known:
+            mix = ((population.hv_types[0].name, 1.0),)  # no HV at ROP 1: a calibrated file need not name 'normal'
         return RunConfig(net_file=self.net_file, out_dir=self.run_dir, method=self.method, rop=self.rop,
-                         volume_veh_h=self.volume_veh_h, hv_mix=self.hv_mix, duration_s=self.duration_s,
-                         seed=self.seed, population=population)
+                         volume_veh_h=self.volume_veh_h, hv_mix=mix, duration_s=self.duration_s,
+                         seed=self.seed, population=population, settings=self.settings)
 
 
 def mix_text(mix: tuple[tuple[str, float], ...]) -> str:
@@ -161,12 +168,13 @@ class SweepPlan:
     out_dirs: dict[str, FsPath] = field(default_factory=dict)  # case → case directory
     methods: MethodPlan = MethodPlan()
     drivers_file: FsPath | None = None
+    settings: Settings = Settings()
 
     def __post_init__(self) -> None:
-        if self.seeds < 1:
-            raise UserError(f"--seeds must be >= 1, got {self.seeds}")
-        if not self.duration_s > 0:
-            raise UserError(f"--duration must be > 0 s, got {self.duration_s}")
+        if not 1 <= self.seeds <= MAX_SEEDS:
+            raise UserError(f"--seeds must be in [1, {MAX_SEEDS}], got {self.seeds}")
+        if not STEP_S <= self.duration_s <= MAX_DURATION_S:
+            raise UserError(f"--duration must be in [{STEP_S:g}, {MAX_DURATION_S:g}] s, got {self.duration_s}")
         for c in self.cases:
             if c not in CASES:
                 raise UserError(f"unknown experiment {c!r}; choose from {', '.join(CASE_ORDER)} or all")
@@ -182,5 +190,6 @@ class SweepPlan:
                         run_dir = FsPath(self.out_dirs[name]).resolve() / "runs" / f"{point.label}__{method.value}__s{seed}"
                         out.append(RunSpec(name, point.label, role, method, point.rop, point.volume_veh_h, point.hv_mix,
                                            seed, self.duration_s, FsPath(self.net_file).resolve(), run_dir,
-                                           case.demand, FsPath(self.drivers_file).resolve() if self.drivers_file else None))
+                                           case.demand, FsPath(self.drivers_file).resolve() if self.drivers_file else None,
+                                           self.settings))
         return out

@@ -21,16 +21,22 @@ Options:
                        for 'all' the parent of the case directories (default experiments[/quick])
     --net FILE         SUMO net (default networks/xxjh.net.xml; interaction8 needs that net)
     --drivers FILE     driver-types JSON from 'calibrate' (default: paper Tables 1 and 3)
+    --set KEY=VALUE    a controller setting for every run (repeatable; 'python -m ncl_sumo settings')
+    --dry-run          check everything (net, drivers, settings, methods, --out), run nothing
     --report-only      no simulation: redraw figures and REPORT.md from the finished runs
 
-A case directory holds ``results.csv`` (one row per run: parameters and every scalar metric),
+A case directory holds ``experiment.json`` (the sweep's ``--set`` settings and their
+fingerprint), ``results.csv`` (one row per run: parameters and every scalar metric),
 ``runs/<point>__<method>__s<seed>/`` (one run directory each), ``figures/*.png`` and
-``REPORT.md`` (findings with 95 % CIs and verdicts). Rerunning the same command resumes: runs
-already finished are kept, the rest are run. Exit code 0, 1 if some run failed, 2 on bad input.
+``REPORT.md`` (findings with 95 % CIs and verdicts, and the settings). Rerunning the same command
+resumes: runs already finished are kept, the rest are run. A directory made with other settings
+is refused (choose a new ``--out``). Everything is checked before the first run starts. Exit
+code 0, 1 if some run failed, 2 on bad input.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from functools import partial
@@ -38,36 +44,39 @@ from pathlib import Path as FsPath
 
 import pandas as pd
 
-from ncl_sumo.cli import OneLineParser, default_net
-from ncl_sumo.config import Method
+from ncl_sumo.cli import OneLineParser, _path, add_set_option, default_net
+from ncl_sumo.config import MAX_DURATION_S, STEP_S, DriverPopulation, Method
 from ncl_sumo.errors import UserError
 from ncl_sumo.experiments import figures, findings, report, results, sweep
-from ncl_sumo.experiments.cases import (CASE_ORDER, CASES, DEFAULT_DURATION_S, QUICK_DURATION_S, QUICK_SEEDS, RunSpec,
-                                        SweepPlan, parse_methods)
+from ncl_sumo.experiments.cases import (CASE_ORDER, CASES, DEFAULT_DURATION_S, MAX_SEEDS, QUICK_DURATION_S, QUICK_SEEDS,
+                                        RunSpec, SweepPlan, parse_methods)
+from ncl_sumo.settings import Settings, describe, parse_settings
 
 DEFAULT_SEEDS = 10
+EXPERIMENT_FILE = "experiment.json"
+MAX_WORKERS = 256
 
 
-def _int(name: str, low: int):
+def _int(name: str, low: int, high: int):
     def conv(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} takes a whole number, got {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"{name} must be >= {low}, got {value}")
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{name} must be in [{low}, {high}], got {value}")
         return value
     return conv
 
 
-def _positive(name: str):
+def _duration(name: str):
     def conv(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} takes a number, got {text!r}") from None
-        if not value > 0:
-            raise argparse.ArgumentTypeError(f"{name} must be > 0, got {value:g}")
+        if not STEP_S <= value <= MAX_DURATION_S:  # also rejects nan and inf
+            raise argparse.ArgumentTypeError(f"{name} must be in [{STEP_S:g}, {MAX_DURATION_S:g}] s, got {text!r}")
         return value
     return conv
 
@@ -76,16 +85,21 @@ def parser() -> argparse.ArgumentParser:
     p = OneLineParser(prog="python -m ncl_sumo experiment", description="Run the paper's experiments (SPEC §8): "
                       "sweeps over seeds, a results table, figures and REPORT.md. Names: " + ", ".join(CASE_ORDER) + ", all.")
     p.add_argument("name", choices=[*CASE_ORDER, "all"], help="which experiment")
-    p.add_argument("--seeds", type=_int("--seeds", 1), default=None, help=f"seeds per point (default {DEFAULT_SEEDS}, --quick {QUICK_SEEDS})")
-    p.add_argument("--duration", type=_positive("--duration"), default=None,
-                   help=f"seconds per run (default {DEFAULT_DURATION_S:g}, --quick {QUICK_DURATION_S:g})")
+    p.add_argument("--seeds", type=_int("--seeds", 1, MAX_SEEDS), default=None,
+                   help=f"seeds per point, in [1, {MAX_SEEDS}] (default {DEFAULT_SEEDS}, --quick {QUICK_SEEDS})")
+    p.add_argument("--duration", type=_duration("--duration"), default=None,
+                   help=f"seconds per run, in [{STEP_S:g}, {MAX_DURATION_S:g}] (default {DEFAULT_DURATION_S:g}, "
+                        f"--quick {QUICK_DURATION_S:g})")
     p.add_argument("--quick", action="store_true", help="few seeds, short runs (the CI preset)")
-    p.add_argument("--workers", type=_int("--workers", 1), default=None, help="local worker processes (default: cores)")
+    p.add_argument("--workers", type=_int("--workers", 1, MAX_WORKERS), default=None,
+                   help=f"local worker processes, in [1, {MAX_WORKERS}] (default: cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address; runs go to that cluster")
     p.add_argument("--methods", default=None, help="'sumo,follower' (replace) or 'ncl=follower,batch=sumo' (substitute)")
-    p.add_argument("--out", type=FsPath, default=None, help="output directory (see module docs)")
-    p.add_argument("--net", type=FsPath, default=None, help="SUMO net (default networks/xxjh.net.xml)")
-    p.add_argument("--drivers", type=FsPath, default=None, help="driver-types JSON written by 'calibrate'")
+    p.add_argument("--out", type=_path("--out"), default=None, help="output directory (see module docs)")
+    p.add_argument("--net", type=_path("--net"), default=None, help="SUMO net (default networks/xxjh.net.xml)")
+    p.add_argument("--drivers", type=_path("--drivers"), default=None, help="driver-types JSON written by 'calibrate'")
+    add_set_option(p)
+    p.add_argument("--dry-run", action="store_true", help="check everything up front, run nothing")
     p.add_argument("--report-only", action="store_true", help="redraw figures and REPORT.md, run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -101,7 +115,7 @@ def case_dirs(name: str, out: FsPath | None, quick: bool) -> tuple[dict[str, FsP
     return {name: d}, d
 
 
-def unavailable_methods(specs: list[RunSpec], net_file: FsPath) -> set[Method]:
+def unavailable_methods(specs: list[RunSpec], net_file: FsPath, settings: Settings | None = None) -> set[Method]:
     """Methods whose controllers this build lacks (build_controllers raises UserError for them)."""
     from ncl_sumo.controllers.registry import build_controllers
     from ncl_sumo.scenario import load_scenario
@@ -110,10 +124,89 @@ def unavailable_methods(specs: list[RunSpec], net_file: FsPath) -> set[Method]:
     missing = set()
     for method in sorted({s.method for s in specs}, key=lambda m: m.value):
         try:
-            build_controllers(method, scenario)
+            build_controllers(method, scenario, settings)
         except UserError:
             missing.add(method)
     return missing
+
+
+def _is_experiment(d: FsPath) -> bool:
+    return (d / EXPERIMENT_FILE).is_file() or (d / results.TABLE_NAME).is_file()
+
+
+def read_experiment(d: FsPath) -> dict | None:
+    """The case directory's experiment.json, or None (a directory made before it existed, or none)."""
+    try:
+        data = json.loads((FsPath(d) / EXPERIMENT_FILE).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{FsPath(d) / EXPERIMENT_FILE}: unreadable ({exc}); choose a new --out") from None
+    if not isinstance(data, dict):
+        raise UserError(f"{FsPath(d) / EXPERIMENT_FILE}: not an experiment file; choose a new --out")
+    return data
+
+
+def check_out_dirs(dirs: dict[str, FsPath], top: FsPath, settings: Settings) -> None:
+    """Every case directory can be written and, if it holds an experiment, was made with these settings."""
+    for d in {*dirs.values(), top}:
+        d = FsPath(d)
+        for p in (d, *d.parents):
+            if p.exists() or p.is_symlink():
+                if not p.is_dir():
+                    raise UserError(f"--out: {p} is a file, not a directory; choose a directory path")
+                if not os.access(p, os.W_OK | os.X_OK):
+                    raise UserError(f"--out: {p} is not writable; choose a writable directory")
+                break
+    for case, d in dirs.items():
+        meta = read_experiment(d)
+        if meta is not None and meta.get("settings_fingerprint") != settings.fingerprint():
+            given = meta.get("settings") or []
+            raise UserError(f"--out: {d} holds an experiment made with other settings "
+                            f"({' '.join(given) if given else 'defaults'}; this sweep: "
+                            f"{' '.join(settings.as_args()) or 'defaults'}); pass a new --out")
+
+
+def write_experiment(d: FsPath, case: str, settings: Settings) -> None:
+    d = FsPath(d)
+    d.mkdir(parents=True, exist_ok=True)
+    tmp = d / f".{EXPERIMENT_FILE}.tmp"
+    tmp.write_text(json.dumps({"experiment": case, "settings": settings.as_args(),
+                               "settings_fingerprint": settings.fingerprint()}, indent=1) + "\n")
+    os.replace(tmp, d / EXPERIMENT_FILE)
+
+
+def validate(specs: list[RunSpec], net: FsPath, drivers: FsPath | None, settings: Settings) -> set[Method]:
+    """Everything a run would check, once, before any run starts; returns the methods this build lacks."""
+    if drivers is not None:
+        DriverPopulation.load(drivers)  # one clear message for a bad file, before the per-point checks
+    seen = set()
+    for s in specs:
+        if (s.case, s.point) in seen:
+            continue
+        seen.add((s.case, s.point))
+        try:
+            s.config()  # RunConfig's checks: the point's HV types exist in the population, ...
+        except UserError as exc:
+            raise UserError(f"{s.case} point {s.point}: {exc}"
+                            + ("" if drivers is None else f" (with --drivers {drivers})")) from None
+    return unavailable_methods(specs, net, settings)
+
+
+def settings_line(dirs: dict[str, FsPath], settings: Settings | None) -> str:
+    """What the report says about the settings: this sweep's, or (--report-only) the directories' own."""
+    if settings is not None:
+        return describe(settings)
+    found = set()
+    for d in dirs.values():
+        meta = read_experiment(d) if FsPath(d).is_dir() else None
+        if meta is not None:
+            found.add(" ".join(meta.get("settings") or []))
+    if not found:
+        return "not recorded (directory made before experiment.json: the defaults of its build)"
+    if found == {""}:
+        return describe(Settings())
+    return "; ".join(f"`{f}`" if f else "defaults" for f in sorted(found))
 
 
 def _load(path: FsPath) -> pd.DataFrame:
@@ -131,23 +224,40 @@ def main(argv: list[str]) -> int:
     args = parser().parse_args(argv)
     names = CASE_ORDER if args.name == "all" else (args.name,)
     dirs, top = case_dirs(args.name, args.out, args.quick)
+    if args.report_only:
+        if args.settings:
+            raise UserError("--report-only takes the settings from the experiment directory; drop --set")
+        if not any(_is_experiment(FsPath(d)) for d in dirs.values()):
+            where = top if args.name == "all" else dirs[args.name]
+            raise UserError(f"--report-only: {where} is not an experiment directory (no {EXPERIMENT_FILE} or "
+                            f"{results.TABLE_NAME}); give the --out of a sweep")
     net = (args.net if args.net is not None else default_net()).resolve()
     if not net.is_file():
         raise UserError(f"--net: no such file {net}")
     if args.drivers is not None and not args.drivers.is_file():
-        raise UserError(f"--drivers: no such file {args.drivers}")
+        raise UserError(f"--drivers: no such file {args.drivers}" if not args.drivers.exists()
+                        else f"--drivers: {args.drivers} is not a file")
+    settings = parse_settings(args.settings)
     plan = SweepPlan(cases=tuple(names), seeds=args.seeds or (QUICK_SEEDS if args.quick else DEFAULT_SEEDS),
                      duration_s=args.duration or (QUICK_DURATION_S if args.quick else DEFAULT_DURATION_S),
-                     net_file=net, out_dirs=dirs, methods=parse_methods(args.methods), drivers_file=args.drivers)
+                     net_file=net, out_dirs=dirs, methods=parse_methods(args.methods), drivers_file=args.drivers,
+                     settings=settings)
     specs = plan.specs()
     missing: set[Method] = set()
     failed: list[tuple[str, str]] = []
     if not args.report_only:
-        missing = unavailable_methods(specs, net)
+        check_out_dirs(dirs, top, settings)
+        missing = validate(specs, net, args.drivers, settings)
+        todo = [s for s in specs if s.method not in missing]
+        sweep.pending(todo)  # a finished run of other parameters or settings: refused before anything starts
+        if args.dry_run:
+            print(f"ok: {len(todo)} run(s) in {', '.join(names)} would go to {top} (dry run: nothing run)")
+            return 0
+        for c, d in dirs.items():
+            write_experiment(d, c, settings)
         for m in sorted(missing, key=lambda m: m.value):
             print(f"ncl_sumo: method {m.value} is not implemented in this build: its runs are skipped and the "
                   "findings that need it are 'not measured'", file=sys.stderr)
-        todo = [s for s in specs if s.method not in missing]
         client, factory = _executor_factory(args)
         try:
             res = sweep.run_sweep(todo, dirs, factory, progress=not args.quiet)
@@ -165,7 +275,8 @@ def main(argv: list[str]) -> int:
     seeds = max((int(t["seed"].nunique()) for t in done), default=plan.seeds)
     duration = float(pd.concat([t["duration_s"] for t in done]).max()) if done else plan.duration_s
     ctx = dict(command=command, seeds=seeds, duration_s=duration, net_name=net.name,
-               unavailable=tuple(sorted(m.value for m in missing)), failed=tuple(failed))
+               unavailable=tuple(sorted(m.value for m in missing)), failed=tuple(failed),
+               settings=settings_line(dirs, None if args.report_only else settings))
     for c in names:
         fs = findings.evaluate({c: tables[c]}, CASES[c].findings)
         report.write(FsPath(dirs[c]) / "REPORT.md", fs, {c: tables[c]}, report.ReportContext(**ctx, figures=tuple(figs[c])))

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ncl_sumo.experiments.cases import RunSpec, mix_text
+from ncl_sumo.settings import Settings
 
 TABLE_NAME = "results.csv"
 PARAM_COLUMNS = ["case", "point", "role", "method", "rop", "volume_veh_h", "hv_mix", "seed", "duration_s", "run_dir"]
@@ -67,6 +68,11 @@ def matches(spec: RunSpec, metrics: dict) -> str | None:
                 return f"{k}={got} (this sweep: {v})"
         elif got != v:
             return f"{k}={got} (this sweep: {v})"
+    recorded = metrics.get("settings") or {}
+    got_fp = recorded.get("fingerprint", Settings().fingerprint()) if isinstance(recorded, dict) else None
+    if got_fp != spec.settings.fingerprint():
+        return f"other --set settings (separation_s={recorded.get('separation_s') if isinstance(recorded, dict) else '?'}, " \
+               f"changed {recorded.get('changed') if isinstance(recorded, dict) else '?'})"
     if spec.rop < 1.0:
         mix = metrics.get("hv_mix") or {}
         if set(mix) != {n for n, _ in spec.hv_mix} or any(not np.isclose(mix[n], s) for n, s in spec.hv_mix):
