@@ -28,6 +28,7 @@ class Method(str, enum.Enum):
     CL = "cl"
     FCFS = "fcfs"
     BATCH = "batch"
+    OPTIMAL = "optimal"  # receding-horizon minimum-delay MILP (controllers/optimal.py)
     SUMO = "sumo"
     FOLLOWER = "follower"  # loop scaffold: target speed + safe gap, not a model of the paper
 

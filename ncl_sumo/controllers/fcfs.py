@@ -323,22 +323,28 @@ class ReservationController:
                 # clash with anyone not committed: they are all re-planned around it
                 pushed = pushed or (rec.committed and rec.area.size > 0 and s < rec.s_clear_m.max())
         if need:
-            loose = [r for r in (self._rec.values() if pushed else need) if not r.committed]
-            first = min(r.key for r in loose) if loose else None
-            redo = [r for r in self._rec.values() if (r.stale and r.committed)
-                    or (first is not None and not r.committed and r.key >= first)]
-            redo_ids = {id(r) for r in redo}
-            table = [self._table_of(r) for r in self._rec.values() if id(r) not in redo_ids]
-            by_rec = {id(self._rec[world.ids[i]]): i for i in idx}
-            for r in sorted(redo, key=lambda r: (not r.committed, r.key)):
-                self._grant(world, index, by_rec[id(r)], r, table, hv)
-                table.append(self._table_of(r))
+            self._replan(world, index, idx, need, pushed, hv)
         for i in idx:
             rec = self._rec[world.ids[i]]
             if rec.plan is None:
                 rec.plan, rec.t0_s, rec.s0_m = free_profile(rec.v_mps, self._limits(world.info[i])), now, float(world.s_m[i])
                 rec.stale = False
         return self._commands(world, idx)
+
+    def _replan(self, world: World, index: dict[str, int], idx: np.ndarray, need: list[_Rec], pushed: bool,
+                hv: WindowTable) -> None:
+        """Re-grant ``need`` and every later uncommitted request, in sequencer order (the
+        optimal controller replaces this step with one joint schedule)."""
+        loose = [r for r in (self._rec.values() if pushed else need) if not r.committed]
+        first = min(r.key for r in loose) if loose else None
+        redo = [r for r in self._rec.values() if (r.stale and r.committed)
+                or (first is not None and not r.committed and r.key >= first)]
+        redo_ids = {id(r) for r in redo}
+        table = [self._table_of(r) for r in self._rec.values() if id(r) not in redo_ids]
+        by_rec = {id(self._rec[world.ids[i]]): i for i in idx}
+        for r in sorted(redo, key=lambda r: (not r.committed, r.key)):
+            self._grant(world, index, by_rec[id(r)], r, table, hv)
+            table.append(self._table_of(r))
 
     def _commands(self, world: World, idx: np.ndarray) -> Commands:
         p, now, dt = self.params, world.time_s, STEP_S

@@ -13,6 +13,7 @@ from ncl_sumo.controllers.fcfs import FCFSController
 from ncl_sumo.controllers.follower import PathFollower
 from ncl_sumo.controllers.hv import HVController
 from ncl_sumo.controllers.ncl import NCLController
+from ncl_sumo.controllers.optimal import OptimalController
 from ncl_sumo.settings import Settings, params_for
 from ncl_sumo.world import Controller, Scenario
 
@@ -25,6 +26,8 @@ def build_controllers(method: Method, scenario: Scenario,
     if method is Method.FOLLOWER:
         return PathFollower(), PathFollower()
     cav: Controller
+    if method is Method.OPTIMAL:  # its own defaults (OptimalParams); not yet a --set namespace
+        return OptimalController(scenario), HVController(scenario, params_for("hv", settings))
     params = params_for(method.value, settings)
     if method in (Method.NCL, Method.CL):
         cav = NCLController(scenario, normalized=method is Method.NCL, config=params)

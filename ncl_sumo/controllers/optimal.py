@@ -1,0 +1,201 @@
+"""``--method optimal``: receding-horizon minimum-delay schedule (issue 13).
+
+A centralised, perfect-information baseline. It is the reservation controller of
+:mod:`ncl_sumo.controllers.fcfs` (requests, footprint zones, same-lane bookkeeping, HV
+prediction, commitment, profile following and safety filter are all that class's) with one step
+replaced: instead of granting requests one by one in arrival order, every time the set of
+requests changes (a new CAV in the control zone, a plan pushed stale by the safety filter, an HV
+prediction that now clashes, or every ``resolve_every_s`` if set) it solves the exact
+minimum-delay programme of :mod:`ncl_sumo.models.optimal` for all uncommitted CAVs at once:
+
+- **committed** CAVs (they can no longer stop comfortably before their gate, [D12]) keep their
+  windows; those windows are fixed occupancies with the 1 s buffer;
+- **HVs** are predicted at constant speed and their windows are fixed occupancies with
+  ``hv_buffer_s``, exactly as FCFS treats them;
+- **same lane**: uncommitted CAVs of one entry lane keep their lane order in the programme, the
+  follower's gate time at least ``(Δσ + L + gap)/v*`` after its leader's; behind a committed CAV
+  or an HV the same bound (HV: FCFS's "enter a zone after the HV left it") is a not-before time;
+- each CAV then drives the :mod:`ncl_sumo.models.arrival` profile that reaches its gate at its
+  scheduled time (the programme's windows contain that profile's windows).
+
+If the programme has no solution (e.g. an HV prediction leaves a vehicle no admissible time) or
+HiGHS stops without one, the frame falls back to FCFS's sequential grant and counts an
+``optimal_fallback`` event; nothing is relaxed silently. ``optimal_solve`` counts solves.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ncl_sumo.controllers.fcfs import ReservationController, ReservationParams, _Rec
+from ncl_sumo.models.arrival import Profiles, arrival_profiles, earliest_arrival_s, free_profile
+from ncl_sumo.models.optimal import InfeasibleSchedule, Occupied, Settings, Vehicle, crossing, solve
+from ncl_sumo.models.reservation import FCFSSequencer, WindowTable
+from ncl_sumo.world import Commands, Scenario, World
+
+
+@dataclass(frozen=True)
+class OptimalParams:
+    """Settings of the optimal controller.
+
+    Attributes:
+        reservation: the shared reservation settings (buffer_s = 1 s is the programme's separation).
+        time_limit_s: HiGHS time limit per solve [s]; a solve stopped with a schedule uses it.
+        resolve_every_s: also re-solve this often [s] (0: only when the set changes).
+        horizon_s: largest lateness a vehicle may be given [s].
+    """
+
+    reservation: ReservationParams = field(default_factory=ReservationParams)
+    time_limit_s: float = 0.5
+    resolve_every_s: float = 0.0
+    horizon_s: float = 120.0
+
+
+class OptimalController(ReservationController):
+    """Receding-horizon MILP schedule, ``level_k = -1`` for every CAV."""
+
+    def __init__(self, scenario: Scenario, params: OptimalParams = OptimalParams()):
+        super().__init__(scenario, FCFSSequencer(), params.reservation)
+        self.opt = params
+        self.settings = Settings(separation_s=params.reservation.grant.buffer_s,
+                                 lane_gap_m=params.reservation.grant.min_gap_m, crossing="fixed",
+                                 horizon_s=params.horizon_s, time_limit_s=params.time_limit_s)
+        self._lane_code: dict[str, int] = {}
+        self._last_solve_s = -np.inf
+        self._events: dict[str, int] = {}
+        self.solve_ms: list[float] = []
+
+    def decide(self, world: World, mask: np.ndarray) -> Commands:
+        if self.opt.resolve_every_s > 0 and world.time_s - self._last_solve_s >= self.opt.resolve_every_s - 1e-9:
+            for r in self._rec.values():
+                if not r.committed and r.windows is not None:
+                    r.stale = True
+        self._events = {}
+        cmds = super().decide(world, mask)
+        for k, v in self._events.items():
+            cmds.events[k] = cmds.events.get(k, 0) + v
+        return cmds
+
+    def _count(self, name: str) -> None:
+        self._events[name] = self._events.get(name, 0) + 1
+
+    # --- the joint schedule -------------------------------------------------------------------
+    def _replan(self, world: World, index: dict[str, int], idx: np.ndarray, need: list[_Rec], pushed: bool,
+                hv: WindowTable) -> None:
+        now = world.time_s
+        self._last_solve_s = now
+        by_rec = {id(self._rec[world.ids[i]]): i for i in idx}
+        for r in self._rec.values():  # committed and pushed off its profile: fastest profile, as FCFS
+            if r.committed and r.stale:
+                self._grant(world, index, by_rec[id(r)], r, [], hv)
+        loose = [r for r in self._rec.values() if not r.committed]
+        for r in [r for r in loose if not r.area.size]:  # no zone on this stream: free
+            i = by_rec[id(r)]
+            r.plan, r.t0_s, r.s0_m, r.stale = free_profile(r.v_mps, self._limits(world.info[i])), now, float(world.s_m[i]), False
+            r.windows = np.zeros((0, 2))
+        loose = [r for r in loose if r.area.size]
+        if not loose:
+            return
+        try:
+            vehicles, blocked = self._vehicles(world, index, by_rec, loose, hv)
+            sched = solve([v for v in vehicles if v is not None], self._occupied(hv), self.settings)
+        except (InfeasibleSchedule, RuntimeError):
+            self._count("optimal_fallback")
+            super()._replan(world, index, idx, loose, True, hv)
+            return
+        self._count("optimal_solve")
+        self.solve_ms.append(sched.solve_ms)
+        k = 0
+        for r, veh in zip(loose, vehicles):
+            i = by_rec[id(r)]
+            s = float(world.s_m[i])
+            lim = self._limits(world.info[i])
+            r.t0_s, r.s0_m, r.stale = now, s, False
+            if veh is None:  # behind a leader that has no window: wait before the gate
+                self._stop(r, s, lim)
+                continue
+            t_rel = max(float(sched.gate_s[k]) - now, earliest_arrival_s(veh.d_gate_m, veh.v0_mps, lim))
+            k += 1
+            prof = arrival_profiles(veh.d_gate_m, veh.v0_mps, np.array([t_rel]), lim)
+            if not prof.valid[0]:
+                self._stop(r, s, lim)
+                self._count("optimal_fallback")
+                continue
+            r.plan = Profiles(prof.dur_s, prof.v_mps, prof.acc_mps2, prof.valid)
+            r.windows = np.column_stack([now + prof.time_at(r.s_in_m - s)[0], now + prof.time_at(r.s_clear_m - s)[0]])
+
+    def _stop(self, r: _Rec, s: float, lim) -> None:
+        from ncl_sumo.models.arrival import stop_profile
+
+        r.plan, _ = stop_profile(r.gate_m - self.params.stop_margin_m - s, r.v_mps, lim, self.params.brake_mps2)
+        r.windows = None
+
+    def _occupied(self, hv: WindowTable) -> list[Occupied]:
+        fixed = [self._table_of(r) for r in self._rec.values() if r.committed and r.windows is not None]
+        t = WindowTable.concat(fixed)
+        keep = np.isfinite(t.t_out_s) & (t.t_out_s > -np.inf) if t.size else np.zeros(0, dtype=bool)
+        out = []
+        if keep.any():
+            out.append(Occupied.of(t.area[keep], t.stream[keep], t.t_in_s[keep], t.t_out_s[keep],
+                                   self.params.grant.buffer_s))
+        if hv.size:
+            out.append(Occupied.of(hv.area, hv.stream, hv.t_in_s, hv.t_out_s, self.params.grant.hv_buffer_s))
+        return out
+
+    def _sigma(self, r: _Rec) -> float:
+        """The gate's position along the entry lane (gate − stop line) [m]."""
+        return float(self._areas[r.stream_id][1].min()) - self.scenario.stream(r.stream_id).junction_in_s_m
+
+    def _vehicles(self, world: World, index: dict[str, int], by_rec: dict[int, int], loose: list[_Rec],
+                  hv: WindowTable) -> tuple[list[Vehicle | None], bool]:
+        """The programme's vehicles, in lane order (None: it cannot be scheduled this frame)."""
+        now, gap = world.time_s, self.params.grant.min_gap_m
+        pos = {}
+        for lane, seq in self._lane_seq.items():
+            for k, vid in enumerate(seq):
+                pos[vid] = k
+        loose.sort(key=lambda r: (r.lane, pos.get(world.ids[by_rec[id(r)]], 0)))
+        loose_ids = {world.ids[by_rec[id(r)]] for r in loose}
+        out: list[Vehicle | None] = []
+        blocked = False
+        held: set[str] = set()  # lanes with a vehicle that cannot be scheduled: its followers wait too
+        for r in loose:
+            if r.lane in held:
+                out.append(None)
+                continue
+            i = by_rec[id(r)]
+            vid, info, s = world.ids[i], world.info[i], float(world.s_m[i])
+            lim = self._limits(info)
+            lane = self._lane_code.setdefault(r.lane, len(self._lane_code))
+            veh = Vehicle(vid, now, r.v_mps, lim, r.area, r.s_in_m - s, r.s_clear_m - s, r.stream_code, lane=lane,
+                          lane_pos_m=self._sigma(r), length_m=info.length_m)
+            j = self._predecessor(world, index, vid, r.lane)
+            not_before = -np.inf
+            if j >= 0 and world.ids[j] not in loose_ids:
+                lead = self._rec.get(world.ids[j])
+                if world.info[j].is_cav and lead is not None and lead.stream_id:
+                    if lead.windows is None:
+                        out.append(None)
+                        blocked = True
+                        held.add(r.lane)
+                        continue
+                    g = int(np.argmin(lead.s_in_m)) if lead.area.size else -1
+                    if g >= 0 and np.isfinite(lead.windows[g, 0]):
+                        not_before = (float(lead.windows[g, 0]) + (self._sigma(r) - self._sigma(lead) + world.info[j].length_m
+                                                                   + gap) / world.info[j].driver.vstar_mps)
+                elif not world.info[j].is_cav:
+                    lo_in, _, _ = self._leader_inputs(world, index, i, r, hv)
+                    if np.isposinf(lo_in).any():
+                        out.append(None)
+                        blocked = True
+                        held.add(r.lane)
+                        continue
+                    if np.isfinite(lo_in).any():
+                        cr = crossing(veh)
+                        not_before = float(np.max(np.where(np.isfinite(lo_in), lo_in - cr.a_s, -np.inf)))
+            if not_before > -np.inf:
+                veh = Vehicle(vid, now, r.v_mps, lim, r.area, r.s_in_m - s, r.s_clear_m - s, r.stream_code,
+                              lane=lane, lane_pos_m=self._sigma(r), length_m=info.length_m, not_before_s=not_before)
+            out.append(veh)
+        return out, blocked
