@@ -116,3 +116,26 @@ def test_corridor_pet_matches_an_independent_computation_from_the_fcd(corridor_r
     # metrics.json reports exactly these pairs (all on their paths on single-lane roads)
     assert sorted(metrics["pet_s"]) == pytest.approx(sorted(v for v in got.values() if v <= WINDOW_S), abs=1e-3)
     assert metrics["pet_not_comparable"] == 0
+
+
+def test_sumo_lane_changes_on_two_lane_roads_leave_no_off_path_pet(tmp_path):
+    """Issue 14, item 2: SUMO changes lanes on two-lane roads; a PET on the lane the car left is no PET."""
+    from ncl_sumo.metrics.pet import OFF_PATH_M, area_crossings
+
+    net = two_junction_net(tmp_path / "net", lanes=2)
+    run_dir, metrics = run(RunConfig(net, tmp_path / "run", Method.SUMO, rop=1.0, volume_veh_h=300.0,
+                                     duration_s=150.0, seed=0))
+    traj, veh = pd.read_csv(run_dir / "trajectories.csv"), pd.read_csv(run_dir / "vehicles.csv")
+    assert (traj.d_m.abs() > OFF_PATH_M).any()  # SUMO did move cars off their original lanes
+    scenario, _ = load_scenario(net)
+    conflicts = [c for j in scenario.junctions for c in j.conflicts]
+    pairs = pet_pairs(traj, veh, conflicts)
+    assert len(pairs) and pairs.comparable.all()
+    cross = area_crossings(traj, veh, conflicts).set_index(["junction", "area_id", "veh_id"])
+    for r in pairs.itertuples():
+        for vid in (r.first_id, r.second_id):
+            entry, exit_ = cross.loc[(r.junction, r.area_id, vid), ["entry_s", "exit_s"]]
+            frames = traj[(traj.veh_id == vid) & (traj.time_s >= entry - 1e-6) & (traj.time_s <= exit_ + 1e-6)]
+            assert frames.d_m.abs().max() <= OFF_PATH_M, (r, vid)
+    assert metrics["pet_not_comparable"] > 0
+    assert len(metrics["pet_s"]) == len(pairs)
