@@ -87,14 +87,25 @@ def write_vtypes(cfg: RunConfig, out_file: FsPath) -> None:
 
 
 def generate_routes(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, out_file: FsPath) -> int:
-    """Write the route file for ``cfg``; returns the number of vehicles."""
-    rng = np.random.default_rng(cfg.seed)
+    """Write the route file for ``cfg``; returns the number of vehicles.
+
+    Each incoming lane draws from its own two random streams, both spawned from ``cfg.seed``
+    and the lane's rank: one for its arrivals (gap, movement), one for its vehicles' types
+    (two uniforms per vehicle: CAV if the first is below ``rop``, else the HV type at the
+    second in the mix's cumulative shares). So a lane's first vehicles do not depend on how
+    long the run is or on the other lanes (the first 60 s of a 300 s run are the 60 s run),
+    and a vehicle keeps its arrival and movement when only ``rop`` or the mix changes.
+    """
     choices = route_choices(scenario, net, dict(cfg.turn_shares))
     lanes = sorted({c.from_lane for c in choices})
     mix_names = [n for n, _ in cfg.hv_mix]
-    mix_p = np.array([s for _, s in cfg.hv_mix])
-    arrivals: list[tuple[float, str, RouteChoice]] = []
-    for lane in lanes:
+    mix_cdf = np.cumsum([s for _, s in cfg.hv_mix])
+    mix_cdf = mix_cdf / mix_cdf[-1]
+    streams = np.random.SeedSequence(cfg.seed).spawn(len(lanes))
+    arrivals: list[tuple[float, str, RouteChoice, DriverType]] = []
+    for lane, seq in zip(lanes, streams):
+        arrival_seq, type_seq = seq.spawn(2)
+        rng, type_rng = np.random.default_rng(arrival_seq), np.random.default_rng(type_seq)
         opts = [c for c in choices if c.from_lane == lane]
         p = np.array([c.share for c in opts])
         p = p / p.sum()
@@ -103,17 +114,19 @@ def generate_routes(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, ou
             t += rng.exponential(3600.0 / cfg.volume_veh_h)
             if t >= cfg.duration_s:
                 break
-            arrivals.append((round(t / STEP_S) * STEP_S, lane, opts[int(rng.choice(len(opts), p=p))]))
+            choice = opts[int(rng.choice(len(opts), p=p))]
+            u_cav, u_type = type_rng.random(2)
+            if u_cav < cfg.rop:
+                vtype = cfg.population.cav
+            else:
+                vtype = cfg.population.hv(mix_names[min(int(np.searchsorted(mix_cdf, u_type, side="right")), len(mix_names) - 1)])
+            arrivals.append((round(t / STEP_S) * STEP_S, lane, choice, vtype))
     arrivals.sort(key=lambda a: (a[0], a[1]))
     root = ET.Element("routes")
     root.extend(vtype_elements(cfg))
     for c in choices:
         ET.SubElement(root, "route", {"id": c.route_id, "edges": " ".join(c.edges)})
-    for i, (t, lane, choice) in enumerate(arrivals):
-        if rng.random() < cfg.rop:
-            vtype = cfg.population.cav
-        else:
-            vtype = cfg.population.hv(mix_names[int(rng.choice(len(mix_names), p=mix_p))])
+    for i, (t, lane, choice, vtype) in enumerate(arrivals):
         ET.SubElement(root, "vehicle", {
             "id": f"v{i:04d}", "type": vtype.name, "route": choice.route_id, "depart": f"{t:.1f}",
             "departLane": lane.rsplit("_", 1)[1], "departPos": "base", "departSpeed": f"{vtype.v0_mps:.2f}",

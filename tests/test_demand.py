@@ -86,3 +86,27 @@ def test_prepared_route_file_gets_the_configured_vtypes(tmp_path, xxjh_net):
     src.write_text('<routes><route id="r" edges="S2C C2N"/><vehicle id="v0" type="truck" route="r" depart="0"/></routes>')
     with pytest.raises(UserError, match="truck"):
         adopt_routes(cfg, src, tmp_path / "out.rou.xml")
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_demand_does_not_depend_on_duration(tmp_path, xxjh_net, seed):
+    """Issue 14, item 10: the first 60 s of a 300 s run are the 60 s run's demand."""
+    mix = parse_hv_mix("aggressive=0.3,normal=0.4,conservative=0.3")
+    runs = {}
+    for duration in (60.0, 300.0):
+        cfg = RunConfig(xxjh_net, tmp_path, Method.SUMO, rop=0.5, hv_mix=mix, duration_s=duration, seed=seed)
+        runs[duration] = [v.attrib for v in _vehicles(cfg, tmp_path, xxjh_net)]
+    short = runs[60.0]
+    assert len(short) > 10
+    assert [v for v in runs[300.0] if float(v["depart"]) < 60.0 - 1e-9] == [v for v in short if float(v["depart"]) < 60.0 - 1e-9]
+    assert len(runs[300.0]) > 3 * len(short)
+
+
+def test_rop_changes_types_not_arrivals(tmp_path, xxjh_net):
+    def demand(rop):
+        return _vehicles(RunConfig(xxjh_net, tmp_path, Method.SUMO, rop=rop, duration_s=300, seed=2), tmp_path, xxjh_net)
+    a, b = demand(0.2), demand(0.8)
+    assert [(v.get("depart"), v.get("route"), v.get("departLane")) for v in a] == \
+        [(v.get("depart"), v.get("route"), v.get("departLane")) for v in b]
+    cav = lambda vs: {v.get("id") for v in vs if v.get("type") == "cav"}  # noqa: E731
+    assert cav(a) < cav(b)  # the CAVs at 20 % stay CAVs at 80 %
