@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 import threading
@@ -208,13 +209,44 @@ def _on_sigterm(signum, frame) -> None:
     raise Terminated
 
 
+_STDERR_FD: int | None = None  # a copy of fd 2 as main() found it
+
+
+def _same_file(a: int, b: int) -> bool:
+    try:
+        sa, sb = os.fstat(a), os.fstat(b)
+    except OSError:
+        return False
+    return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+
+
+def _last_line(text: str) -> None:
+    """The interrupt message, on the terminal's stderr even if an interrupted SUMO start left fd 2 on its log."""
+    if _STDERR_FD is not None and not _same_file(_STDERR_FD, 2):
+        try:
+            os.write(_STDERR_FD, (text + "\n").encode())
+            return
+        except OSError:
+            pass
+    print(text, file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
+    global _STDERR_FD
     argv = list(sys.argv[1:] if argv is None else argv)
     # SIGTERM unwinds like Ctrl-C: the run in progress removes its partial directory
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() else None
+    saved = _STDERR_FD
+    try:
+        _STDERR_FD = os.dup(2)
+    except OSError:
+        _STDERR_FD = None
     try:
         return _main(argv)
     finally:
+        if _STDERR_FD is not None:
+            os.close(_STDERR_FD)
+        _STDERR_FD = saved
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
@@ -243,7 +275,7 @@ def _main(argv: list[str]) -> int:
         return 2
     except KeyboardInterrupt as exc:
         how = "terminated" if isinstance(exc, Terminated) else "interrupted"
-        print(f"ncl_sumo: {how}; unfinished runs were removed", file=sys.stderr)
+        _last_line(f"ncl_sumo: {how}; unfinished runs were removed")
         return 143 if isinstance(exc, Terminated) else 130
 
 

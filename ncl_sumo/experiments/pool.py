@@ -8,12 +8,18 @@ deliberately small: ``max_workers`` threads each take the next call from a queue
 spawned process for it and wait for its answer or its death. Stopping (:meth:`shutdown` with
 ``cancel_futures=True``) cancels queued calls and sends SIGTERM to running ones, which the
 child turns into ``KeyboardInterrupt`` so that ``run()`` removes its partial directory.
+
+A parent that dies without stopping its children (SIGKILL, a crash) would leave them running
+on: each child watches its parent's pid and stops itself the same way (SIGTERM to itself) once
+it has been orphaned, and a child whose parent is gone does not try to answer it (no
+BrokenPipeError traceback).
 """
 from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
 import multiprocessing.connection
+import os
 import queue
 import signal
 import threading
@@ -29,22 +35,51 @@ def _raise_interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
-def _child(conn, fn: Callable, args: tuple, kwargs: dict) -> None:
+ORPHAN_CHECK_S = 0.5  # how often a child looks whether its parent is still there
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Daemon thread of a child: SIGTERM to itself once the parent is gone (the child is re-parented)."""
+    stop = threading.Event()
+    while not stop.wait(ORPHAN_CHECK_S):
+        if os.getppid() != parent_pid:
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+
+
+def _send(conn, message) -> None:
+    try:
+        conn.send(message)
+    except (BrokenPipeError, ConnectionError, EOFError, OSError):
+        pass  # the parent is gone: nobody to answer
+
+
+def _child(conn, fn: Callable, args: tuple, kwargs: dict, parent_pid: int | None = None) -> None:
     # Ctrl-C reaches the whole process group; only the parent acts on it, and stops children with SIGTERM.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _raise_interrupt)
+    if parent_pid is not None:
+        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True, name="watch-parent").start()
     try:
-        result = fn(*args, **kwargs)
-    except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent
-        tb = "".join(traceback.format_exception(exc))
         try:
-            conn.send((False, exc, tb))
-        except Exception:  # the exception itself does not pickle
-            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}"), tb))
-    else:
-        conn.send((True, result, ""))
-    finally:
-        conn.close()
+            result = fn(*args, **kwargs)
+        except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent
+            tb = "".join(traceback.format_exception(exc))
+            try:
+                conn.send((False, exc, tb))
+            except (BrokenPipeError, ConnectionError, EOFError):
+                pass
+            except Exception:  # the exception itself does not pickle
+                _send(conn, (False, RuntimeError(f"{type(exc).__name__}: {exc}"), tb))
+        else:
+            _send(conn, (True, result, ""))
+        finally:
+            try:
+                conn.close()
+            except OSError:
+                pass
+    except KeyboardInterrupt:  # a second SIGTERM while answering: leave quietly
+        pass
 
 
 class ProcessPerCall(cf.Executor):
@@ -88,7 +123,7 @@ class ProcessPerCall(cf.Executor):
 
     def _call(self, fut: cf.Future, fn, args, kwargs) -> None:
         recv, send = self._ctx.Pipe(duplex=False)
-        proc = self._ctx.Process(target=_child, args=(send, fn, args, kwargs), daemon=False)
+        proc = self._ctx.Process(target=_child, args=(send, fn, args, kwargs, os.getpid()), daemon=False)
         with self._lock:
             if self._stopping:
                 fut.set_exception(cf.CancelledError())

@@ -47,12 +47,32 @@ def load_run(run_dir: FsPath) -> tuple[pd.DataFrame, pd.DataFrame, list[Conflict
     return traj, veh, conflicts, blocking_spans(conflicts, spans)
 
 
+def _run_dir(text: str) -> FsPath:
+    import argparse
+    p = FsPath(text)
+    if not text.strip() or (p.exists() and not p.is_dir()):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a directory; give a run directory")
+    return p
+
+
+def _pet_window(text: str) -> float:
+    import argparse
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--pet-window takes a number of seconds, got {text!r}") from None
+    if not 0.0 < value <= 3600.0:  # also nan and inf
+        raise argparse.ArgumentTypeError(f"--pet-window must be in (0, 3600] s, got {text!r}")
+    return value
+
+
 def main(argv: list[str]) -> int:
     from ncl_sumo.cli import OneLineParser
 
     ap = OneLineParser(prog="python -m ncl_sumo metrics", description=__doc__)
-    ap.add_argument("run_dir", type=FsPath)
-    ap.add_argument("--pet-window", type=float, default=PET_WINDOW_S, help="longest PET counted as an interaction [s]")
+    ap.add_argument("run_dir", type=_run_dir)
+    ap.add_argument("--pet-window", type=_pet_window, default=PET_WINDOW_S,
+                    help="longest PET counted as an interaction [s], in (0, 3600]")
     args = ap.parse_args(argv)
     traj, veh, conflicts, spans = load_run(args.run_dir)
     m = compute_metrics(traj, veh, conflicts, args.run_dir / "tripinfo.xml", args.run_dir / "ssm.xml",
