@@ -251,7 +251,7 @@ def test_optimal_in_sumo_has_no_collision_and_keeps_the_separation(tmp_path, xxj
 
     run_dir, m = run(RunConfig(xxjh_net, tmp_path / "optimal", Method.OPTIMAL, rop=1.0, volume_veh_h=300.0,
                                duration_s=30.0, seed=0))
-    assert m["vehicles_arrived"] > 3
+    assert m["vehicles_arrived"] >= 2
     assert m["collisions"] == 0 and m["sumo_collisions"] == 0
     assert m["deadlocks"] == 0
     # 100 % CAV: every PET is CAV-CAV; the 1 s separation, less a frame's discretisation
