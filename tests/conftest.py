@@ -18,3 +18,21 @@ def xxjh_net() -> Path:
 @pytest.fixture(scope="session")
 def tjunction_net() -> Path:
     return TJUNCTION
+
+
+@pytest.fixture(scope="session")
+def skewed_net() -> Path:
+    """Four arms meeting at 70°: a two-lane priority main road, a one-lane minor road."""
+    return ROOT / "networks" / "skewed.net.xml"
+
+
+@pytest.fixture(scope="session")
+def fourarm2lane_net() -> Path:
+    """Four arms, two lanes per approach, right_before_left."""
+    return ROOT / "networks" / "fourarm2lane.net.xml"
+
+
+@pytest.fixture(scope="session")
+def corridor_net() -> Path:
+    """Two junctions 100 m apart: A priority, B allway_stop."""
+    return ROOT / "networks" / "corridor.net.xml"

@@ -1,12 +1,14 @@
-"""Print the streams and the conflict matrix of a SUMO net, as ncl_sumo derives them.
+"""Print the streams and the conflict matrix of SUMO nets, as ncl_sumo derives them.
 
-    python tools/describe_network.py networks/xxjh.net.xml > networks/README.md  (one section per net)
+    python tools/describe_network.py > networks/README.md              (every bundled net, one section each)
+    python tools/describe_network.py networks/skewed.net.xml          (some nets)
 
 Everything comes from ``ncl_sumo.scenario.load_scenario``: the same code the simulation uses.
 """
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -16,9 +18,28 @@ sys.path.insert(0, str(ROOT))
 from ncl_sumo.scenario import _junction_connections, load_scenario  # noqa: E402
 
 
+def _source_note(net_file: Path) -> str:
+    """The leading comment of the net's node source (networks/src/<name>.nod.xml), if there is one."""
+    src = ROOT / "networks" / "src" / f"{net_file.name.split('.')[0]}.nod.xml"
+    m = re.search(r"<!--(.*?)-->", src.read_text(), re.S) if src.is_file() else None
+    return " ".join(m.group(1).split()) if m else ""
+
+
+def counts(net_file: Path) -> list[tuple[str, str, int, int, int, int]]:
+    """(junction, type, streams, crossings, merges, diverges) per controlled junction."""
+    scenario, net = load_scenario(net_file)
+    return [(j.junction_id, net.getNode(j.junction_id).getType(), len(j.streams),
+             sum(c.kind == "crossing" for c in j.conflicts), sum(c.kind == "merge" for c in j.conflicts),
+             sum(1 for a in j.streams for b in j.streams if a.stream_id < b.stream_id and a.from_lane == b.from_lane))
+            for j in scenario.junctions]
+
+
 def describe(net_file: Path) -> str:
     scenario, net = load_scenario(net_file)
     out = [f"## {net_file.name}", ""]
+    note = _source_note(net_file)
+    if note:
+        out += [f"*Source:* {note}", ""]
     for j in scenario.junctions:
         node = net.getNode(j.junction_id)
         conns = _junction_connections(node)
@@ -64,11 +85,26 @@ def describe(net_file: Path) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("nets", type=Path, nargs="+")
+    ap.add_argument("nets", type=Path, nargs="*", help="nets to describe (default: every bundled net)")
     args = ap.parse_args()
+    if not args.nets:
+        sys.path.insert(0, str(ROOT / "tools"))
+        from build_networks import NETS
+        args.nets = [ROOT / "networks" / f"{n}.net.xml" for n in NETS]
+    missing = [n for n in args.nets if not n.is_file()]
+    if missing:
+        print(f"error: no such net {missing[0]}", file=sys.stderr)
+        sys.exit(2)
+    shown = " ".join(str(n.relative_to(ROOT)) if n.resolve().is_relative_to(ROOT) else str(n) for n in args.nets)
     print("# Bundled networks\n")
-    print("Built from the plain-XML sources in `src/` by `python tools/build_networks.py`; this page by "
-          "`python tools/describe_network.py networks/xxjh.net.xml networks/tjunction.net.xml > networks/README.md`.\n")
+    print("Built from the plain-XML sources in `src/` by `python tools/build_networks.py` (every border approach and "
+          "exit lane 40 m, lane width 3.2 m); this page by `python tools/describe_network.py > networks/README.md` "
+          f"(nets: {shown}).\n")
+    print("| net | junction | type | streams | crossings | merges | diverges |\n|---|---|---|---|---|---|---|")
+    for n in args.nets:
+        for jid, typ, ns, nx, nm, nd in counts(n):
+            print(f"| [{n.name}](#{n.name.replace('.', '')}) | `{jid}` | {typ} | {ns} | {nx} | {nm} | {nd} |")
+    print()
     print("Lengths and s-ranges are on the vehicles' expected paths: SUMO's lane centre lines with the corners of "
           "the internal lanes rounded (`ncl_sumo.geometry.SMOOTHING_M`), so a turn is ~0.2 m shorter than SUMO's "
           "lane lengths.\n")
