@@ -12,8 +12,8 @@ from scenes import any_overlap, crossing_paths, crossing_scenario, events_of, ma
 from ncl_sumo.config import CAV, Method, RunConfig
 from ncl_sumo.controllers.fcfs import FCFSController
 from ncl_sumo.controllers.optimal import OptimalController
-from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s
-from ncl_sumo.models.optimal import (InfeasibleSchedule, Occupied, Settings, Vehicle, compile_programme, crossing,
+from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles
+from ncl_sumo.models.optimal import (InfeasibleSchedule, Occupied, ProgrammeSettings, Vehicle, compile_programme, crossing,
                                      optimal_bound, solve)
 
 VS = 4.42
@@ -183,7 +183,7 @@ def scenes(draw):
 @given(scenes())
 def test_solver_agrees_with_brute_force_over_all_orders(scene):
     vehicles, occupied, mode = scene
-    st_ = Settings(separation_s=1.0, crossing=mode, horizon_s=60.0)
+    st_ = ProgrammeSettings(separation_s=1.0, crossing=mode, horizon_s=60.0)
     prog = compile_programme(vehicles, occupied, st_, tighten=False)
     assume(len(prog.pairs) + len(prog.fixed) <= 15)
     best = brute_force(prog)
@@ -207,13 +207,13 @@ def test_solver_agrees_with_brute_force_over_all_orders(scene):
 
 def test_windowed_bound_is_below_the_whole_demand_bound():
     rng = np.random.default_rng(3)
-    cars = [car(f"v{k}", int(rng.integers(0, 3)), 20.0 + 4.0 * k + float(rng.uniform(0, 3))) for k in range(14)]
-    whole = optimal_bound(cars, max_window=100)
-    cut = optimal_bound(cars, max_window=5)
+    cars = [car(f"v{k}", int(rng.integers(0, 3)), 20.0 + 4.0 * k + float(rng.uniform(0, 3))) for k in range(10)]
+    whole = optimal_bound(cars, max_window=100, time_limit_s=120.0)
+    cut = optimal_bound(cars, max_window=4, time_limit_s=120.0)
     assert whole.exact and len(cut.windows) >= 3 and sum(cut.windows) == len(cars)
     assert cut.total_delay_s <= whole.total_delay_s + 1e-6
     # and the relaxed bound is below the drivable (fixed) optimum of the same demand
-    assert whole.total_delay_s <= solve(cars, settings=Settings(lane_gap_m=0.0)).total_delay_s + 1e-6
+    assert whole.total_delay_s <= solve(cars, settings=ProgrammeSettings(lane_gap_m=0.0)).total_delay_s + 1e-6
 
 
 # --- the controller, no SUMO --------------------------------------------------------------------

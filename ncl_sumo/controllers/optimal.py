@@ -30,7 +30,7 @@ import numpy as np
 
 from ncl_sumo.controllers.fcfs import ReservationController, ReservationParams, _Rec
 from ncl_sumo.models.arrival import Profiles, arrival_profiles, earliest_arrival_s, free_profile
-from ncl_sumo.models.optimal import InfeasibleSchedule, Occupied, Settings, Vehicle, crossing, solve
+from ncl_sumo.models.optimal import InfeasibleSchedule, Occupied, ProgrammeSettings, Vehicle, crossing, solve
 from ncl_sumo.models.reservation import FCFSSequencer, WindowTable
 from ncl_sumo.world import Commands, Scenario, World
 
@@ -58,7 +58,7 @@ class OptimalController(ReservationController):
     def __init__(self, scenario: Scenario, params: OptimalParams = OptimalParams()):
         super().__init__(scenario, FCFSSequencer(), params.reservation)
         self.opt = params
-        self.settings = Settings(separation_s=params.reservation.grant.buffer_s,
+        self.settings = ProgrammeSettings(separation_s=params.reservation.grant.buffer_s,
                                  lane_gap_m=params.reservation.grant.min_gap_m, crossing="fixed",
                                  horizon_s=params.horizon_s, time_limit_s=params.time_limit_s)
         self._lane_code: dict[str, int] = {}
@@ -92,13 +92,14 @@ class OptimalController(ReservationController):
         loose = [r for r in self._rec.values() if not r.committed]
         for r in [r for r in loose if not r.area.size]:  # no zone on this stream: free
             i = by_rec[id(r)]
-            r.plan, r.t0_s, r.s0_m, r.stale = free_profile(r.v_mps, self._limits(world.info[i])), now, float(world.s_m[i]), False
+            r.plan = free_profile(r.v_mps, self._limits(world.info[i]))
+            r.t0_s, r.s0_m, r.stale = now, float(world.s_m[i]), False
             r.windows = np.zeros((0, 2))
         loose = [r for r in loose if r.area.size]
         if not loose:
             return
         try:
-            vehicles, blocked = self._vehicles(world, index, by_rec, loose, hv)
+            vehicles = self._vehicles(world, index, by_rec, loose, hv)
             sched = solve([v for v in vehicles if v is not None], self._occupied(hv), self.settings)
         except (InfeasibleSchedule, RuntimeError):
             self._count("optimal_fallback")
@@ -148,7 +149,7 @@ class OptimalController(ReservationController):
         return float(self._areas[r.stream_id][1].min()) - self.scenario.stream(r.stream_id).junction_in_s_m
 
     def _vehicles(self, world: World, index: dict[str, int], by_rec: dict[int, int], loose: list[_Rec],
-                  hv: WindowTable) -> tuple[list[Vehicle | None], bool]:
+                  hv: WindowTable) -> list[Vehicle | None]:
         """The programme's vehicles, in lane order (None: it cannot be scheduled this frame)."""
         now, gap = world.time_s, self.params.grant.min_gap_m
         pos = {}
@@ -158,7 +159,6 @@ class OptimalController(ReservationController):
         loose.sort(key=lambda r: (r.lane, pos.get(world.ids[by_rec[id(r)]], 0)))
         loose_ids = {world.ids[by_rec[id(r)]] for r in loose}
         out: list[Vehicle | None] = []
-        blocked = False
         held: set[str] = set()  # lanes with a vehicle that cannot be scheduled: its followers wait too
         for r in loose:
             if r.lane in held:
@@ -177,18 +177,16 @@ class OptimalController(ReservationController):
                 if world.info[j].is_cav and lead is not None and lead.stream_id:
                     if lead.windows is None:
                         out.append(None)
-                        blocked = True
                         held.add(r.lane)
                         continue
                     g = int(np.argmin(lead.s_in_m)) if lead.area.size else -1
                     if g >= 0 and np.isfinite(lead.windows[g, 0]):
-                        not_before = (float(lead.windows[g, 0]) + (self._sigma(r) - self._sigma(lead) + world.info[j].length_m
-                                                                   + gap) / world.info[j].driver.vstar_mps)
+                        dist = self._sigma(r) - self._sigma(lead) + world.info[j].length_m + gap
+                        not_before = float(lead.windows[g, 0]) + dist / world.info[j].driver.vstar_mps
                 elif not world.info[j].is_cav:
                     lo_in, _, _ = self._leader_inputs(world, index, i, r, hv)
                     if np.isposinf(lo_in).any():
                         out.append(None)
-                        blocked = True
                         held.add(r.lane)
                         continue
                     if np.isfinite(lo_in).any():
@@ -198,4 +196,4 @@ class OptimalController(ReservationController):
                 veh = Vehicle(vid, now, r.v_mps, lim, r.area, r.s_in_m - s, r.s_clear_m - s, r.stream_code,
                               lane=lane, lane_pos_m=self._sigma(r), length_m=info.length_m, not_before_s=not_before)
             out.append(veh)
-        return out, blocked
+        return out

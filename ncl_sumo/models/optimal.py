@@ -159,7 +159,7 @@ class Occupied:
 
 
 @dataclass(frozen=True)
-class Settings:
+class ProgrammeSettings:
     """How the programme is built.
 
     Attributes:
@@ -275,7 +275,7 @@ class Programme:
 
 
 def compile_programme(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] = (),
-                      settings: Settings = Settings(), tighten: bool = True) -> Programme:
+                      settings: ProgrammeSettings = ProgrammeSettings(), tighten: bool = True) -> Programme:
     """Nodes, bounds, edges and disjunctions of the problem; ``tighten`` narrows the upper bounds
     with a greedy schedule (valid: no vehicle of an optimum is later than the greedy total delay)."""
     relaxed = settings.crossing == "relaxed"
@@ -457,7 +457,8 @@ class Schedule:
     solve_ms: float
 
 
-def solve_programme(prog: Programme, settings: Settings = Settings()) -> tuple[str, np.ndarray, float, float, int]:
+def solve_programme(prog: Programme, settings: ProgrammeSettings = ProgrammeSettings()
+                    ) -> tuple[str, np.ndarray, float, float, int]:
     """(status, node times, objective, dual bound, binaries) of the MILP; raises InfeasibleSchedule."""
     N = prog.n_nodes
     lb, ub = prog.lb.copy(), prog.ub.copy()
@@ -546,7 +547,8 @@ def solve_programme(prog: Programme, settings: Settings = Settings()) -> tuple[s
     return status, res.x[:N], float(res.fun) - const, min(dual, float(res.fun) - const), n_bin
 
 
-def solve(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] = (), settings: Settings = Settings()) -> Schedule:
+def solve(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] = (),
+          settings: ProgrammeSettings = ProgrammeSettings()) -> Schedule:
     """The minimum-delay schedule of ``vehicles`` around the ``occupied`` windows (module docstring).
 
     Raises:
@@ -602,7 +604,7 @@ def optimal_bound(vehicles: Sequence[Vehicle], free_delay_s: float = 0.0, separa
     of consecutive earliest arrivals at their largest gaps; windows are solved independently (the
     coupling between them dropped), each contributing its optimum or, if stopped by
     ``time_limit_s``, HiGHS's dual bound."""
-    st = Settings(separation_s=separation_s, lane_gap_m=0.0, crossing="relaxed", horizon_s=600.0,
+    st = ProgrammeSettings(separation_s=separation_s, lane_gap_m=0.0, crossing="relaxed", horizon_s=600.0,
                   time_limit_s=time_limit_s)
     vehicles = list(vehicles)
     if not vehicles:
@@ -701,7 +703,8 @@ def run_vehicles(run_dir: FsPath | str, lim_accel_mps2: float = 2.0, lim_decel_m
                                    lane_pos_m=float(d_in_a[ok].min() + s0 - g.iloc[0]["s_offset_m"] - junction_in[sid]),
                                    length_m=length))
                 continue
-        free += t0 + earliest_arrival_s(max(end - s0, 0.0), v0, lim) - float(r0["depart_s"]) - float(r0["path_length_m"]) / vs
+        free += (t0 + earliest_arrival_s(max(end - s0, 0.0), v0, lim) - float(r0["depart_s"])
+                 - float(r0["path_length_m"]) / vs)
     return out, free
 
 
