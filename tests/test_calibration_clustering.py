@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from ncl_sumo.calibration.clustering import (
-    FEATURE_NAMES, cluster_drivers, cluster_table, driver_features, elbow_k, feature_matrix, plot_elbow, table_markdown)
+    FEATURE_NAMES, STYLE_NAMES, THREE_NAMES, bootstrap_ari, cluster_drivers, cluster_table, driver_features, elbow_k,
+    feature_matrix, plot_elbow, style_features, style_matrix, style_names, table_markdown)
 from ncl_sumo.calibration.loader import tracks_from_table
 from ncl_sumo.calibration.synthetic import speed_profile, synthetic_tracks
 from ncl_sumo.config import AGGRESSIVE, CONSERVATIVE, NORMAL
@@ -34,12 +35,13 @@ def test_mixture_of_the_three_types_gives_k3_in_speed_order() -> None:
     tracks = tracks_from_table(df)
     result = cluster_drivers(feature_matrix(tracks), [t.track_id for t in tracks])
     assert result.k == 3
-    assert result.names == ("aggressive", "normal", "conservative")
+    assert result.names == ("type_1", "type_2", "type_3")  # neutral until the pipeline checks the orderings
     for c, dtype in enumerate((AGGRESSIVE, NORMAL, CONSERVATIVE)):
         assert result.centres[c, 0] == pytest.approx(dtype.v0_mps, rel=0.10)  # mean speed
         assert result.centres[c, 1] == pytest.approx(dtype.vstar_mps, rel=0.10)  # max speed
     named = result.name_of()
-    assert all(named[str(tid)] == name for tid, name in truth.items())
+    to_type = dict(zip(result.names, ("aggressive", "normal", "conservative")))
+    assert all(to_type[named[str(tid)]] == name for tid, name in truth.items())
 
 
 def test_other_k_is_named_by_speed_rank() -> None:
@@ -77,9 +79,53 @@ def test_table_and_plot(tmp_path: Path) -> None:
     features = np.vstack([rng.normal(m, 0.1, (10, 8)) for m in (1.0, 3.0, 6.0)])
     result = cluster_drivers(features, [str(i) for i in range(30)])
     table = cluster_table(result)
-    assert list(table["cluster"]) == ["aggressive", "normal", "conservative"]
+    assert list(table["cluster"]) == ["type_1", "type_2", "type_3"]
     assert list(table["vehicles"]) == [10, 10, 10]
     md = table_markdown(table)
-    assert md.count("\n") == 5 and "| aggressive | 10 |" in md
+    assert md.count("\n") == 5 and "| type_1 | 10 |" in md
     png = plot_elbow(result, tmp_path / "elbow.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_names_only_when_the_orderings_agree() -> None:
+    names, why = style_names([7.0, 4.4, 1.6], [5.0, 3.0, 1.5], [3.7, 5.7, 8.4])
+    assert names == THREE_NAMES and "agree" in why
+    names, why = style_names([7.0, 4.4, 1.6], [5.0, 3.0, 1.5], [5.7, 3.7, 8.4])  # θ_safety out of order
+    assert names is None and "θ_safety" in why
+    names, why = style_names([7.0, 4.4, 1.6], [2.0, 3.0, 1.5], [3.7, 5.7, 8.4])  # the fastest approached slower
+    assert names is None and "approach speed" in why
+    assert style_names([7.0, 1.6], [5.0, 1.5], [3.7, 8.4])[0] is None  # k = 2
+
+
+def test_style_features_use_the_approach_and_the_conflict_zones() -> None:
+    df, _, _ = synthetic_tracks(1, np.random.default_rng(1))
+    (track,) = tracks_from_table(df)
+    f = style_features(track, np.zeros(2), np.zeros((1, 2)))
+    assert len(f) == len(STYLE_NAMES)
+    assert f[0] == pytest.approx(np.percentile(track.speed_mps, 95))
+    r = np.hypot(*track.xy_m.T)
+    approach = track.speed_mps[(np.arange(len(r)) < np.argmin(r)) & (r >= 10.0)]
+    assert f[1] == pytest.approx(np.percentile(approach, 75))
+    assert f[2] == pytest.approx(track.speed_mps[r <= 5.0].mean())
+    # no event zone near the track: the feature is missing and takes the median of the others
+    m = style_matrix([track, track], np.zeros(2), {track.track_id: np.array([[500.0, 500.0]])})
+    assert np.isfinite(m).all()
+
+
+def test_clusters_do_not_depend_on_the_input_order() -> None:
+    rng = np.random.default_rng(7)
+    features = np.vstack([rng.normal(m, 0.6, (25, 8)) for m in (1.0, 3.0, 5.0)])
+    ids = [str(i) for i in range(75)]
+    a = cluster_drivers(features, ids, k=3)
+    perm = rng.permutation(75)
+    b = cluster_drivers(features[perm], [ids[i] for i in perm], k=3)
+    assert a.name_of() == b.name_of()
+
+
+def test_bootstrap_ari_is_high_for_separated_clusters_and_lower_for_noise() -> None:
+    rng = np.random.default_rng(8)
+    clear = np.vstack([rng.normal(m, 0.05, (15, 8)) for m in (1.0, 3.0, 5.0)])
+    ari = bootstrap_ari(cluster_drivers(clear, [str(i) for i in range(45)], k=3), n_samples=20)
+    assert len(ari) == 20 and ari.min() > 0.95
+    noise = rng.normal(0.0, 1.0, (45, 8))
+    assert bootstrap_ari(cluster_drivers(noise, [str(i) for i in range(45)], k=3), n_samples=20).mean() < 0.9

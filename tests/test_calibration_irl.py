@@ -61,7 +61,7 @@ def test_gradient_method_agrees_with_lbfgs() -> None:
     algorithm1 = fit_theta(demos, method="gradient", rng=np.random.default_rng(0))
     assert algorithm1.converged
     np.testing.assert_allclose(algorithm1.theta, quasi_newton.theta, rtol=0.01)
-    assert algorithm1.log_likelihood <= quasi_newton.log_likelihood + 1e-6
+    assert algorithm1.objective <= quasi_newton.objective + 1e-9
 
 
 def test_three_known_types_come_back_in_the_right_order() -> None:
@@ -79,7 +79,7 @@ def test_argmax_demonstrations_stay_finite_with_l2() -> None:
     f = _features(rng, 500)
     expert = np.argmax(f @ np.array(NORMAL.theta), axis=1)  # always the best: the MLE diverges in scale
     demos = Demonstrations.make(f, expert)
-    small, large = fit_theta(demos, l2=0.01).theta, fit_theta(demos, l2=10.0).theta
+    small, large = fit_theta(demos, l2=1e-5).theta, fit_theta(demos, l2=0.02).theta
     assert np.isfinite(small).all() and np.linalg.norm(small) > np.linalg.norm(large) > 0.0
     truth = np.array(NORMAL.theta)
     assert np.linalg.norm(small) > 3 * np.linalg.norm(truth)  # scale runs away as λ → 0 ...

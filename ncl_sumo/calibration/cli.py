@@ -15,6 +15,7 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from ncl_sumo.calibration.demonstrations import DemoSettings
+from ncl_sumo.calibration.irl import DEFAULT_L2
 from ncl_sumo.calibration.layouts import LAYOUTS
 from ncl_sumo.calibration.pipeline import CalibrationResult, CalibrationSettings, calibrate
 from ncl_sumo.calibration.synthetic import synthetic_tracks, write_interaction_csv
@@ -44,7 +45,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--pet", type=_number(float, "--pet"), default=3.0, help="PET threshold of an interaction event [s] (default 3)")
     p.add_argument("--k", type=_number(int, "--k"), default=None, help="number of clusters (default: elbow of the SSE curve)")
     p.add_argument("--k-max", type=_number(int, "--k-max"), default=8, help="largest k tried (default 8)")
-    p.add_argument("--l2", type=_number(float, "--l2"), default=0.01, help="L2 weight λ of the IRL objective (default 0.01)")
+    p.add_argument("--l2", type=_number(float, "--l2"), default=DEFAULT_L2, help=f"L2 weight λ per decision point of the IRL objective (default {DEFAULT_L2:g})")
     p.add_argument("--irl-method", choices=("lbfgs", "gradient"), default="lbfgs",
                    help="lbfgs (scipy L-BFGS-B, default) or gradient (Algorithm 1)")
     p.add_argument("--horizon", type=_number(float, "--horizon"), default=1.0, help="IRL evaluation horizon H [s] (default 1)")
@@ -73,11 +74,17 @@ def summary_text(result: CalibrationResult) -> str:
     lines = [f"{result.n_tracks} tracks, {result.n_events} interaction events, {len(result.clusters.track_ids)} "
              f"vehicles in {result.clusters.k} clusters"]
     for t, n in zip(result.population.hv_types, counts):
-        lines.append(f"  {t.name:<13} {n:>4} veh  v0 {t.v0_mps:5.2f} m/s  v* {t.vstar_mps:5.2f} m/s  "
-                     f"theta {', '.join(f'{x:.2f}' for x in t.theta)}")
+        q = result.quality.get(t.name)
+        theta = ", ".join(f"{x:.2f}" + ("" if q is None or q.identified[i] else "?") for i, x in enumerate(t.theta))
+        lines.append(f"  {t.name:<13} {n:>4} veh  v0 {t.v0_mps:5.2f} m/s  v* {t.vstar_mps:5.2f} m/s  theta {theta}")
+    if any(not q.identified.all() for q in result.quality.values()):
+        lines.append("  (? = not identified by the data; see irl.md)")
+    lines.append(f"  names: {result.naming}")
+    if len(result.stability_ari):
+        lines.append(f"  cluster stability: bootstrap ARI mean {np.mean(result.stability_ari):.2f}")
     mix = ",".join(f"{t.name}={n / counts.sum():.2f}" for t, n in zip(result.population.hv_types, counts))
     lines.append(f"wrote {result.out_dir}; simulate with: python -m ncl_sumo --drivers "
-                 f"{result.out_dir / 'driver_types.json'} --hv-mix {mix}")
+                 f"{result.out_dir / 'driver_types.json'} --hv-mix {mix} --rop 0")
     return "\n".join(lines)
 
 

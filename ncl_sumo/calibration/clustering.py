@@ -1,17 +1,45 @@
-"""Driver clustering (paper §III-B, Table 1): K-means on speed and acceleration statistics.
+"""Driver clustering (paper §III-B, Table 1): K-means on driving style measured in comparable situations.
 
-Features per vehicle (over its whole recorded track): mean, max, min and standard deviation
-of speed and of acceleration — 8 features, standardised (zero mean, unit variance) before
-K-means. K-means (scikit-learn, ``n_init=10``) runs for k = 1..k_max (default 8).
+**Table 1 statistics** (:data:`FEATURE_NAMES`, per vehicle over its whole recorded track):
+mean, max, min and standard deviation of speed and of acceleration. They describe each
+cluster (clusters.md) and give the driver types' speeds (v0 = cluster mean of the mean speed,
+v* = cluster mean of the max speed), but they are **not** what K-means sees: over a whole
+track they mostly measure route and right of way (a car that never had to stop has a high
+mean and min speed whatever its driver's style).
 
-**Elbow rule** (stated, SPEC §4): scale k and the SSE curve to [0, 1] each, draw the chord
-from the first point (k = 1) to the last (k = k_max), and choose the k whose point lies
-farthest below the chord (the "kneedle" / maximum-distance-to-chord rule). Ties go to the
-smaller k; if the SSE is zero at k = 1 (all vehicles alike) k = 1.
+**Style features** (:data:`STYLE_NAMES`, measured in comparable situations; K-means clusters
+the standardised :data:`CLUSTER_FEATURES` of them, the others are reported per cluster):
 
-**Names** by mean speed, as the paper does: with k = 3 the fastest cluster is *aggressive*,
-the middle one *normal*, the slowest *conservative*; with any other k the clusters are
-``type_1`` (fastest) .. ``type_k`` (slowest).
+- ``free_speed_mps``: 95th percentile of speed (the speed the driver chooses when free);
+- ``approach_speed_mps``: 75th percentile of speed on the approach, the samples before the
+  track's closest point to the junction centre and at least ``APPROACH_MIN_R_M`` from it;
+- ``zone_speed_mps``: mean speed within ``ZONE_NEAR_M`` of the conflict zones of its events
+  (every clustered vehicle is in one: the same situation for all, whichever role it had);
+- ``accel_p95_mps2`` / ``decel_p5_mps2``: how hard it speeds up and slows down.
+
+Only the free speed is clustered by default: on simulated traffic of the three types
+(tests/test_calibration_recovery.py, 62 cars) the approach and zone speeds are dominated by
+queueing (an aggressive car behind a conservative one approaches at 1.6 m/s), and K-means on
+free speed alone recovered the simulated types with ARI 0.82 against 0.48 with the approach
+speed added, 0.43 with approach and zone speeds. A feature a track has no samples for (a track that starts inside the junction has no
+approach) takes that feature's median over the vehicles.
+
+K-means (scikit-learn, ``n_init=10``) runs for k = 1..k_max (default 8) on the rows in a
+canonical order (sorted by their features), so neither the order of the input files nor of
+the tracks changes the result. **Elbow rule** (stated, SPEC §4): scale k and the SSE curve
+to [0, 1] each, draw the chord from k = 1 to k = k_max, and choose the k whose point lies
+farthest below it ("kneedle"). Ties go to the smaller k; if the SSE is zero at k = 1 (all
+vehicles alike) k = 1.
+
+**Order and names.** Clusters are ordered by v* (fastest first) and named ``type_1`` ..
+``type_k``. The pipeline renames them *aggressive*, *normal*, *conservative* only when
+k = 3 and three orderings agree (:func:`style_names`): v* falls, the approach speed falls and
+θ_safety rises from the first to the third. Otherwise the names stay neutral and the
+reports say why.
+
+**Stability** (:func:`bootstrap_ari`): K-means with the same k on bootstrap resamples of the
+vehicles; the adjusted Rand index between each resample's clusters and the original ones,
+on the resampled vehicles.
 """
 from __future__ import annotations
 
@@ -22,14 +50,21 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 from sklearn.cluster import KMeans
+from sklearn.metrics import adjusted_rand_score
 
 from ncl_sumo.calibration.loader import Track
 
 FEATURE_NAMES: tuple[str, ...] = (
     "speed_mean_mps", "speed_max_mps", "speed_min_mps", "speed_std_mps",
     "accel_mean_mps2", "accel_max_mps2", "accel_min_mps2", "accel_std_mps2")
+STYLE_NAMES: tuple[str, ...] = (
+    "free_speed_mps", "approach_speed_mps", "zone_speed_mps", "accel_p95_mps2", "decel_p5_mps2")
+CLUSTER_FEATURES: tuple[str, ...] = ("free_speed_mps",)
 K_MAX = 8
 THREE_NAMES = ("aggressive", "normal", "conservative")
+APPROACH_MIN_R_M = 10.0
+ZONE_NEAR_M = 5.0
+BOOTSTRAP_SAMPLES = 50
 
 
 def driver_features(track: Track) -> np.ndarray:
@@ -41,6 +76,31 @@ def driver_features(track: Track) -> np.ndarray:
 def feature_matrix(tracks: Sequence[Track]) -> np.ndarray:
     """(n, 8) :func:`driver_features` of every track."""
     return np.array([driver_features(t) for t in tracks]).reshape(len(tracks), len(FEATURE_NAMES))
+
+
+def style_features(track: Track, centre_xy_m: np.ndarray, zones_xy_m: np.ndarray) -> np.ndarray:
+    """(5,) :data:`STYLE_NAMES` of one track (module docstring); NaN where it has no samples.
+
+    ``zones_xy_m``: (n, 2) centres of the conflict zones of the track's events.
+    """
+    v, a, xy = track.speed_mps, track.accel_mps2, track.xy_m
+    r = np.hypot(*(xy - np.asarray(centre_xy_m, float)).T)
+    before = np.arange(len(r)) < int(np.argmin(r))
+    approach = v[before & (r >= APPROACH_MIN_R_M)]
+    zones = np.asarray(zones_xy_m, float).reshape(-1, 2)
+    near = (np.hypot(xy[:, None, 0] - zones[None, :, 0], xy[:, None, 1] - zones[None, :, 1]) <= ZONE_NEAR_M).any(axis=1) \
+        if len(zones) else np.zeros(len(v), bool)
+    return np.array([np.percentile(v, 95), np.percentile(approach, 75) if len(approach) else np.nan,
+                     v[near].mean() if near.any() else np.nan, np.percentile(a, 95), np.percentile(a, 5)])
+
+
+def style_matrix(tracks: Sequence[Track], centre_xy_m: np.ndarray, zones_of: dict[str, np.ndarray]) -> np.ndarray:
+    """(n, 5) :func:`style_features` of every track, a missing feature filled with its median over the tracks."""
+    f = np.array([style_features(t, centre_xy_m, zones_of.get(t.track_id, np.zeros((0, 2)))) for t in tracks])
+    f = f.reshape(len(tracks), len(STYLE_NAMES))
+    med = np.nanmedian(np.where(np.isfinite(f), f, np.nan), axis=0) if len(f) else np.zeros(f.shape[1])
+    med = np.where(np.isfinite(med), med, 0.0)
+    return np.where(np.isfinite(f), f, med)
 
 
 def elbow_k(sse: np.ndarray) -> int:
@@ -57,16 +117,18 @@ def elbow_k(sse: np.ndarray) -> int:
 
 @dataclass(frozen=True, eq=False)
 class ClusterResult:
-    """K-means result, clusters ordered by mean speed, fastest first.
+    """K-means result, clusters ordered by v* (mean of the members' max speed), fastest first.
 
     Attributes:
         track_ids: (n,) the clustered vehicles.
-        features: (n, 8) raw features.
+        features: (n, 8) Table-1 statistics (:data:`FEATURE_NAMES`), raw units.
         labels: (n,) cluster index of each vehicle (0 = fastest cluster).
         names: (k,) cluster names (module docstring).
-        centres: (k, 8) cluster centres in raw units (mean of the members' features).
+        centres: (k, 8) Table-1 centres in raw units (mean of the members' statistics).
         sse: (k_max,) K-means SSE in standardised units for k = 1..k_max.
         k: the chosen number of clusters.
+        style: (n, s) the features K-means clustered (raw units); style_names: their names.
+        style_centres: (k, s) their cluster means.
     """
 
     track_ids: tuple[str, ...]
@@ -76,6 +138,13 @@ class ClusterResult:
     centres: np.ndarray
     sse: np.ndarray
     k: int
+    style: np.ndarray | None = None
+    style_names: tuple[str, ...] = ()
+    style_centres: np.ndarray | None = None
+
+    def renamed(self, names: Sequence[str]) -> "ClusterResult":
+        return ClusterResult(self.track_ids, self.features, self.labels, tuple(names), self.centres, self.sse, self.k,
+                             self.style, self.style_names, self.style_centres)
 
     def members(self, cluster: int) -> list[str]:
         return [tid for tid, lab in zip(self.track_ids, self.labels) if lab == cluster]
@@ -85,7 +154,26 @@ class ClusterResult:
 
 
 def cluster_names(k: int) -> tuple[str, ...]:
-    return THREE_NAMES if k == 3 else tuple(f"type_{i + 1}" for i in range(k))
+    """Neutral names ``type_1`` (fastest v*) .. ``type_k``."""
+    return tuple(f"type_{i + 1}" for i in range(k))
+
+
+def style_names(vstar_mps: Sequence[float], approach_speed_mps: Sequence[float],
+                theta_safety: Sequence[float]) -> tuple[tuple[str, ...] | None, str]:
+    """(the three style names, or None; why) — named only if k = 3 and the three orderings agree.
+
+    Agree: v* and approach speed fall and θ_safety rises strictly from cluster 1 to 3 (clusters
+    are in v* order already).
+    """
+    v, s, th = (np.asarray(x, float) for x in (vstar_mps, approach_speed_mps, theta_safety))
+    if len(v) != 3:
+        return None, f"k = {len(v)}: style names need three clusters"
+    falls = lambda x: bool(np.all(np.diff(x) < 0))  # noqa: E731
+    problems = [what for what, ok in (("v*", falls(v)), ("approach speed", falls(s)), ("θ_safety", falls(-th))) if not ok]
+    if problems:
+        return None, (f"orderings disagree ({', '.join(problems)} not monotone in v* order); "
+                      "types named neutrally by v*")
+    return THREE_NAMES, "v*, approach speed and θ_safety orderings agree"
 
 
 def _kmeans(z: np.ndarray, k: int, seed: int) -> tuple[np.ndarray, float]:
@@ -93,15 +181,28 @@ def _kmeans(z: np.ndarray, k: int, seed: int) -> tuple[np.ndarray, float]:
     return km.labels_, float(km.inertia_)
 
 
+def _standardise(x: np.ndarray) -> np.ndarray:
+    std = x.std(axis=0)
+    return (x - x.mean(axis=0)) / np.where(std > 1e-12, std, 1.0)
+
+
 def cluster_drivers(features: np.ndarray, track_ids: Sequence[str], k_max: int = K_MAX,
-                    k: int | None = None, seed: int = 0) -> ClusterResult:
-    """Standardise, run K-means for k = 1..k_max, pick k by :func:`elbow_k` (or use ``k``), name by speed."""
+                    k: int | None = None, seed: int = 0, style: np.ndarray | None = None) -> ClusterResult:
+    """K-means on the :data:`CLUSTER_FEATURES` of ``style`` (a :func:`style_matrix`; default: all of
+    ``features``) for k = 1..k_max, pick k by :func:`elbow_k` (or ``k``).
+
+    ``features`` are the (n, 8) Table-1 statistics (order by v* = their column 1). Rows are
+    clustered in a canonical order (sorted by the clustered features), so the input order does
+    not matter.
+    """
     features = np.asarray(features, float)
+    full_style = None if style is None else np.asarray(style, float)
+    style = features if style is None else clustered_columns(full_style)
     n = len(features)
     if n == 0:
         raise ValueError("no vehicles to cluster")
-    std = features.std(axis=0)
-    z = (features - features.mean(axis=0)) / np.where(std > 1e-12, std, 1.0)
+    canon = np.lexsort(style.T[::-1])
+    z = _standardise(style)[canon]
     distinct = len(np.unique(np.round(z, 9), axis=0))
     k_top = max(1, min(k_max, distinct))
     runs = [_kmeans(z, kk, seed) for kk in range(1, k_top + 1)]
@@ -109,17 +210,48 @@ def cluster_drivers(features: np.ndarray, track_ids: Sequence[str], k_max: int =
     chosen = elbow_k(sse) if k is None else int(k)
     if not 1 <= chosen <= k_top:
         raise ValueError(f"k={chosen} is not in 1..{k_top} (vehicles with distinct features: {distinct})")
-    raw_labels = runs[chosen - 1][0]
+    raw_labels = np.empty(n, int)
+    raw_labels[canon] = runs[chosen - 1][0]
     centres = np.array([features[raw_labels == c].mean(axis=0) for c in range(chosen)])
-    order = np.argsort(-centres[:, 0], kind="stable")  # fastest mean speed first
+    reported = style if full_style is None else full_style
+    style_centres = np.array([reported[raw_labels == c].mean(axis=0) for c in range(chosen)])
+    col = 1 if features.shape[1] > 1 else 0
+    order = np.lexsort((-style_centres[:, 0], -centres[:, col]))  # fastest v* first
     rank = np.empty(chosen, dtype=int)
     rank[order] = np.arange(chosen)
-    return ClusterResult(tuple(track_ids), features, rank[raw_labels], cluster_names(chosen), centres[order], sse, chosen)
+    names_used = STYLE_NAMES if full_style is not None else ()
+    return ClusterResult(tuple(track_ids), features, rank[raw_labels], cluster_names(chosen), centres[order], sse,
+                         chosen, full_style, names_used, style_centres[order])
+
+
+def clustered_columns(style: np.ndarray, names: Sequence[str] = CLUSTER_FEATURES) -> np.ndarray:
+    """The :data:`CLUSTER_FEATURES` columns of a :func:`style_matrix`."""
+    return np.asarray(style, float)[:, [STYLE_NAMES.index(n) for n in names]]
+
+
+def bootstrap_ari(result: ClusterResult, n_samples: int = BOOTSTRAP_SAMPLES, seed: int = 0) -> np.ndarray:
+    """(n_samples,) adjusted Rand index of K-means (same k) on vehicle resamples against ``result``'s labels."""
+    style = clustered_columns(result.style) if result.style is not None else result.features
+    n = len(style)
+    if result.k < 2 or n < 3:
+        return np.ones(0)
+    rng = np.random.default_rng(seed)
+    out = []
+    for b in range(n_samples):
+        pick = np.sort(rng.integers(n, size=n))
+        if len(np.unique(np.round(style[pick], 9), axis=0)) < result.k:
+            continue
+        labels = KMeans(n_clusters=result.k, n_init=3, random_state=seed + b).fit(_standardise(style[pick])).labels_
+        out.append(adjusted_rand_score(result.labels[pick], labels))
+    return np.array(out)
 
 
 def cluster_table(result: ClusterResult) -> pd.DataFrame:
-    """Table 1: one row per cluster, the centre in raw units and the member count."""
+    """Table 1: one row per cluster, the centre in raw units (statistics, then style features) and the member count."""
     df = pd.DataFrame(result.centres, columns=list(FEATURE_NAMES))
+    if result.style_centres is not None and result.style_names:
+        for j, name in enumerate(result.style_names):
+            df[name] = result.style_centres[:, j]
     df.insert(0, "vehicles", np.bincount(result.labels, minlength=result.k))
     df.insert(0, "cluster", list(result.names))
     return df

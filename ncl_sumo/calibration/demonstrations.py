@@ -2,9 +2,21 @@
 
 SPEC §4: at each decision point of each expert vehicle the candidates are the six action
 rollouts of Table 2 (each action held over the horizon H with path tracking [D3],
-:func:`ncl_sumo.models.kinematics.rollout`) plus the expert's own recorded trajectory over
-the same horizon; every other recorded vehicle moves as recorded. Features are
-:func:`ncl_sumo.models.features.trajectory_features` (SPEC §2, [D4], [D5]).
+:func:`ncl_sumo.models.kinematics.rollout`); every other recorded vehicle moves as recorded.
+Features are :func:`ncl_sumo.models.features.trajectory_features` (SPEC §2, [D4], [D5]).
+
+**Which candidate is the expert's** (``DemoSettings.expert``):
+
+- ``"nearest"`` (default): the driver chose the rollout closest to its recorded horizon (mean
+  distance of the samples); the candidates are the six rollouts, rollouts with identical
+  features (accelerate and maintain at v*) count once. All candidates then come from one
+  motion model.
+- ``"recorded"`` (SPEC §4 as first written): the recorded trajectory is a seventh candidate.
+  It is not comparable with the rollouts: it follows its path exactly while a rollout's path
+  tracking leaves a few centimetres of lateral error, and it reacts to the others within the
+  horizon. On simulated traffic of the three types the recorded candidate beat "maintain" on
+  comfort at 76 % of the decision points and on safety at 68 %, so the likelihood kept rising
+  with the scale of θ (θ ≈ 50–150 as λ → 0, every weight set by the penalty).
 
 Decisions made here:
 
@@ -16,7 +28,7 @@ Decisions made here:
   the decision time are considered.
 - The rollouts clamp speed to ``max(v*, current speed)``: v* is the expert's cluster max
   speed; a driver recorded above it would otherwise be forced to slow down by every action.
-- The rollout closest to the expert's own trajectory, if every sample is within
+- ``"recorded"``: the rollout closest to the expert's own trajectory, if every sample is within
   ``duplicate_tol_m`` of it, is the expert's choice itself, not a second option: it is
   dropped from the set. Only that one: two actions with the same outcome (accelerate and
   maintain at v*) are still two options of the driver, as in the HV model's game.
@@ -45,6 +57,7 @@ class DemoSettings:
 
     horizon_s: float = 1.0
     decision_every_s: float | None = None  # None: = horizon_s
+    expert: str = "nearest"  # or "recorded" (module docstring)
     neighbour_radius_m: float = NEIGHBOUR_RADIUS_M
     duplicate_tol_m: float = DUPLICATE_TOL_M
     features: FeatureParams = FeatureParams()
@@ -54,6 +67,8 @@ class DemoSettings:
         horizon_steps(self.horizon_s, self.tracking.dt_s)  # raises if not a multiple of Δt
         if self.decision_every_s is not None and not self.decision_every_s > 0.0:
             raise ValueError(f"decision_every_s must be > 0, got {self.decision_every_s}")
+        if self.expert not in ("nearest", "recorded"):
+            raise ValueError(f"expert must be 'nearest' or 'recorded', got {self.expert!r}")
 
     @property
     def every_s(self) -> float:
@@ -121,8 +136,8 @@ def build_demonstrations(
         expert_ids: the vehicles whose decisions are demonstrations.
         vstar_mps: target speed v* per expert id, or one value for all.
     Returns:
-        (demonstrations with P points × 7 candidates (expert = index 6), track id per point (P,),
-        decision time per point (P,) [s]).
+        (demonstrations with P points × 6 candidates ("nearest") or 7 (expert = index 6, "recorded"),
+        track id per point (P,), decision time per point (P,) [s]).
     """
     by_id = {t.track_id: t for t in tracks}
     dt = settings.tracking.dt_s
@@ -168,7 +183,21 @@ def build_demonstrations(
             cat(roll_xy[i], own[i, :, :2]), cat(roll.yaw_rad[i], own[i, :, 2]), cat(roll.speed_mps[i], own[i, :, 3]),
             cat(roll.s_m[i], own_s[i]), cat(roll.d_m[i], own_d[i]), path_of_row[i].length_m, oxy, oyaw, ov,
             settings.features, ego_size_m=tuple(bank.size_m[ego_idx[i]]), others_size_m=osize)
-    demos = Demonstrations.make(features, np.full(len(rows), EXPERT_INDEX), valid)
+    if settings.expert == "recorded":
+        demos = Demonstrations.make(features, np.full(len(rows), EXPERT_INDEX), valid)
+        return demos, np.array([e.track_id for e, _ in rows]), t0
+    mean_gap = np.hypot(*(roll_xy - own[:, None, :, :2]).transpose(3, 0, 1, 2)).mean(axis=2)  # (P, 6)
+    expert = np.argmin(mean_gap, axis=1)
+    f6 = features[:, :EXPERT_INDEX]
+    valid6 = np.ones((n, EXPERT_INDEX), bool)
+    same = np.all(np.abs(f6[:, :, None, :] - f6[:, None, :, :]) <= 1e-9, axis=3)  # (P, 6, 6)
+    for m in range(EXPERT_INDEX):
+        # drop m if it equals an earlier kept candidate, or equals the expert's (the expert's copy stays)
+        earlier = same[:, m, :m] & valid6[:, :m]
+        dup = earlier.any(axis=1) | (same[np.arange(n), m, expert] & (expert != m))
+        valid6[:, m] &= ~dup
+    valid6[np.arange(n), expert] = True
+    demos = Demonstrations.make(f6, expert, valid6)
     return demos, np.array([e.track_id for e, _ in rows]), t0
 
 

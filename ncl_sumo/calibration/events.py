@@ -3,22 +3,26 @@
 Paper §III-A: an interaction event is kept if its post-encroachment time is below 3 s.
 For a pair (i, j) of tracks of the same file, with recorded front-bumper polylines P_i, P_j:
 
-1. **Which pairs.** Same entry arm (following, diverging) is not an interaction. When an arm
-   is unknown, a pair whose headings differ by less than ``SAME_LANE_RAD`` where they first
-   meet is taken as same-lane. *Merge* = same exit arm (or, arms unknown, one track ends
-   inside the other's swept path); otherwise *crossing*.
-2. **Conflict zone.** O = P_i swept at w_i ∩ P_j swept at w_j (shapely buffers). The paths
-   meet at m = midpoint of the first point of each centre line inside O (the centroid of O's
-   first part if a centre line never enters it). The zone is Z = O ∩ disc(m, ``ZONE_RADIUS_M``):
-   all of O for a crossing, the first few metres of the shared lane for a merge (without
-   the cut, a merge zone would run to the end of the exit lane).
-3. **Occupancy.** Vehicle v occupies Z while its footprint touches it: the front has reached
-   s_in (first arc length of P_v within w_v/2 of Z) and the rear has not passed s_out (the
-   last); enter = first time s_front ≥ s_in, exit = first time s_front ≥ s_out + L_v, times
-   interpolated on the recorded arc length (the exit extrapolated at the last speed if the
-   track ends before the rear is out).
+1. **Where.** O = P_i swept at w_i ∩ P_j swept at w_j (shapely buffers): where the two bodies
+   could overlap. At least one centre line must enter O (two lines between w/2 and w apart
+   are adjacent lanes brushing, not a conflict). The paths meet at m = midpoint of the first
+   point of each centre line inside O (the other's nearest point if only one enters).
+2. **Which pairs, which kind** — by direction of travel at m, not by arm labels alone:
+   headings within ``SAME_DIRECTION_RAD`` (30°) of each other at m are the same direction:
+   a *merge* if the two approached from different directions (headings
+   ``APPROACH_BACK_M`` = 10 m before m, or their first samples, 30° or more apart, and not
+   the same entry arm), otherwise following / adjacent lanes / diverging = no event. Other
+   pairs *cross*, except that a known common exit arm makes them a merge. Same entry arm
+   (when both movements are known) is never an event.
+3. **Conflict zone**, sized from the bodies: Z = O ∩ disc(m, max(w_i, w_j)). A body touches Z
+   while its front has reached s_in (first arc length of P_v within w_v/2 of Z) and its rear
+   has not passed s_out (the last); enter = first time s_front ≥ s_in, exit = first time
+   s_front ≥ s_out + L_v, interpolated on the recorded arc length. Nothing is extrapolated:
+   a track that ends before its rear is out (or starts inside Z) has no exit (enter) time,
+   and a pair that needs it has no PET and no event.
 4. **PET** = enter time of the second vehicle − exit time of the first (SPEC §7). A negative
-   PET means the two occupied Z at once (a measurement artefact or a collision); it is kept.
+   PET means the two bodies were both in Z at once (a collision, or a measurement artefact);
+   it is kept.
 """
 from __future__ import annotations
 
@@ -34,8 +38,8 @@ from ncl_sumo.calibration.paths import Movement
 from ncl_sumo.geometry import wrap_angle
 
 PET_THRESHOLD_S = 3.0
-ZONE_RADIUS_M = 4.5
-SAME_LANE_RAD = np.radians(10.0)
+SAME_DIRECTION_RAD = np.radians(30.0)
+APPROACH_BACK_M = 10.0
 _SIMPLIFY_M = 0.05
 
 
@@ -79,18 +83,21 @@ def _first_inside(sw: _Swept, region: shapely.Geometry) -> np.ndarray | None:
     return sw.track.xy_m[int(np.argmax(inside))] if inside.any() else None
 
 
-def _heading_at(sw: _Swept, xy: np.ndarray) -> float:
-    return float(sw.track.yaw_rad[int(np.argmin(np.hypot(*(sw.track.xy_m - xy).T)))])
+def _nearest_sample(sw: _Swept, xy: np.ndarray) -> int:
+    return int(np.argmin(np.hypot(*(sw.track.xy_m - xy).T)))
+
+
+def _approach_heading(sw: _Swept, k: int) -> float:
+    """Heading ``APPROACH_BACK_M`` before sample k (or at the first sample)."""
+    back = int(np.searchsorted(sw.s_m, sw.s_m[k] - APPROACH_BACK_M, side="right")) - 1
+    return float(sw.track.yaw_rad[max(back, 0)])
 
 
 def _time_at(sw: _Swept, s_target: float) -> float:
-    """First time the front has travelled ``s_target`` along the recording (extrapolated past its end)."""
+    """First time the front has travelled ``s_target`` along the recording; NaN outside the recording."""
     s, t = sw.s_m, sw.track.t_s
-    if s_target <= s[0]:
-        return float(t[0])
-    if s_target > s[-1]:
-        v_end = float(sw.track.speed_mps[-1])
-        return float(t[-1] + (s_target - s[-1]) / v_end) if v_end > 0.5 else float("nan")
+    if s_target <= s[0] + 1e-9 or s_target > s[-1]:
+        return float("nan")
     k = int(np.searchsorted(s, s_target, side="left"))  # s is non-decreasing: the first reach
     frac = (s_target - s[k - 1]) / max(s[k] - s[k - 1], 1e-9)
     return float(t[k - 1] + frac * (t[k] - t[k - 1]))
@@ -109,34 +116,40 @@ def _occupancy(sw: _Swept, zone: shapely.Geometry) -> tuple[float, float] | None
 
 def _pair_event(a: _Swept, b: _Swept, mv_a: Movement | None, mv_b: Movement | None,
                 pet_threshold_s: float) -> InteractionEvent | None:
-    if mv_a is not None and mv_b is not None and mv_a[0] == mv_b[0]:
+    known = mv_a is not None and mv_b is not None
+    if known and mv_a[0] == mv_b[0]:
         return None  # same approach: following or diverging
     overlap = a.band.intersection(b.band)
     if overlap.is_empty or overlap.area < 1e-6:
         return None
     e_a, e_b = _first_inside(a, overlap), _first_inside(b, overlap)
-    if e_a is not None and e_b is not None:
-        meet = 0.5 * (e_a + e_b)
-        if (mv_a is None or mv_b is None) and abs(wrap_angle(_heading_at(a, e_a) - _heading_at(b, e_b))) < SAME_LANE_RAD:
-            return None
+    if e_a is None and e_b is None:
+        return None  # adjacent lanes brushing: neither centre line enters the common area
+    if e_a is None:
+        e_a = a.track.xy_m[_nearest_sample(a, e_b)]
+    if e_b is None:
+        e_b = b.track.xy_m[_nearest_sample(b, e_a)]
+    meet = 0.5 * (e_a + e_b)
+    k_a, k_b = _nearest_sample(a, meet), _nearest_sample(b, meet)
+    if abs(wrap_angle(a.track.yaw_rad[k_a] - b.track.yaw_rad[k_b])) < SAME_DIRECTION_RAD:
+        if abs(wrap_angle(_approach_heading(a, k_a) - _approach_heading(b, k_b))) < SAME_DIRECTION_RAD:
+            return None  # the same way all along: following, adjacent lanes, diverging
+        kind = "merge"
     else:
-        parts = list(getattr(overlap, "geoms", [overlap]))
-        meet = np.array(parts[0].centroid.coords[0])
-    zone = overlap.intersection(Point(meet).buffer(ZONE_RADIUS_M))
+        kind = "merge" if known and mv_a[1] == mv_b[1] else "crossing"
+    zone = overlap.intersection(Point(meet).buffer(max(a.track.width_m, b.track.width_m)))
     if zone.is_empty or zone.area < 1e-6:
         return None
     occ_a, occ_b = _occupancy(a, zone), _occupancy(b, zone)
     if occ_a is None or occ_b is None:
         return None
-    (first, (_, exit_first)), (second, (enter_second, _)) = sorted([(a, occ_a), (b, occ_b)], key=lambda p: p[1][0])
+    # Order by entry; a track that starts inside Z (entry unknown) entered no later than its first sample.
+    entry = lambda sw, occ: occ[0] if np.isfinite(occ[0]) else float(sw.track.t_s[0])  # noqa: E731
+    (first, (_, exit_first)), (second, (enter_second, _)) = sorted(
+        [(a, occ_a), (b, occ_b)], key=lambda p: entry(*p))
     pet = enter_second - exit_first
     if not np.isfinite(pet) or pet >= pet_threshold_s:
         return None
-    if mv_a is not None and mv_b is not None:
-        kind = "merge" if mv_a[1] == mv_b[1] else "crossing"
-    else:
-        ends_inside = (shapely.contains_xy(b.band, *a.track.xy_m[-1]) or shapely.contains_xy(a.band, *b.track.xy_m[-1]))
-        kind = "merge" if ends_inside else "crossing"
     c = zone.centroid
     return InteractionEvent(first.track.track_id, second.track.track_id, kind, float(pet), float(exit_first),
                             float(enter_second), float(c.x), float(c.y))

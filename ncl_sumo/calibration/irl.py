@@ -4,16 +4,24 @@ At decision point p the driver chose among M candidate trajectories with feature
 ``f[p, m] ∈ R³`` (efficiency, comfort, safety); the expert's own is ``m = e_p``. With R = θ·f,
 
     P(ζ_m | θ) = exp(θ·f_m) / Σ_j exp(θ·f_j)                                  Eqs. 5, 6
-    L(θ)  = Σ_p log P(ζ_{e_p} | θ) − λ‖θ‖²                                     Eqs. 7, 9
-    ∇L(θ) = Σ_p (f[p, e_p] − E_{P(·|θ)}[f[p, ·]]) − 2λθ                         Eqs. 8, 10
+    L(θ)  = (1/P) Σ_p log P(ζ_{e_p} | θ) − λ‖θ‖²                               Eqs. 7, 9
+    ∇L(θ) = (1/P) Σ_p (f[p, e_p] − E_{P(·|θ)}[f[p, ·]]) − 2λθ                   Eqs. 8, 10
 
 [D8]: the paper's Eq. 8 adds the log-partition instead of subtracting it and its Eqs. 9–10
 drop the feature factor from the expectation; the forms above are the standard ones.
-L is concave, so the default solver is scipy's L-BFGS-B on −L with bounds θ ≥ 0 (the reward
-weights are non-negative, SPEC §2). ``method="gradient"`` runs Algorithm 1 instead: projected
-gradient ascent ``θ ← max(θ + α ∇L / P, 0)`` from ``|N(0, 0.05)|``; the default step α = 1/C,
-C an upper bound on the curvature of the mean log-likelihood (a candidate set's feature
-variance is at most a quarter of its squared diameter), so every step ascends.
+The penalty is on the *mean* log-likelihood (per decision point): with it on the sum, as
+before, the estimate's scale grew with the amount of data (a fit on four recordings gave
+θ_efficiency ≈ 85 where one gave ≈ 50). L is concave, so the default solver is scipy's
+L-BFGS-B on −L with bounds θ ≥ 0 (the reward weights are non-negative, SPEC §2).
+``method="gradient"`` runs Algorithm 1 instead: projected gradient ascent
+``θ ← max(θ + α ∇L, 0)`` from ``|N(0, 0.05)|``; the default step α = 1/C, C an upper bound on
+the curvature of L (a candidate set's feature variance is at most a quarter of its squared
+diameter), so every step ascends.
+
+:func:`assess` says what a fit knows (:class:`IrlQuality`): the mean log-likelihood against a
+uniform choice, how often the recorded trajectory ranks first against chance, the standard
+error of each weight from the observed information, a bootstrap interval over vehicles, the
+held-out log-likelihood (k-fold by vehicle), and which weights the data identify.
 
 Everything here works on a precomputed feature tensor (:class:`Demonstrations`); building one
 from recorded tracks is :mod:`.demonstrations`.
@@ -28,7 +36,11 @@ from scipy.optimize import minimize
 from scipy.special import logsumexp
 
 N_FEATURES = 3
-DEFAULT_L2 = 0.01
+DEFAULT_L2 = 1e-5  # λ per decision point: its curvature 2λ is < 1 % of a feature's per-point information (variance ~1e-2)
+BOOTSTRAP_SAMPLES = 40
+CV_FOLDS = 5
+PENALTY_SHIFT = 0.1  # a refit with λ/10 moving a weight by more than this share: the penalty, not the data, sets it
+MAX_REL_HALF_WIDTH = 1.0  # identified: the 95 % interval above 0, half-width at most the estimate
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,16 +100,33 @@ def choice_probabilities(theta: np.ndarray, demos: Demonstrations) -> np.ndarray
 
 
 def objective(theta: np.ndarray, demos: Demonstrations, l2: float = DEFAULT_L2) -> tuple[float, np.ndarray]:
-    """(L(θ), ∇L(θ)) of Eqs. 9–10 with [D8]."""
+    """(L(θ), ∇L(θ)) of Eqs. 9–10 with [D8]: mean log-likelihood per decision point − λ‖θ‖²."""
     theta = np.asarray(theta, float)
+    n = max(demos.n_points, 1)
     logits = np.where(demos.valid, demos.features @ theta, -np.inf)
     log_z = logsumexp(logits, axis=1)
     rows = np.arange(demos.n_points)
-    value = float(np.sum(logits[rows, demos.expert] - log_z) - l2 * theta @ theta)
+    value = float(np.sum(logits[rows, demos.expert] - log_z) / n - l2 * theta @ theta)
     prob = np.exp(logits - log_z[:, None])
     expected = np.einsum("pm,pmk->pk", prob, np.where(demos.valid[..., None], demos.features, 0.0))
-    grad = (demos.features[rows, demos.expert] - expected).sum(axis=0) - 2.0 * l2 * theta
+    grad = (demos.features[rows, demos.expert] - expected).sum(axis=0) / n - 2.0 * l2 * theta
     return value, grad
+
+
+def point_log_likelihood(theta: np.ndarray, demos: Demonstrations) -> np.ndarray:
+    """(P,) log P(ζ_{e_p} | θ) at every decision point (no penalty)."""
+    logits = np.where(demos.valid, demos.features @ np.asarray(theta, float), -np.inf)
+    return logits[np.arange(demos.n_points), demos.expert] - logsumexp(logits, axis=1)
+
+
+def mean_log_likelihood_hessian(theta: np.ndarray, demos: Demonstrations) -> np.ndarray:
+    """(3, 3) ∇² of the mean log-likelihood: −(1/P) Σ_p Cov_{P(·|θ)}[f[p, ·]]."""
+    prob = choice_probabilities(theta, demos)
+    f = np.where(demos.valid[..., None], demos.features, 0.0)
+    mean = np.einsum("pm,pmk->pk", prob, f)
+    centred = f - mean[:, None, :]
+    cov = np.einsum("pm,pmk,pml->kl", prob, centred, centred)
+    return -cov / max(demos.n_points, 1)
 
 
 @dataclass(frozen=True)
@@ -105,15 +134,12 @@ class IrlResult:
     """Fitted weights θ = (efficiency, comfort, safety) and how the fit went."""
 
     theta: np.ndarray
-    log_likelihood: float  # L(θ) including the penalty
+    objective: float  # L(θ): mean log-likelihood − λ‖θ‖²
+    mean_log_likelihood: float  # without the penalty
     n_points: int
     iterations: int
     converged: bool
     method: str
-
-    @property
-    def mean_log_likelihood(self) -> float:
-        return self.log_likelihood / max(self.n_points, 1)
 
 
 def _curvature_bound(demos: Demonstrations) -> float:
@@ -129,7 +155,7 @@ def fit_theta(demos: Demonstrations, l2: float = DEFAULT_L2, method: str = "lbfg
     """Maximise L(θ) subject to θ ≥ 0 (module docstring).
 
     Args:
-        l2: λ of Eq. 9 (> 0 keeps θ finite when the experts always pick the best candidate).
+        l2: λ of Eq. 9, per decision point (> 0 keeps θ finite when the experts always pick the best candidate).
         method: ``"lbfgs"`` (scipy L-BFGS-B) or ``"gradient"`` (Algorithm 1).
         theta0: start; default zeros (lbfgs) or |N(0, 0.05)| from ``rng`` (gradient).
         learning_rate, epochs: Algorithm 1's α (default 1/curvature bound) and E.
@@ -140,28 +166,32 @@ def fit_theta(demos: Demonstrations, l2: float = DEFAULT_L2, method: str = "lbfg
     if not l2 >= 0.0:
         raise ValueError(f"l2 must be >= 0, got {l2}")
     n = demos.n_points
+
+    def done(theta: np.ndarray, iterations: int, converged: bool) -> IrlResult:
+        return IrlResult(theta, objective(theta, demos, l2)[0], float(point_log_likelihood(theta, demos).mean()), n,
+                         iterations, converged, method)
+
     if method == "lbfgs":
         x0 = np.zeros(N_FEATURES) if theta0 is None else np.asarray(theta0, float)
-        neg = lambda th: tuple(-x / n for x in objective(th, demos, l2))  # noqa: E731  (scaled by 1/P)
+        neg = lambda th: tuple(-x for x in objective(th, demos, l2))  # noqa: E731
         res = minimize(neg, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, None)] * N_FEATURES,
                        options={"maxiter": 1000, "gtol": tol, "ftol": 1e-14})
-        theta = np.asarray(res.x, float)
-        return IrlResult(theta, objective(theta, demos, l2)[0], n, int(res.nit), bool(res.success), method)
+        return done(np.asarray(res.x, float), int(res.nit), bool(res.success))
     if method == "gradient":
         rng = rng if rng is not None else np.random.default_rng(0)
         theta = np.abs(rng.normal(0.0, 0.05, N_FEATURES)) if theta0 is None else np.asarray(theta0, float).copy()
-        alpha = learning_rate if learning_rate is not None else 1.0 / (_curvature_bound(demos) + 2.0 * l2 / n)
+        alpha = learning_rate if learning_rate is not None else 1.0 / (_curvature_bound(demos) + 2.0 * l2)
         converged = False
         epoch = 0
         for epoch in range(1, epochs + 1):
-            grad = objective(theta, demos, l2)[1] / n
+            grad = objective(theta, demos, l2)[1]
             new = np.maximum(theta + alpha * grad, 0.0)
             step = new - theta
             theta = new
             if np.linalg.norm(step) / alpha < tol:
                 converged = True
                 break
-        return IrlResult(theta, objective(theta, demos, l2)[0], n, epoch, converged, method)
+        return done(theta, epoch, converged)
     raise ValueError(f"unknown IRL method {method!r}; use 'lbfgs' or 'gradient'")
 
 
@@ -174,3 +204,136 @@ def sample_experts(features: np.ndarray, theta: np.ndarray, rng: np.random.Gener
     prob = np.exp(logits - logsumexp(logits, axis=1, keepdims=True))
     u = rng.random((len(prob), 1))
     return np.minimum((np.cumsum(prob, axis=1) < u).sum(axis=1), prob.shape[1] - 1)
+
+
+@dataclass(frozen=True)
+class IrlQuality:
+    """What a fit knows (:func:`assess`); per-weight arrays are (3,) in (efficiency, comfort, safety) order.
+
+    Attributes:
+        n_points, n_vehicles: decision points and the vehicles they come from.
+        mean_log_likelihood / uniform_log_likelihood: mean log P(recorded | θ) and mean log(1/M_p)
+            of a uniform choice among each point's candidates.
+        top1_rate / chance_rate: share of points where the recorded trajectory has the highest
+            reward (ties shared) and the mean 1/M_p a random ranking would give.
+        se_observed: standard error from the observed information P·(−∇²L) (decision points
+            taken as independent; inf where it is singular).
+        interval_lo / interval_hi: 95 % percentile interval of a bootstrap over vehicles
+            (``n_bootstrap`` resamples, each vehicle's decision points kept together).
+        heldout_log_likelihood / heldout_uniform_log_likelihood: mean log-likelihood of held-out
+            vehicles' points, k-fold by vehicle (``cv_folds`` folds; NaN with fewer than 2 vehicles),
+            and the uniform choice on the same points.
+        identified: the data identify the weight (see :func:`assess`); why: one word per weight.
+    """
+
+    n_points: int
+    n_vehicles: int
+    mean_log_likelihood: float
+    uniform_log_likelihood: float
+    top1_rate: float
+    chance_rate: float
+    se_observed: np.ndarray
+    interval_lo: np.ndarray
+    interval_hi: np.ndarray
+    n_bootstrap: int
+    heldout_log_likelihood: float
+    heldout_uniform_log_likelihood: float
+    cv_folds: int
+    identified: np.ndarray
+    why: tuple[str, ...]
+
+    @property
+    def predicts_better_than_uniform(self) -> bool:
+        ref = self.heldout_log_likelihood if np.isfinite(self.heldout_log_likelihood) else self.mean_log_likelihood
+        uni = self.heldout_uniform_log_likelihood if np.isfinite(self.heldout_log_likelihood) else self.uniform_log_likelihood
+        return bool(ref > uni)
+
+
+def top1_rate(theta: np.ndarray, demos: Demonstrations) -> float:
+    """Share of decision points where the expert's candidate has the highest reward (a tie of k shares 1/k)."""
+    r = np.where(demos.valid, demos.features @ np.asarray(theta, float), -np.inf)
+    rows = np.arange(demos.n_points)
+    best = r.max(axis=1, keepdims=True)
+    tied = np.isclose(r, best, rtol=0.0, atol=1e-12) & demos.valid
+    return float(np.mean(np.where(tied[rows, demos.expert], 1.0 / tied.sum(axis=1), 0.0)))
+
+
+def _uniform(demos: Demonstrations) -> np.ndarray:
+    return -np.log(demos.valid.sum(axis=1))
+
+
+def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: float = DEFAULT_L2,
+           n_bootstrap: int = BOOTSTRAP_SAMPLES, folds: int = CV_FOLDS,
+           rng: np.random.Generator | None = None) -> IrlQuality:
+    """Fit quality, uncertainty and identification of ``fit`` (θ fitted to ``demos`` with ``l2``).
+
+    ``vehicle_of`` (P,) names the vehicle of every decision point: the bootstrap resamples
+    vehicles and the cross-validation holds out whole vehicles, because the points of one
+    vehicle are not independent. Refits use L-BFGS-B from ``fit.theta``.
+
+    A weight is *identified* when (1) the fit predicts held-out vehicles better than a uniform
+    choice (``"uninformative"`` otherwise), (2) the data bound it: a refit with λ/10 moves it
+    by less than ``PENALTY_SHIFT`` of its value (``"set by λ"`` otherwise: the likelihood keeps
+    rising along it, as when the recorded trajectory always beats some candidates, and only the
+    penalty stops it), (3) its bootstrap interval lies above 0 (``"may be 0"``), and (4) the
+    interval's half-width is at most ``MAX_REL_HALF_WIDTH`` × the estimate (``"too wide"``);
+    else ``"ok"``.
+    """
+    rng = rng if rng is not None else np.random.default_rng(0)
+    vehicle_of = np.asarray(vehicle_of)
+    if len(vehicle_of) != demos.n_points:
+        raise ValueError("vehicle_of must name the vehicle of every decision point")
+    theta = np.asarray(fit.theta, float)
+    vehicles, inverse = np.unique(vehicle_of, return_inverse=True)
+    rows_of = [np.flatnonzero(inverse == k) for k in range(len(vehicles))]
+    refit = lambda d: fit_theta(d, l2, "lbfgs", theta0=theta).theta  # noqa: E731
+
+    info = -mean_log_likelihood_hessian(theta, demos) * demos.n_points + 2.0 * l2 * demos.n_points * np.eye(N_FEATURES)
+    try:
+        se = np.sqrt(np.clip(np.diag(np.linalg.inv(info)), 0.0, None))
+        if np.linalg.cond(info) > 1e12:
+            raise np.linalg.LinAlgError
+    except np.linalg.LinAlgError:
+        se = np.full(N_FEATURES, np.inf)
+
+    boots = []
+    if len(vehicles) >= 2:
+        for _ in range(n_bootstrap):
+            pick = rng.integers(len(vehicles), size=len(vehicles))
+            boots.append(refit(demos.subset(np.concatenate([rows_of[k] for k in pick]))))
+    boots_arr = np.array(boots).reshape(-1, N_FEATURES)
+    if len(boots_arr):
+        lo, hi = np.percentile(boots_arr, 2.5, axis=0), np.percentile(boots_arr, 97.5, axis=0)
+    else:
+        lo, hi = np.zeros(N_FEATURES), np.full(N_FEATURES, np.inf)
+
+    k = min(folds, len(vehicles))
+    held = uni = float("nan")
+    if k >= 2:
+        fold_of = rng.permutation(len(vehicles)) % k
+        ll, un = [], []
+        for f in range(k):
+            test = np.isin(inverse, np.flatnonzero(fold_of == f))
+            th = refit(demos.subset(~test))
+            ll.append(point_log_likelihood(th, demos.subset(test)))
+            un.append(_uniform(demos.subset(test)))
+        held, uni = float(np.concatenate(ll).mean()), float(np.concatenate(un).mean())
+
+    loose = fit_theta(demos, l2 / 10.0, "lbfgs", theta0=theta).theta if l2 > 0.0 else theta
+    quality = IrlQuality(
+        demos.n_points, len(vehicles), fit.mean_log_likelihood, float(_uniform(demos).mean()), top1_rate(theta, demos),
+        float(np.mean(1.0 / demos.valid.sum(axis=1))), se, lo, hi, len(boots_arr), held, uni, k,
+        np.zeros(N_FEATURES, bool), ("",) * N_FEATURES)
+    why = []
+    for i in range(N_FEATURES):
+        if not quality.predicts_better_than_uniform:
+            why.append("uninformative")
+        elif abs(loose[i] - theta[i]) > PENALTY_SHIFT * max(theta[i], 1e-9) and abs(loose[i] - theta[i]) > 1e-6:
+            why.append("set by λ")
+        elif not lo[i] > 0.0:
+            why.append("may be 0")
+        elif 0.5 * (hi[i] - lo[i]) > MAX_REL_HALF_WIDTH * theta[i]:
+            why.append("too wide")
+        else:
+            why.append("ok")
+    return IrlQuality(**{**quality.__dict__, "identified": np.array([w == "ok" for w in why]), "why": tuple(why)})

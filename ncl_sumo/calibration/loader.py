@@ -4,6 +4,10 @@
 :func:`load_tracks` turns one or more files into :class:`Track` objects. Every problem with the
 input is a :class:`UserError` whose one line says what is wrong and how to fix it.
 
+Frame gaps: a track whose samples are more than ``MAX_GAP_S`` apart (a tracking loss) is split
+there into ``<id>``, ``<id>~2``, … rather than interpolated across the gap; every split is
+reported (:class:`Gap`, in the pipeline's summary.json and log).
+
 Positions: the INTERACTION layout gives the centre of the bounding box; this package works
 with front-bumper centres (ncl_sumo convention), so ``Track.xy_m = centre + length/2 · (cos ψ, sin ψ)``.
 """
@@ -22,6 +26,25 @@ from ncl_sumo.errors import UserError
 
 DEFAULT_AGENT_TYPES: tuple[str, ...] = ("car",)
 ACCEL_SMOOTHING_S = 0.5  # centred moving average on dv/dt: raw differences of tracked speeds are noisy
+MAX_GAP_S = 0.5  # a larger step between two samples of one track splits it (INTERACTION records at 10 Hz)
+
+
+@dataclass(frozen=True)
+class Gap:
+    """A split track: ``track_id`` had no sample from ``from_s`` to ``to_s``."""
+
+    track_id: str
+    from_s: float
+    to_s: float
+
+
+def _num(x: object) -> str:
+    """A number as the user wrote it: 12 rather than 12.0."""
+    try:
+        f = float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return str(x)
+    return str(int(f)) if f.is_integer() else f"{f:g}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,7 +122,7 @@ def read_table(path: FsPath | str, layout: str = "interaction",
         if not keep.any():
             found = ", ".join(sorted(df["agent_type"].unique())[:8])
             raise UserError(f"{path}: no rows with agent_type in {sorted(wanted)} (found: {found}); "
-                            "pass agent_types to select others")
+                            "pass --agent-types (e.g. --agent-types all) to select others")
         df = df.loc[keep].reset_index(drop=True)
     for col in NUMERIC_COLUMNS:
         values = pd.to_numeric(df[col], errors="coerce")
@@ -107,22 +130,34 @@ def read_table(path: FsPath | str, layout: str = "interaction",
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0])
             raise UserError(f"{path}: column {col!r} is empty, NaN or not a number in track {df['track_id'].iloc[row]} "
-                            f"(frame_id {df['frame_id'].iloc[row]}); fill or drop those rows")
+                            f"(frame_id {_num(df['frame_id'].iloc[row])}); fill or drop those rows")
         df[col] = values.astype(float)
     check_time_increasing(df, "track_id", "timestamp_ms", str(path))
     if (df["length"] <= 0).any() or (df["width"] <= 0).any():
         raise UserError(f"{path}: vehicle length and width must be > 0 m; fix the length/width columns")
     if df["timestamp_ms"].nunique() < 2:
-        raise UserError(f"{path}: all rows are one frame (timestamp_ms {df['timestamp_ms'].iloc[0]:g}); "
+        raise UserError(f"{path}: all rows are one frame (timestamp_ms {_num(df['timestamp_ms'].iloc[0])}); "
                         "calibration needs trajectories over time")
     return df.loc[:, list(CANONICAL_COLUMNS)]
 
 
-def tracks_from_table(df: pd.DataFrame, source: int = 0, prefix: str = "") -> list[Track]:
-    """Canonical rows → tracks; tracks with fewer than two samples are dropped (no speed history)."""
+def tracks_from_table(df: pd.DataFrame, source: int = 0, prefix: str = "", max_gap_s: float = MAX_GAP_S,
+                      gaps: list[Gap] | None = None) -> list[Track]:
+    """Canonical rows → tracks, split at gaps over ``max_gap_s`` (appended to ``gaps``); pieces with fewer
+    than two samples are dropped (no speed history)."""
     cols = {c: df[c].to_numpy(float) for c in ("timestamp_ms", "x", "y", "vx", "vy", "psi_rad", "length", "width")}
-    tracks: list[Track] = []
+    pieces: list[tuple[str, np.ndarray]] = []
     for track_id, rows in df.groupby("track_id", sort=False).indices.items():
+        t_all = cols["timestamp_ms"][rows] / 1000.0
+        cut = np.flatnonzero(np.diff(t_all) > max_gap_s) + 1
+        name = f"{prefix}{_num(track_id)}"
+        for k, part in enumerate(np.split(rows, cut)):
+            pieces.append((name if k == 0 else f"{name}~{k + 1}", part))
+        for c in cut:
+            if gaps is not None:
+                gaps.append(Gap(name, float(t_all[c - 1]), float(t_all[c])))
+    tracks: list[Track] = []
+    for track_id, rows in pieces:
         if len(rows) < 2:
             continue
         t = cols["timestamp_ms"][rows] / 1000.0
@@ -131,7 +166,7 @@ def tracks_from_table(df: pd.DataFrame, source: int = 0, prefix: str = "") -> li
         front = np.column_stack([cols["x"][rows] + 0.5 * length * np.cos(yaw), cols["y"][rows] + 0.5 * length * np.sin(yaw)])
         speed = np.hypot(cols["vx"][rows], cols["vy"][rows])
         tracks.append(Track(
-            track_id=f"{prefix}{track_id}", source=source, t_s=t, xy_m=front, yaw_rad=yaw, speed_mps=speed,
+            track_id=track_id, source=source, t_s=t, xy_m=front, yaw_rad=yaw, speed_mps=speed,
             accel_mps2=_smoothed_accel(t, speed), length_m=length, width_m=float(np.median(cols["width"][rows]))))
     return tracks
 
@@ -150,15 +185,19 @@ def _smoothed_accel(t_s: np.ndarray, speed_mps: np.ndarray) -> np.ndarray:
 
 
 def load_tracks(files: Iterable[FsPath | str], layout: str = "interaction",
-                agent_types: Sequence[str] | None = DEFAULT_AGENT_TYPES) -> list[Track]:
-    """Read every file (see :func:`read_table`) into tracks; ids are prefixed by file index when there are several."""
+                agent_types: Sequence[str] | None = DEFAULT_AGENT_TYPES, max_gap_s: float = MAX_GAP_S,
+                gaps: list[Gap] | None = None) -> list[Track]:
+    """Read every file (see :func:`read_table`) into tracks; ids are prefixed by file index when there are several.
+
+    Tracks are split at frame gaps over ``max_gap_s``; each split is appended to ``gaps``.
+    """
     files = [FsPath(f) for f in files]
     if not files:
         raise UserError("no trajectory files given; pass at least one CSV")
     tracks: list[Track] = []
     for i, path in enumerate(files):
         df = read_table(path, layout, agent_types)
-        found = tracks_from_table(df, source=i, prefix=f"{i}:" if len(files) > 1 else "")
+        found = tracks_from_table(df, source=i, prefix=f"{i}:" if len(files) > 1 else "", max_gap_s=max_gap_s, gaps=gaps)
         if not found:
             raise UserError(f"{path}: every track has a single frame; calibration needs tracks of two or more frames")
         tracks.extend(found)

@@ -15,7 +15,10 @@ exit arm):
    or none (they are then left out of IRL).
 
 With a map, the candidates are the map's lane sequences (:mod:`.osm_map`) and every track
-takes its best fit.
+takes its best fit; its movement is then the arms of its lane sequence's start and end
+(:func:`map_movements`: the start and end points of all sequences clustered on the circle
+around the junction centre like the track ends above), so tracks that start or end inside
+the junction still get a movement.
 """
 from __future__ import annotations
 
@@ -154,6 +157,33 @@ def best_path(track: Track, candidates: Sequence[Path]) -> int | None:
     return keep[j] if np.isfinite(errors[j]) else None
 
 
+def best_candidates(tracks: Sequence[Track], candidates: Sequence[Path]) -> dict[str, int]:
+    """Index of the best-fitting candidate of every track that fits one (:func:`best_path`)."""
+    out: dict[str, int] = {}
+    for t in tracks:
+        i = best_path(t, candidates)
+        if i is not None:
+            out[t.track_id] = i
+    return out
+
+
+def map_movements(tracks: Sequence[Track], candidates: Sequence[Path], fitted: dict[str, int],
+                  centre_xy_m: np.ndarray | None = None, arm_gap_rad: float = ARM_GAP_RAD) -> Movements:
+    """Movements from the map: the arms of each track's lane sequence (module docstring)."""
+    centre = (np.median(np.vstack([t.xy_m for t in tracks]), axis=0) if centre_xy_m is None
+              else np.asarray(centre_xy_m, float))
+    movement_of: dict[str, Movement | None] = {t.track_id: None for t in tracks}
+    used = sorted(set(fitted.values()))
+    if not used:
+        return Movements(centre, np.zeros(0), movement_of)
+    ends = np.array([[candidates[i].xy_m[0], candidates[i].xy_m[-1]] for i in used]) - centre
+    labels, means = _circular_clusters(np.arctan2(ends[..., 1], ends[..., 0]).ravel(), arm_gap_rad)
+    arms = {i: (int(labels[2 * r]), int(labels[2 * r + 1])) for r, i in enumerate(used)}
+    for tid, i in fitted.items():
+        movement_of[tid] = arms[i]
+    return Movements(centre, means, movement_of)
+
+
 def movement_paths(tracks: Sequence[Track], movements: Movements,
                    n_points: int = MEDIAN_POINTS) -> dict[Movement, Path]:
     """Median path of every movement."""
@@ -169,12 +199,7 @@ def expected_paths(tracks: Sequence[Track], candidates: Sequence[Path] | None = 
     Otherwise movement median paths (module docstring).
     """
     if candidates is not None:
-        out: dict[str, Path] = {}
-        for t in tracks:
-            i = best_path(t, candidates)
-            if i is not None:
-                out[t.track_id] = candidates[i]
-        return out
+        return {tid: candidates[i] for tid, i in best_candidates(tracks, candidates).items()}
     movements = find_movements(tracks, centre_xy_m)
     paths = movement_paths(tracks, movements)
     keys = list(paths)

@@ -1,0 +1,67 @@
+"""Closed-loop calibration check: simulate the three HV types, export, calibrate, compare with the truth.
+
+    python tools/calibration_check.py --out /tmp/calcheck                     # seeds 1, 2; 180 s at 400 veh/h
+    python tools/calibration_check.py --out /tmp/calcheck --seeds 1 --duration 120
+
+For every seed: one all-HV run of the HV game (ROP 0, equal shares of aggressive, normal,
+conservative) on networks/xxjh.net.xml, exported with ``export-tracks`` and calibrated on its
+own: ARI against the simulated types, v* and θ_safety orderings, θ against the truth with its
+interval. With two or more seeds it also calibrates the first two runs together ("doubling the
+data": the same intersection, twice the vehicles) and prints how far each weight moved against
+the one-run interval. Runs already in --out are reused. Prints a report; exit 0.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from ncl_sumo.calibration.pipeline import CalibrationSettings, calibrate  # noqa: E402
+from ncl_sumo.calibration.recovery import compare, doubling, export_runs, simulate  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--net", type=Path, default=ROOT / "networks" / "xxjh.net.xml")
+    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--duration", type=float, default=180.0)
+    p.add_argument("--volume", type=float, default=400.0)
+    args = p.parse_args(argv)
+    settings = CalibrationSettings(k=3)  # the truth has three types; the elbow's own k is reported by calibrate too
+    runs = []
+    for s in args.seeds:
+        rd = args.out / f"run_s{s}"
+        if not (rd / "metrics.json").is_file():
+            print(f"simulating seed {s} ({args.duration:g} s at {args.volume:g} veh/h/lane) ...", flush=True)
+            simulate(args.net, rd, seed=s, duration_s=args.duration, volume_veh_h=args.volume)
+        runs.append(rd)
+    results = {}
+    for s, rd in zip(args.seeds, runs):
+        files, truth = export_runs([rd], args.out / f"tracks_s{s}")
+        res = calibrate(files, args.out / f"calib_s{s}", settings=settings)
+        results[s] = (res, truth)
+        print(f"\n== seed {s}: {res.n_tracks} tracks, {len(res.clusters.track_ids)} clustered vehicles, "
+              f"{res.n_events} events; names: {res.naming}")
+        print(compare(res, truth).text())
+    if len(runs) >= 2:
+        files, truth2 = export_runs(runs[:2], args.out / "tracks_both")
+        both = calibrate(files, args.out / "calib_both", settings=settings)
+        print(f"\n== seeds {args.seeds[0]} + {args.seeds[1]} together: {both.n_tracks} tracks, "
+              f"{len(both.clusters.track_ids)} clustered vehicles")
+        print(compare(both, truth2).text())
+        res1, truth1 = results[args.seeds[0]]
+        table = doubling(res1, both, truth1, truth2)
+        print(f"\n== doubling the data (seed {args.seeds[0]} alone vs seeds {args.seeds[0]} + {args.seeds[1]}):")
+        print(table.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
+        ident = table[table["identified_both"]]
+        print(f"identified in both: {len(ident)} weights; moved by more than the one-run interval half-width: "
+              f"{int((~ident['within_interval']).sum())}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
