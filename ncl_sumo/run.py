@@ -15,6 +15,7 @@ from ncl_sumo.controllers.registry import build_controllers
 from ncl_sumo.demand import adopt_routes, generate_routes, write_vtypes
 from ncl_sumo.scenario import load_scenario
 from ncl_sumo.simulation import LoopResult, run_loop
+from ncl_sumo.sumo_io import relocate_output_header
 from ncl_sumo.world import Scenario
 
 
@@ -36,7 +37,12 @@ def _percentile(x: np.ndarray, q: float) -> float | None:
 
 
 def write_outputs(run_dir: FsPath, res: LoopResult) -> None:
-    res.trajectories.to_csv(run_dir / "trajectories.csv", index=False, float_format="%.4f")
+    if res.trajectories is not None:  # else the loop streamed them to trajectories.csv
+        res.trajectories.to_csv(run_dir / "trajectories.csv", index=False, float_format="%.4f")
+    if run_dir.name.startswith(".") and run_dir.name.endswith(".partial"):  # SUMO's headers name the final run
+        final = run_dir.parent / run_dir.name[1:-len(".partial")]
+        for name in ("fcd.xml", "tripinfo.xml", "ssm.xml", "collisions.xml"):
+            relocate_output_header(run_dir / name, run_dir, final)
     res.vehicles.to_csv(run_dir / "vehicles.csv", index=False, float_format="%.4f")
     pd.DataFrame(res.event_rows, columns=["time_s", "event", "count"]).to_csv(run_dir / "events.csv", index=False)
     rows = [{"time_s": round(t, 3), "junction": j, "stream": s, "level_k": k} for t, j, alloc in res.allocations
@@ -69,7 +75,8 @@ def run(cfg: RunConfig, progress=None) -> tuple[FsPath, dict]:
         conflicts = [c for j in scenario.junctions for c in j.conflicts]
         spans = blocking_spans(conflicts, {s.stream_id: (s.junction_in_s_m, s.junction_out_s_m)
                                            for j in scenario.junctions for s in j.streams})
-        data = compute_metrics(res.trajectories, res.vehicles, conflicts,
+        data = compute_metrics(res.trajectory_metrics if res.trajectory_metrics is not None else res.trajectories,
+                               res.vehicles, conflicts,
                                partial / "tripinfo.xml", partial / "ssm.xml", partial / "collisions.xml",
                                junction_spans=spans)
         metrics = {

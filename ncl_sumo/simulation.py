@@ -18,6 +18,8 @@ import sumolib
 
 from ncl_sumo.config import STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, DriverType, RunConfig
 from ncl_sumo.geometry import Path
+from ncl_sumo.metrics.safety import blocking_spans, junction_spans_of
+from ncl_sumo.metrics.stream import TrajectoryMetrics
 from ncl_sumo.models.leaders import find_leaders
 from ncl_sumo.scenario import _via_chain, lanes_path
 from ncl_sumo.sumo_io import Snapshot, SumoSession
@@ -26,14 +28,31 @@ from ncl_sumo.world import Commands, Controller, Scenario, VehicleInfo, World
 RELEASE_MARGIN_M = 0.05  # release a vehicle this close to its path's end
 
 
+TRAJECTORY_COLUMNS = ["time_s", "veh_id", "vtype", "stream", "x_m", "y_m", "s_m", "d_m", "speed_mps", "accel_mps2",
+                      "heading_rad", "level_k"]
+FLUSH_FRAMES = 300  # frames (30 s) the recorder holds before it appends them to trajectories.csv
+
+
 @dataclass
 class Recorder:
-    """Per-frame rows, kept as arrays and turned into one table at the end."""
+    """Per-frame rows, kept as arrays.
 
+    Without ``csv_path`` every frame stays in memory and :meth:`table` joins them at the end.
+    With it, every ``flush_frames`` frames the rows held are appended to the CSV (the same
+    text as writing the whole table at once) and handed, at full precision, to ``sink``; the
+    recorder never holds more than ``flush_frames`` frames, so memory does not grow with the
+    run's duration. :meth:`close` writes what is left (and the header of an empty table).
+    """
+
+    csv_path: FsPath | None = None
+    flush_frames: int = FLUSH_FRAMES
+    sink: object = None  # callable(DataFrame) receiving each flushed chunk
     chunks: list[dict[str, np.ndarray]] = field(default_factory=list)
     decision_ms: list[float] = field(default_factory=list)
     events: dict[str, int] = field(default_factory=dict)
     event_rows: list[tuple[float, str, int]] = field(default_factory=list)
+    rows_written: int = 0
+    _header_written: bool = False
 
     def frame(self, world: World, vtypes: list[str], streams: list[str], level_k: np.ndarray) -> None:
         if world.n == 0:
@@ -44,6 +63,8 @@ class Recorder:
             "d_m": world.d_m.copy(), "speed_mps": world.speed_mps.copy(), "accel_mps2": world.accel_mps2.copy(),
             "heading_rad": world.yaw_rad.copy(), "level_k": level_k.copy(),
         })
+        if self.csv_path is not None and len(self.chunks) >= self.flush_frames:
+            self.flush()
 
     def count(self, time_s: float, events: dict[str, int]) -> None:
         for k, v in events.items():
@@ -52,10 +73,31 @@ class Recorder:
                 self.event_rows.append((time_s, k, v))
 
     def table(self) -> pd.DataFrame:
+        """The frames held, as one table (all frames when not streaming)."""
         if not self.chunks:
-            return pd.DataFrame(columns=["time_s", "veh_id", "vtype", "stream", "x_m", "y_m", "s_m", "d_m",
-                                         "speed_mps", "accel_mps2", "heading_rad", "level_k"])
+            return pd.DataFrame(columns=TRAJECTORY_COLUMNS)
         return pd.DataFrame({k: np.concatenate([c[k] for c in self.chunks]) for k in self.chunks[0]})
+
+    def flush(self) -> None:
+        """Append the frames held to the CSV, pass them to the sink, and let them go."""
+        if self.csv_path is None or not self.chunks:
+            return
+        df = self.table()
+        self.chunks = []
+        df.to_csv(self.csv_path, mode="a" if self._header_written else "w", header=not self._header_written,
+                  index=False, float_format="%.4f")
+        self._header_written = True
+        self.rows_written += len(df)
+        if self.sink is not None:
+            self.sink(df)
+
+    def close(self) -> None:
+        if self.csv_path is None:
+            return
+        self.flush()
+        if not self._header_written:
+            pd.DataFrame(columns=TRAJECTORY_COLUMNS).to_csv(self.csv_path, index=False)
+            self._header_written = True
 
 
 def read_routes(route_file: FsPath) -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, str, int]]]:
@@ -116,13 +158,15 @@ class VehicleRegistry:
 
 @dataclass
 class LoopResult:
-    trajectories: pd.DataFrame
+    trajectories: pd.DataFrame | None  # None when streamed to ``trajectories_file``
     vehicles: pd.DataFrame
     decision_ms: np.ndarray
     events: dict[str, int]
     event_rows: list[tuple[float, str, int]]
     wall_time_s: float
     allocations: list[tuple[float, str, dict[str, int]]]
+    trajectories_file: FsPath | None = None
+    trajectory_metrics: TrajectoryMetrics | None = None  # fed chunk by chunk while streaming
 
 
 def _stream_label(info: VehicleInfo, s_m: float, scenario: Scenario) -> str:
@@ -134,11 +178,34 @@ def _stream_label(info: VehicleInfo, s_m: float, scenario: Scenario) -> str:
 
 def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: FsPath,
              cav_controller: Controller | None, hv_controller: Controller | None,
-             progress=None) -> LoopResult:
-    """Run SUMO for ``cfg.duration_s`` with the given controllers (None: SUMO drives that class)."""
+             progress=None, stream: bool = True, flush_frames: int = FLUSH_FRAMES) -> LoopResult:
+    """Run SUMO for ``cfg.duration_s`` with the given controllers (None: SUMO drives that class).
+
+    With ``stream`` (the default) the trajectories go to ``run_dir/trajectories.csv`` every
+    ``flush_frames`` frames and into a :class:`TrajectoryMetrics` for the scenario's conflict
+    areas and blocking spans (``LoopResult.trajectory_metrics``); ``LoopResult.trajectories``
+    is then None. Without it the whole table is returned in memory.
+
+    ``progress(done, total)`` is called after every step with the process's stderr on the
+    terminal again (SUMO's own messages go to ``run_dir/sumo.log``).
+    """
     types = {cfg.population.cav.name: cfg.population.cav, **{t.name: t for t in cfg.population.hv_types}}
     registry = VehicleRegistry(scenario, net, run_dir / "routes.rou.xml", types)
-    rec = Recorder()
+    acc = None
+    done_since_flush: list[str] = []
+    if stream:
+        conflicts = [c for j in scenario.junctions for c in j.conflicts]
+        acc = TrajectoryMetrics(conflicts, blocking_spans(conflicts, junction_spans_of(scenario)))
+
+        def sink(df: pd.DataFrame) -> None:
+            ids = pd.unique(df["veh_id"])
+            acc.frames(df, _vehicle_table([registry.info[v] for v in ids]))
+            if done_since_flush:
+                acc.vehicles_done(done_since_flush, _vehicle_table([registry.info[v] for v in done_since_flush]))
+                done_since_flush.clear()
+        rec = Recorder(run_dir / "trajectories.csv", flush_frames, sink)
+    else:
+        rec = Recorder()
     state: dict[str, tuple[float, float]] = {}  # controlled vehicles: own (s, d) after the last command
     released: set[str] = set()
     level: dict[str, int] = {}
@@ -153,6 +220,8 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
             for vid in snap.arrived:
                 arrived_s[vid] = _arrival_time(last_seen.get(vid), registry.info[vid], snap.time_s)
                 state.pop(vid, None)
+                last_seen.pop(vid, None)
+                done_since_flush.append(vid)
             new = snap.departed
             for vid in new:
                 registry.register(vid, snap.time_s)
@@ -188,11 +257,13 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
             _actuate(sumo, cmd, registry, state, released)
             sumo.step()
             if progress is not None:
-                progress(step + 1, cfg.steps)
+                with sumo.terminal():
+                    progress(step + 1, cfg.steps)
         # vehicles arriving in the very last step
         end = sumo.snapshot()
         for vid in end.arrived:
             arrived_s[vid] = _arrival_time(last_seen.get(vid), registry.info[vid], end.time_s)
+    rec.close()
     wall = time.perf_counter() - t0
     rows = []
     for vid, info in registry.info.items():
@@ -208,7 +279,18 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
                 "arrived_s": arrived_s.get(vid, np.nan),
             })
     allocations = list(getattr(cav_controller, "allocation_log", []) or [])
+    if stream:
+        return LoopResult(None, pd.DataFrame(rows), np.array(rec.decision_ms), rec.events, rec.event_rows, wall,
+                          allocations, rec.csv_path, acc)
     return LoopResult(rec.table(), pd.DataFrame(rows), np.array(rec.decision_ms), rec.events, rec.event_rows, wall, allocations)
+
+
+def _vehicle_table(infos: list[VehicleInfo]) -> pd.DataFrame:
+    """What the trajectory metrics need of these vehicles: one row per (vehicle, stream)."""
+    return pd.DataFrame([{"veh_id": info.veh_id, "stream": stream_id, "s_offset_m": offset, "length_m": info.length_m,
+                          "width_m": info.width_m}
+                         for info in infos for stream_id, offset in (info.streams or (("", 0.0),))],
+                        columns=["veh_id", "stream", "s_offset_m", "length_m", "width_m"])
 
 
 def _arrival_time(last: tuple[float, float, float] | None, info: VehicleInfo, stamp_s: float) -> float:

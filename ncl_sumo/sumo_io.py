@@ -10,9 +10,13 @@ so runs in parallel go to separate processes (see :mod:`ncl_sumo.experiments`).
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path as FsPath
 
 import numpy as np
 
@@ -63,12 +67,13 @@ class SumoSession:
         # SUMO writes its warnings to the process's stderr from C++; send them to the run's log
         # file instead of burying the user's terminal (they are still there to read).
         self._saved_fd: int | None = None
+        self._log_fd: int | None = None
+        self._log_file = log_file
         if log_file is not None:
             sys.stderr.flush()
             self._saved_fd = os.dup(2)
-            fd = os.open(log_file, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-            os.dup2(fd, 2)
-            os.close(fd)
+            self._log_fd = os.open(log_file, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
+            os.dup2(self._log_fd, 2)
         try:
             libsumo.start(["sumo", *sumo_args])
         except Exception:
@@ -78,9 +83,28 @@ class SumoSession:
 
     def _restore_stderr(self) -> None:
         if self._saved_fd is not None:
+            sys.stderr.flush()
             os.dup2(self._saved_fd, 2)
             os.close(self._saved_fd)
             self._saved_fd = None
+        if self._log_fd is not None:
+            os.close(self._log_fd)
+            self._log_fd = None
+
+    @contextlib.contextmanager
+    def terminal(self) -> Iterator[None]:
+        """The process's own stderr (the user's terminal) for the duration, e.g. for progress
+        lines, which must not land in sumo.log with SUMO's messages."""
+        if self._saved_fd is None:
+            yield
+            return
+        sys.stderr.flush()
+        os.dup2(self._saved_fd, 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(self._log_fd, 2)
 
     def __enter__(self) -> "SumoSession":
         return self
@@ -93,7 +117,10 @@ class SumoSession:
             libsumo.close()
         except Exception:  # already closed (e.g. SUMO ended the run itself)
             pass
+        was_logging = self._saved_fd is not None
         self._restore_stderr()
+        if was_logging and self._log_file is not None:
+            aggregate_log(self._log_file)
 
     @property
     def time_s(self) -> float:
@@ -158,3 +185,95 @@ class SumoSession:
         """Stop placing these vehicles; SUMO carries them over their last metres at this speed."""
         for i, vid in enumerate(ids):
             libsumo.vehicle.setSpeed(vid, float(max(speed_mps[i], 0.5)))
+
+
+_SSM_COLLISION = re.compile(r"^Warning: SSM device of vehicle '(.+)' detected collision with vehicle '(.+)' at time=([0-9.]+)\.$")
+SSM_COLLISION_NOTE = (
+    "Note (ncl_sumo): an 'SSM device ... detected collision' line is SSM's own encounter class 111: both vehicles "
+    "inside the conflict zone SSM derives from lane distances to the centre lines' crossing point, widened by the "
+    "vehicles' widths. It is not contact: with vehicles placed by moveToXY, or on internal lanes whose centre lines "
+    "never cross (opposing left turns), it fires for cars metres apart. Contact is in collisions.xml (SUMO's own "
+    "check) and in metrics.json 'collisions' (vehicle footprints).")
+
+
+def aggregate_log(log_file: str | os.PathLike) -> dict[str, int]:
+    """Rewrite a SUMO log with each distinct message once, repeats counted.
+
+    SUMO repeats some warnings every step (on a two-junction net, 70,000 times "Cannot compute
+    SSM due to bad internal lane geometry", once per pair of vehicles on two opposing left
+    turns and step). The log keeps the first occurrence's place and text, followed by
+    ``[repeated N times]``; distinct messages keep their order. SSM's per-step "detected
+    collision" lines become one line per vehicle pair with the time span and count, and a note
+    at the end says what they are (:data:`SSM_COLLISION_NOTE`). Returns {message: count}.
+    """
+    path = FsPath(log_file)
+    counts: dict[str, int] = {}
+    ssm: dict[tuple[str, str], list] = {}  # pair -> [first time, last time, lines]
+    try:
+        with path.open(encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                line = line.rstrip("\n")
+                if not line:
+                    continue
+                m = _SSM_COLLISION.match(line)
+                if m:
+                    key = tuple(sorted(m.group(1, 2)))
+                    t = m.group(3)
+                    if key not in ssm:
+                        ssm[key] = [t, t, 0]
+                        counts[f"\0ssm{key}"] = 0  # keeps the pair's place among the messages
+                    ssm[key][1] = t
+                    ssm[key][2] += 1
+                    counts[f"\0ssm{key}"] += 1
+                    continue
+                counts[line] = counts.get(line, 0) + 1
+    except FileNotFoundError:
+        return {}
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", encoding="utf-8") as out:
+        for line, n in counts.items():
+            if line.startswith("\0ssm"):
+                key = next(k for k in ssm if line == f"\0ssm{k}")
+                first, last, lines = ssm[key]
+                span = f"time={first}" if first == last else f"time={first}..{last}"
+                out.write(f"Warning: SSM device detected collision between vehicles '{key[0]}' and '{key[1]}' at "
+                          f"{span} [{lines} lines, both vehicles' devices, every step]\n")
+            else:
+                out.write(f"{line} [repeated {n} times]\n" if n > 1 else f"{line}\n")
+        if ssm:
+            out.write(SSM_COLLISION_NOTE + "\n")
+    os.replace(tmp, path)
+    return counts
+
+
+_HEADER_END = b"-->"
+
+
+def relocate_output_header(file: str | os.PathLike, partial_dir: str | os.PathLike, final_dir: str | os.PathLike) -> bool:
+    """Make the configuration SUMO copies into an output's header comment name ``final_dir``.
+
+    SUMO writes the run's options, with absolute paths, into a comment at the top of every
+    output (FCD, tripinfo, SSM, collisions); they name the hidden ``.<run>.partial`` directory
+    the run was built in. The comment is rewritten in place, padded with spaces to its old
+    length (the final name is the shorter one), so a large FCD file is not copied. Returns
+    whether anything changed.
+    """
+    path = FsPath(file)
+    old = f"{os.sep}{FsPath(partial_dir).name}{os.sep}".encode()
+    new = f"{os.sep}{FsPath(final_dir).name}{os.sep}".encode()
+    if len(new) > len(old) or not path.is_file():
+        return False
+    with path.open("r+b") as fh:
+        head = fh.read(1 << 16)
+        start = head.find(b"<!--")
+        end = head.find(_HEADER_END, start)
+        if start < 0 or end < 0:
+            return False
+        comment = head[start:end]
+        fixed = comment.replace(old, new)
+        if fixed == comment:
+            return False
+        fixed += b" " * (len(comment) - len(fixed))
+        fh.seek(start)
+        fh.write(fixed)
+    return True

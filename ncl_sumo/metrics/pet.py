@@ -151,7 +151,8 @@ def _crossings(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequence[C
     q["on_path"] = _on_path(traj, q)
     # Sorted by exit within equal entries, so that a tie picks the later-exiting partner
     # (the smaller, more cautious PET).
-    return (q[[*CROSSING_COLUMNS, "_area"]].sort_values(["junction", "area_id", "_area", "entry_s", "exit_s"], kind="stable")
+    return (q[[*CROSSING_COLUMNS, "_area"]]
+            .sort_values(["junction", "area_id", "_area", "entry_s", "exit_s", "veh_id"], kind="stable")
             .reset_index(drop=True))
 
 
@@ -202,9 +203,15 @@ def pet_pairs(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequence[Co
         ``pet_s <= pet_window_s`` are kept; pairs with a vehicle off its path (``comparable``
         False, see the module docstring) only with ``include_not_comparable``.
     """
+    return pairs_from_crossings(_crossings(traj, vehicles, conflicts), pet_window_s, include_not_comparable)
+
+
+def pairs_from_crossings(cross: pd.DataFrame, pet_window_s: float = PET_WINDOW_S,
+                         include_not_comparable: bool = False) -> pd.DataFrame:
+    """:func:`pet_pairs` from the crossings table (``_crossings``, sorted by junction, area,
+    entry, exit, vehicle), e.g. as accumulated by :class:`ncl_sumo.metrics.stream.TrajectoryMetrics`."""
     if not pet_window_s >= 0:  # also refuses NaN
         raise ValueError(f"pet_window_s must be >= 0, got {pet_window_s}")
-    cross = _crossings(traj, vehicles, conflicts)
     parts: list[pd.DataFrame] = []
     # A loop over areas (tens per junction), each vectorised over its vehicles.
     for _, grp in cross.groupby("_area", sort=True):

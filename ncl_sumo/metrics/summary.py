@@ -15,8 +15,8 @@ import numpy as np
 import pandas as pd
 
 from ncl_sumo.metrics.efficiency import LOW_SPEED_MPS, completed_trips, low_speed_share
-from ncl_sumo.metrics.pet import PET_WINDOW_S, pet_class_counts, pet_pairs
-from ncl_sumo.metrics.safety import deadlocks, footprint_collisions
+from ncl_sumo.metrics.pet import PET_WINDOW_S, pairs_from_crossings, pet_class_counts
+from ncl_sumo.metrics.stream import TrajectoryMetrics
 from ncl_sumo.metrics.sumo_outputs import count_collisions, read_ssm_pets, read_tripinfo
 from ncl_sumo.world import ConflictArea
 
@@ -44,7 +44,7 @@ def _min_or_none(values: Sequence[float]) -> float | None:
     return float(min(values)) if len(values) else None
 
 
-def compute_metrics(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequence[ConflictArea],
+def compute_metrics(traj: pd.DataFrame | TrajectoryMetrics, vehicles: pd.DataFrame, conflicts: Sequence[ConflictArea],
                     tripinfo_path: str | FsPath | None, ssm_path: str | FsPath | None,
                     collisions_path: str | FsPath | None,
                     junction_spans: dict[str, tuple[float, float]] | None = None, *,
@@ -53,7 +53,8 @@ def compute_metrics(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Seque
     """The data-derived metrics of SPEC §9 for one run.
 
     Args:
-        traj: trajectory table (one row per vehicle per frame).
+        traj: trajectory table (one row per vehicle per frame), or a :class:`TrajectoryMetrics`
+            the loop fed chunk by chunk (a long run's table is never held whole).
         vehicles: vehicle table (one row per (vehicle, stream on its path)).
         conflicts: the scenario's conflict areas.
         tripinfo_path, ssm_path, collisions_path: SUMO outputs (None or missing → empty).
@@ -70,28 +71,34 @@ def compute_metrics(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Seque
         ssm_min_pet_s, low_speed_share, avg_travel_speed_by_vtype_mps, collisions,
         collision_pairs, sumo_collisions, deadlocks, deadlock_ids, gridlocks, gridlock_ids``.
     """
+    if isinstance(traj, TrajectoryMetrics):
+        acc = traj
+    else:
+        acc = TrajectoryMetrics(conflicts, junction_spans)
+        acc.frames(traj, vehicles)
+    acc.finish(vehicles, end_time_s)
     trips = completed_trips(vehicles)
-    departed = set(traj["veh_id"].astype(str)) if not traj.empty else set()
+    departed = acc.departed
     tripinfo = read_tripinfo(tripinfo_path)
     done = tripinfo[tripinfo["arrival_s"].notna()]
     timeloss = float(done["time_loss_s"].sum()) if len(done) else None
     delay = float(trips["delay_s"].sum())
     rel_diff = (delay - timeloss) / timeloss if timeloss else None
 
-    all_pets = pet_pairs(traj, vehicles, conflicts, pet_window_s, include_not_comparable=True)
+    all_pets = pairs_from_crossings(acc.crossings, pet_window_s, include_not_comparable=True)
     pets = all_pets[all_pets["comparable"].astype(bool)]
     pet_list = [float(p) for p in pets["pet_s"]]
     ssm = read_ssm_pets(ssm_path)
     ssm_list = [float(p) for p in ssm["pet_s"]]
 
     by_vtype: dict[str, float] = {}
-    if len(trips) and not traj.empty:
-        vtype = traj["vtype"].groupby(traj["veh_id"].astype(str)).first()
+    if len(trips) and acc.vtype:
+        vtype = pd.Series(acc.vtype)
         speeds = trips.assign(vtype=trips["veh_id"].map(vtype).astype(str))
         by_vtype = {str(k): float(v) for k, v in speeds.groupby("vtype")["travel_speed_mps"].mean().items()}
 
-    coll = footprint_collisions(traj, vehicles)
-    dl = deadlocks(traj, vehicles, junction_spans, end_time_s)
+    coll = acc.collisions
+    dl = acc.deadlocks
     sumo_coll = count_collisions(collisions_path)
 
     return to_plain({
