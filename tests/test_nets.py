@@ -190,3 +190,44 @@ def test_cav_method_keeps_the_invariants(name, method, rop, tmp_path):
     assert m["pet_s"], "no PET measured on the derived conflict areas"
     assert all(0.0 <= p <= PET_WINDOW_S for p in m["pet_s"])
     assert sum(m["pet_classes"].values()) == len(m["pet_s"])
+
+
+# ---------------------------------------------------------------- tools/net_sweep.py
+
+def _net_sweep():
+    import importlib.util
+    import sys
+
+    tools = Path(__file__).resolve().parent.parent / "tools"
+    if str(tools) not in sys.path:
+        sys.path.insert(0, str(tools))  # the spawned workers import net_sweep from here too
+    spec = importlib.util.spec_from_file_location("net_sweep", tools / "net_sweep.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["net_sweep"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_net_sweep_rejects_an_unknown_net(tmp_path, capsys):
+    sweep = _net_sweep()
+    assert sweep.main(["--nets", "nosuchnet", "--runs", str(tmp_path / "r"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nosuchnet" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.sumo
+def test_net_sweep_runs_writes_the_table_and_resumes(tmp_path):
+    sweep = _net_sweep()
+    argv = ["--nets", "tjunction", "--methods", "batch", "--rops", "1", "--seeds", "0", "--duration", "20",
+            "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]
+    assert sweep.main(argv) == 0
+    (metrics,) = list((tmp_path / "runs").rglob("metrics.json"))
+    table = (tmp_path / "out" / "README.md").read_text()
+    assert "| tjunction | batch | 1 | 1 |" in table
+    rows = pd.read_csv(tmp_path / "out" / "results.csv")
+    assert len(rows) == 1 and rows.loc[0, "collisions"] == 0 and rows.loc[0, "seed"] == 0
+    stamp = metrics.stat().st_mtime_ns
+    assert sweep.main(argv) == 0  # resumed: nothing to run again
+    assert metrics.stat().st_mtime_ns == stamp
+    assert (tmp_path / "out" / "README.md").read_text() == table

@@ -59,7 +59,27 @@ def run_job(job: Job) -> dict:
 
     cfg = RunConfig(job.net, job.run_dir, Method(job.method), rop=job.rop, volume_veh_h=job.volume_veh_h,
                     duration_s=job.duration_s, seed=job.seed)
-    return run(cfg)[1]
+    metrics = run(cfg)[1]
+    run_cav_cav_pets(job)  # here, in parallel, rather than in the parent when it writes the table
+    return metrics
+
+
+CAV_CAV_FILE = "cav_cav_pets.json"
+
+
+def run_cav_cav_pets(job: Job) -> list[float]:
+    """The run's CAV–CAV PETs (``tools/safety_table.py``), kept in the run directory once computed:
+    each needs the net's conflict areas, which take a second or two to derive."""
+    f = job.run_dir / CAV_CAV_FILE
+    if f.is_file():
+        try:
+            return [float(x) for x in json.loads(f.read_text())]
+        except ValueError:
+            pass
+    cavs = cav_ids(job.run_dir) if job.rop > 0 else set()
+    pets = cav_cav_pets(job.run_dir, cavs) if cavs else []
+    _write_atomic(f, json.dumps(pets) + "\n")
+    return pets
 
 
 def bundled_nets() -> list[Path]:
@@ -113,7 +133,7 @@ def run_all(todo: list[Job], workers: int) -> list[tuple[Job, str]]:
         futures = {executor.submit(run_job, j): j for j in todo}
         for k, fut in enumerate(cf.as_completed(futures), 1):
             job = futures[fut]
-            rel = os.path.relpath(job.run_dir, ROOT)
+            rel = _shown(job.run_dir)
             try:
                 m = fut.result()
             except Exception as exc:  # one crashed run must not stop the others
@@ -121,7 +141,7 @@ def run_all(todo: list[Job], workers: int) -> list[tuple[Job, str]]:
                 failed.append((job, f"{type(exc).__name__}: {msg}"))
                 print(f"[{k}/{len(todo)}] {rel} FAILED {type(exc).__name__}: {msg}", file=sys.stderr)
             else:
-                print(f"[{k}/{len(todo)}] {rel}: {m.get('avg_travel_speed_mps') or 0:.2f} m/s, "
+                print(f"[{k}/{len(todo)}] {rel}: {_f(m.get('avg_travel_speed_mps'))} m/s, "
                       f"{m['deadlocks']} deadlocks, {m['collisions']} collisions", file=sys.stderr)
         clean = True
     finally:
@@ -131,8 +151,7 @@ def run_all(todo: list[Job], workers: int) -> list[tuple[Job, str]]:
 
 def run_row(job: Job, m: dict) -> dict:
     """The CSV row of one finished run."""
-    cavs = cav_ids(job.run_dir) if job.rop > 0 else set()
-    cc = cav_cav_pets(job.run_dir, cavs) if cavs else []
+    cc = run_cav_cav_pets(job)
     name, method, rop = job.point
     return {"net": name, "method": method, "rop": rop, "seed": job.seed, "duration_s": job.duration_s,
             "volume_veh_h": job.volume_veh_h, "vehicles_departed": m["vehicles_departed"],
@@ -140,17 +159,25 @@ def run_row(job: Job, m: dict) -> dict:
             "total_delay_s": m["total_delay_s"], "deadlocks": m["deadlocks"], "gridlocks": m.get("gridlocks", 0),
             "fallbacks": m["fallbacks"], "collisions": m["collisions"], "sumo_collisions": m["sumo_collisions"],
             "min_pet_s": m["min_pet_s"], "min_cav_cav_pet_s": min(cc) if cc else None, "cav_cav_pets": len(cc),
-            "run_dir": os.path.relpath(job.run_dir, ROOT)}
+            "run_dir": _shown(job.run_dir)}
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the repository if it is inside it, else absolute."""
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def _f(x, fmt: str = ".2f") -> str:
     return "-" if x is None else format(x, fmt)
 
 
-def markdown(rows: list[dict], jobs_by_point: dict[tuple, int], failed: list[tuple[Job, str]], args_text: str) -> str:
+def markdown(rows: list[dict], jobs_by_point: dict[tuple, int], failed: list[tuple[Job, str]], args_text: str,
+             out_dir: Path) -> str:
+    nets_doc = os.path.relpath(NETWORKS / "README.md", Path(out_dir).resolve())
     out = ["# The CAV methods on every bundled net", "",
            f"`python tools/net_sweep.py {args_text}` (each run: `ncl_sumo.run.run`, normal HVs at ROP < 1; "
-           "nets: [`networks/README.md`](../../../networks/README.md)). Per net × method × ROP over its seeds: "
+           f"nets: [`networks/README.md`]({nets_doc})). Per net × method × ROP over its seeds: "
            "mean of the runs' average travel speed and total delay, deadlocks and gridlocks summed, the largest "
            "number of fallbacks in one run, collisions summed (ours / SUMO's), the smallest PET and the smallest "
            "PET between two CAVs. One row per run: `results.csv`.", "",
@@ -176,7 +203,7 @@ def markdown(rows: list[dict], jobs_by_point: dict[tuple, int], failed: list[tup
                    f"{sum(r['collisions'] for r in rs)} / {sum(r['sumo_collisions'] for r in rs)} | "
                    f"{_f(min(pets) if pets else None)} | {_f(min(cc) if cc else None)} |")
     if failed:
-        out += ["", "Failed runs:", ""] + [f"- `{os.path.relpath(j.run_dir, ROOT)}`: {msg}" for j, msg in failed]
+        out += ["", "Failed runs:", ""] + [f"- `{_shown(j.run_dir)}`: {msg}" for j, msg in failed]
     return "\n".join(out) + "\n"
 
 
@@ -225,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     args_text = " ".join([f"--nets {' '.join(p.name.split('.')[0] for p in nets)}", f"--methods {' '.join(args.methods)}",
                           f"--rops {' '.join(f'{r:g}' for r in args.rops)}", f"--seeds {' '.join(map(str, args.seeds))}",
                           f"--duration {args.duration:g}", f"--volume {args.volume:g}"])
-    _write_atomic(args.out / "README.md", markdown(rows, jobs_by_point, failed, args_text))
+    _write_atomic(args.out / "README.md", markdown(rows, jobs_by_point, failed, args_text, args.out))
     _write_atomic(args.out / "results.csv", pd.DataFrame(rows).to_csv(index=False))
     print(f"wrote {args.out / 'README.md'} and results.csv ({len(rows)} runs, {len(failed)} failed)", file=sys.stderr)
     return 1 if failed else 0
