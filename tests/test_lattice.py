@@ -31,9 +31,11 @@ def drive(ego: Ego, steps: int, windows=None, leader=None):
     s, v, a, d, dd, ddd = ego.s_m, ego.v_mps, ego.a_mps2, ego.d_m, ego.dd_mps, ego.ddd_mps2
     out, plans = [(0.0, s, v, a, d)], []
     for k in range(steps):
+        lead = leader(k) if leader else None
+        rear = (float(lead.rear_s_m[0]),) * len(ego.follow_speeds_mps) if lead is not None else ()
         e = Ego(ego.path, s, v, a, d, dd, ddd, ego.vstar_mps, ego.theta, ego.length_m, ego.zones, ego.junction_out_s_m,
-                ego.stop_points_m, ego.follow_speeds_mps)
-        occ = Occupancy(windows(k) if windows else Reservations(), leader(k) if leader else None)
+                ego.stop_points_m, ego.follow_speeds_mps, rear)
+        occ = Occupancy(windows(k) if windows else Reservations(), lead)
         p = plan_trajectory(e, occ)
         plans.append(p)
         s, v, a, d, dd, ddd = p.s_m[1], p.v_mps[1], p.a_mps2[1], p.d_m[1], p.dd_mps[1], p.ddd_mps2[1]

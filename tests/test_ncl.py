@@ -291,7 +291,7 @@ def test_a_stream_that_waited_too_long_goes_first() -> None:
     for waited_s in (0.0, 25.0):
         ctrl = NCLController(CROSS)
         sim = Sim(CROSS, ctrl)
-        sim.add("b0", B, 38.0, 0.0)  # standing at the crossing
+        sim.add("b0", B, 30.0, 0.0)  # standing 8 m short of the crossing (at 38 m the game itself lets b go first)
         sim.add("a0", A, 33.0, CAV.vstar_mps)
         sim.add("a1", A, 23.0, CAV.vstar_mps)
         ctrl._still_since["b0"] = -waited_s

@@ -96,17 +96,19 @@ class Frame:
         s, v = float(w.s_m[i]), max(float(w.speed_mps[i]), 0.0)
         stops: tuple[float, ...] = ()
         follow: tuple[float, ...] = ()
+        rear: tuple[float, ...] = ()
         j = self.leader[i]
         if j >= 0:  # behind the leader where it is now and where braking would leave it; its speed
             s_pred, _ = self.c._prediction(w, j)
             tr = self.c._track(w, i, j, np.array([w.s_m[j], s_pred[-1]]), np.zeros(2))
             if tr is not None:
                 stops = tuple(float(x) - self.lat.min_gap_m for x in tr.rear_s_m if np.isfinite(x))
-                follow = (max(float(w.speed_mps[j]), 0.0),)
+                if np.isfinite(tr.rear_s_m[0]):
+                    follow, rear = (max(float(w.speed_mps[j]), 0.0),), (float(tr.rear_s_m[0]),)
         dd = v * float(np.sin(wrap_angle(w.yaw_rad[i] - info.path.heading(s))))
         ddd = self.c._lateral_acc.get(info.veh_id, 0.0)
         return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, ddd, info.driver.vstar_mps,
-                   info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow)
+                   info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow, rear)
 
     def leader_track(self, i: int, plans: dict[int, Plan] | None) -> LeaderTrack | None:
         """Leader of i: its plan in this allocation, else its final plan, else a prediction."""

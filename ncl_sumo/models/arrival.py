@@ -152,16 +152,17 @@ def _empty(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.zeros((k, N_SEGMENTS)), np.zeros((k, N_SEGMENTS)), np.zeros((k, N_SEGMENTS))
 
 
-def earliest_arrival_s(d_m: float, v0_mps: float, lim: SpeedLimits) -> float:
-    """Time to cover ``d_m`` accelerating at ``a`` to v* and cruising [s] (0 if ``d_m ≤ 0``)."""
-    if d_m <= 0.0:
-        return 0.0
+def earliest_arrival_s(d_m, v0_mps, lim: SpeedLimits):
+    """Time to cover ``d_m`` accelerating at ``a`` to v* and cruising [s] (0 if ``d_m ≤ 0``);
+    scalars give a float, arrays an array."""
     a, vs = lim.accel_mps2, lim.vstar_mps
-    v0 = min(max(v0_mps, 0.0), vs)
+    d = np.asarray(d_m, dtype=float)
+    v0 = np.clip(np.asarray(v0_mps, dtype=float), 0.0, vs)
     d_acc = (vs * vs - v0 * v0) / (2.0 * a)
-    if d_m >= d_acc:
-        return (vs - v0) / a + (d_m - d_acc) / vs
-    return (np.sqrt(v0 * v0 + 2.0 * a * d_m) - v0) / a
+    t = np.where(d >= d_acc, (vs - v0) / a + (d - d_acc) / vs,
+                 (np.sqrt(v0 * v0 + 2.0 * a * np.maximum(d, 0.0)) - v0) / a)
+    t = np.where(d <= 0.0, 0.0, t)
+    return float(t) if t.ndim == 0 else t
 
 
 def free_profile(v0_mps: float, lim: SpeedLimits) -> Profiles:
@@ -192,73 +193,74 @@ def stop_profile(d_stop_m: float, v0_mps: float, lim: SpeedLimits, brake_max_mps
     return Profiles(dur, v, acc, np.ones(1, dtype=bool)), rate
 
 
-def arrival_profiles(d_m: float, v0_mps: float, t_arrive_s: np.ndarray, lim: SpeedLimits) -> Profiles:
+def arrival_profiles(d_m, v0_mps, t_arrive_s: np.ndarray, lim: SpeedLimits) -> Profiles:
     """Profiles reaching ``d_m`` ahead exactly at each ``t_arrive_s`` (K,) [s from now].
 
-    ``valid`` is False where ``T`` is earlier than :func:`earliest_arrival_s` or cannot be met
-    with the planning deceleration (the vehicle is too close to slow down that much).
+    ``d_m`` and ``v0_mps`` are scalars or (K,) arrays (one start per profile: the lattice asks
+    for many vehicles' slots in one call). ``valid`` is False where ``T`` is earlier than
+    :func:`earliest_arrival_s` or cannot be met with the planning deceleration (the vehicle is
+    too close to slow down that much).
     """
     T = np.atleast_1d(np.asarray(t_arrive_s, dtype=float))
     k = T.size
     a, b, vs = lim.accel_mps2, lim.decel_mps2, lim.vstar_mps
-    v0 = min(max(v0_mps, 0.0), vs)
-    D = float(d_m)
+    v0 = np.broadcast_to(np.clip(np.asarray(v0_mps, dtype=float), 0.0, vs), (k,))
+    D = np.broadcast_to(np.asarray(d_m, dtype=float), (k,))
     dur, v, acc = _empty(k)
     done = np.zeros(k, dtype=bool)
-    if D <= 0.0:  # at or past the gate: only "go now" exists
-        p = free_profile(v0, lim)
-        return Profiles(np.repeat(p.dur_s, k, 0), np.repeat(p.v_mps, k, 0), np.repeat(p.acc_mps2, k, 0),
-                        T <= 1e-6)
+    past = D <= 0.0  # at or past the gate: only "go now" exists, valid at T = 0
+    dur[past, 3], v[past, :], acc[past, 3] = ((vs - v0) / a)[past], v0[past, None], a
+    done[past] = T[past] <= 1e-6
+    blocked = past.copy()  # rows no regime may fill
     reachable = T >= earliest_arrival_s(D, v0, lim) - 1e-6
     d_acc = (vs * vs - v0 * v0) / (2.0 * a)
 
     def put(mask: np.ndarray, vm, rate1, c, vt) -> None:
-        m = mask & ~done & reachable
+        m = mask & ~done & ~blocked & reachable
         if not m.any():
             return
         vm, rate1, c, vt = (np.broadcast_to(np.asarray(x, dtype=float), (k,))[m] for x in (vm, rate1, c, vt))
-        dur[m, 0] = np.abs(vm - v0) / rate1
-        v[m, 0], acc[m, 0] = v0, np.where(vm >= v0, rate1, -rate1)
+        v0m = v0[m]
+        dur[m, 0] = np.abs(vm - v0m) / rate1
+        v[m, 0], acc[m, 0] = v0m, np.where(vm >= v0m, rate1, -rate1)
         dur[m, 1], v[m, 1] = c, vm
         dur[m, 2], v[m, 2], acc[m, 2] = (vt - vm) / a, vm, a
         dur[m, 3], v[m, 3], acc[m, 3] = (vs - vt) / a, vt, a
         done[m] = True
 
-    # R1: accelerate to v_m ≥ v0, cruise, accelerate to v* at the gate
-    if D >= d_acc:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # R1: accelerate to v_m ≥ v0, cruise, accelerate to v* at the gate
         c1 = T - (vs - v0) / a
-        with np.errstate(divide="ignore", invalid="ignore"):
-            vm1 = np.where(c1 > _EPS, (D - d_acc) / np.where(c1 > _EPS, c1, 1.0), np.inf)
-        ok1 = (vm1 >= v0 - _TOL_MPS) & (vm1 <= vs + _TOL_MPS)
+        vm1 = np.where(c1 > _EPS, (D - d_acc) / np.where(c1 > _EPS, c1, 1.0), np.inf)
+        ok1 = (D >= d_acc) & (vm1 >= v0 - _TOL_MPS) & (vm1 <= vs + _TOL_MPS)
         vm1 = np.clip(vm1, v0, vs)
         put(ok1, vm1, a, np.maximum(c1, 0.0), vs)
-    # R2: slow down to v_m ≤ v0, creep, accelerate to v* at the gate
-    alpha = 0.5 * (1.0 / a + 1.0 / b)
-    beta = T - v0 / b - vs / a
-    gamma = v0 * v0 / (2.0 * b) + vs * vs / (2.0 * a) - D
-    disc = beta * beta - 4.0 * alpha * gamma
-    vm2 = (-beta + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * alpha)
-    ok2 = (disc >= 0.0) & (vm2 >= -_TOL_MPS) & (vm2 <= v0 + _TOL_MPS)
-    vm2 = np.clip(vm2, 0.0, v0)
-    c2 = T - (v0 - vm2) / b - (vs - vm2) / a
-    put(ok2 & (c2 >= -1e-6), vm2, b, np.maximum(c2, 0.0), vs)
-    # R3: slow down to v_m, accelerate to v_T < v* at the gate (no cruise)
-    q = a * (T - v0 / b)
-    A = a * (a + b) / b
-    B = 2.0 * (a + b) * q
-    C = b * q * q + a * v0 * v0 - 2.0 * a * b * D
-    disc3 = B * B - 4.0 * A * C
-    for sign in (1.0, -1.0):
-        vm3 = (-B + sign * np.sqrt(np.maximum(disc3, 0.0))) / (2.0 * A)
-        vt3 = vm3 * (1.0 + a / b) + q
-        ok3 = ((disc3 >= 0.0) & (vm3 >= -_TOL_MPS) & (vm3 <= v0 + _TOL_MPS) & (vt3 >= vm3 - _TOL_MPS)
-               & (vt3 <= vs + _TOL_MPS) & (vt3 >= _V_GATE_MIN_MPS))
-        vm3c = np.clip(vm3, 0.0, v0)
-        put(ok3, vm3c, b, 0.0, np.clip(vt3, vm3c, vs))
-    # R4: stop, wait, accelerate from standstill through the gate
-    d_stop = v0 * v0 / (2.0 * b)
-    vt4 = np.sqrt(2.0 * a * max(D - d_stop, 0.0))
-    if _V_GATE_MIN_MPS <= vt4 < vs:  # farther out R2 covers every T
+        # R2: slow down to v_m ≤ v0, creep, accelerate to v* at the gate
+        alpha = 0.5 * (1.0 / a + 1.0 / b)
+        beta = T - v0 / b - vs / a
+        gamma = v0 * v0 / (2.0 * b) + vs * vs / (2.0 * a) - D
+        disc = beta * beta - 4.0 * alpha * gamma
+        vm2 = (-beta + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * alpha)
+        ok2 = (disc >= 0.0) & (vm2 >= -_TOL_MPS) & (vm2 <= v0 + _TOL_MPS)
+        vm2 = np.clip(vm2, 0.0, v0)
+        c2 = T - (v0 - vm2) / b - (vs - vm2) / a
+        put(ok2 & (c2 >= -1e-6), vm2, b, np.maximum(c2, 0.0), vs)
+        # R3: slow down to v_m, accelerate to v_T < v* at the gate (no cruise)
+        q = a * (T - v0 / b)
+        A = a * (a + b) / b
+        B = 2.0 * (a + b) * q
+        C = b * q * q + a * v0 * v0 - 2.0 * a * b * D
+        disc3 = B * B - 4.0 * A * C
+        for sign in (1.0, -1.0):
+            vm3 = (-B + sign * np.sqrt(np.maximum(disc3, 0.0))) / (2.0 * A)
+            vt3 = vm3 * (1.0 + a / b) + q
+            ok3 = ((disc3 >= 0.0) & (vm3 >= -_TOL_MPS) & (vm3 <= v0 + _TOL_MPS) & (vt3 >= vm3 - _TOL_MPS)
+                   & (vt3 <= vs + _TOL_MPS) & (vt3 >= _V_GATE_MIN_MPS))
+            vm3c = np.clip(vm3, 0.0, v0)
+            put(ok3, vm3c, b, 0.0, np.clip(vt3, vm3c, vs))
+        # R4: stop, wait, accelerate from standstill through the gate (farther out R2 covers every T)
+        d_stop = v0 * v0 / (2.0 * b)
+        vt4 = np.sqrt(2.0 * a * np.maximum(D - d_stop, 0.0))
         w = T - v0 / b - vt4 / a
-        put(w >= -1e-6, 0.0, b, np.maximum(w, 0.0), vt4)
+        put((vt4 >= _V_GATE_MIN_MPS) & (vt4 < vs) & (w >= -1e-6), 0.0, b, np.maximum(w, 0.0), vt4)
     return Profiles(dur, v, acc, done)

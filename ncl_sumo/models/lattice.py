@@ -63,33 +63,41 @@ def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
     return np.array(sorted({round(x, 3) for x in stops if x > ego.s_m + _TOL}), dtype=float)
 
 
-def _slot_arrivals(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(K, N) s, v, a of candidates that reach the first conflict area's entry at chosen times
-    with the speed to cross it [D14] (None once the vehicle is at or past that entry): a car
-    that must wait for a slot slows down early and arrives as it opens, instead of stopping
-    at the line and starting again from rest."""
-    if not ego.zones or not np.isfinite(ego.junction_out_s_m):
-        return None
-    d = ego.commit_s_m - cfg.zone_margin_m - ego.s_m
-    if d <= _TOL:
-        return None
-    lim = SpeedLimits(float(ego.vstar_mps), cfg.accel_max_mps2, cfg.slot_decel_mps2)
-    t0 = earliest_arrival_s(d, ego.v_mps, lim)
-    prof = arrival_profiles(d, ego.v_mps, t0 + np.arange(int(cfg.slot_span_s / cfg.slot_step_s + 1e-9) + 1)
-                            * cfg.slot_step_s, lim)
-    if not prof.valid.any():
-        return None
-    s, v, a = prof.state_at(cfg.t_s)
-    keep = prof.valid
-    return ego.s_m + s[keep], v[keep], a[keep]
+def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> list[tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
+    """Per ego, (K, N) s, v, a of candidates that reach the first conflict area's entry at
+    chosen times with the speed to cross it [D14] (None once it is at or past that entry): a
+    car that must wait for a slot slows down early and arrives as the slot opens, instead of
+    stopping at the line and starting again from rest. One vectorised call per v*."""
+    out: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(egos)
+    n_t = int(cfg.slot_span_s / cfg.slot_step_s + 1e-9) + 1
+    todo: dict[float, list[tuple[int, float]]] = {}
+    for i, e in enumerate(egos):
+        d = e.commit_s_m - cfg.zone_margin_m - e.s_m
+        if e.zones and np.isfinite(e.junction_out_s_m) and d > _TOL:
+            todo.setdefault(float(e.vstar_mps), []).append((i, d))
+    for vstar, rows in todo.items():
+        lim = SpeedLimits(vstar, cfg.accel_max_mps2, cfg.slot_decel_mps2)
+        idx = [i for i, _ in rows]
+        d = np.repeat([x for _, x in rows], n_t)
+        v0 = np.repeat([max(egos[i].v_mps, 0.0) for i in idx], n_t)
+        T = earliest_arrival_s(d, v0, lim) + np.tile(np.arange(n_t) * cfg.slot_step_s, len(idx))
+        prof = arrival_profiles(d, v0, T, lim)
+        s, v, a = prof.state_at(cfg.t_s)
+        for k, i in enumerate(idx):
+            sl = slice(k * n_t, (k + 1) * n_t)
+            keep = prof.valid[sl]
+            if keep.any():
+                out[i] = (egos[i].s_m + s[sl][keep], v[sl][keep], a[sl][keep])
+    return out
 
 
-def _extra_rows(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The candidates that are not polynomials: wait-then-go and slot arrivals."""
-    parts = [x for x in (_delayed_starts(ego, cfg), _slot_arrivals(ego, cfg)) if x is not None]
-    if not parts:
-        return None
-    return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))  # type: ignore[return-value]
+def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> list[tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
+    """Per ego, the candidates that are not polynomials: wait-then-go and slot arrivals."""
+    out = []
+    for e, slot in zip(egos, _slot_arrivals(egos, cfg)):
+        parts = [x for x in (_delayed_starts(e, cfg), slot) if x is not None]
+        out.append(tuple(np.concatenate([p[k] for p in parts]) for k in range(3)) if parts else None)
+    return out  # type: ignore[return-value]
 
 
 def _delayed_starts(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -131,24 +139,31 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     # the grid so that the evaluation basis is cached across frames).
     brakes = np.asarray(cfg.brake_decels_mps2)
     T_brake = np.maximum(np.ceil(np.maximum(v0, 0.0)[:, None] / brakes[None, :] / cfg.step_s - 1e-9), 1.0) * cfg.step_s
+    # Following quintics (Werling et al.'s following mode): end at the leader's speed at the
+    # required gap behind where its rear will be (constant-speed leader), over the quartics' durations.
+    follow = [[(r + vl * T - cfg.min_gap_m - cfg.headway_s * vl - cfg.follow_margin_m, vl) for r, vl in
+               zip(e.follow_rear_m, e.follow_speeds_mps) for T in Ts] for e in egos]
     n_q = Ts.size * np.array([v.size for v in speeds], dtype=int)
     n_p = Tstop.size * np.array([x.size for x in stops], dtype=int)
-    n_rows = n_q + n_p + brakes.size
+    n_f = np.array([len(f) for f in follow], dtype=int)
+    n_rows = n_q + n_p + brakes.size + n_f
     owner = np.repeat(np.arange(E), n_rows)
-    kind = np.concatenate([np.repeat([0, 1, 2], [q, p_, brakes.size]) for q, p_ in zip(n_q, n_p)])
-    T_all = np.concatenate([np.concatenate([np.repeat(Ts, v.size), np.tile(Tstop, x.size), tb])
-                            for v, x, tb in zip(speeds, stops, T_brake)])
-    target = np.concatenate([np.concatenate([np.tile(v, Ts.size), np.repeat(x, Tstop.size), np.zeros(brakes.size)])
-                             for v, x in zip(speeds, stops)])
+    kind = np.concatenate([np.repeat([0, 1, 2, 1], [q, p_, brakes.size, f]) for q, p_, f in zip(n_q, n_p, n_f)])
+    T_all = np.concatenate([np.concatenate([np.repeat(Ts, v.size), np.tile(Tstop, x.size), tb, np.tile(Ts, f // Ts.size)])
+                            for v, x, tb, f in zip(speeds, stops, T_brake, n_f)])
+    target = np.concatenate([np.concatenate([np.tile(v, Ts.size), np.repeat(x, Tstop.size), np.zeros(brakes.size),
+                                             [p[0] for p in fo]]) for v, x, fo in zip(speeds, stops, follow)])
+    v_end = np.concatenate([np.concatenate([np.zeros(q + p_ + brakes.size), [p[1] for p in fo]])
+                            for q, p_, fo in zip(n_q, n_p, follow)])
     x0, vv0, aa0 = s0[owner], v0[owner], a0[owner]
     coeffs = np.where((kind == 0)[:, None], quartic(x0, vv0, aa0, np.where(kind == 0, target, 0.0), T_all),
-                      quintic(x0, vv0, aa0, np.where(kind == 1, target, x0 + 1.0), 0.0, 0.0, T_all))
+                      quintic(x0, vv0, aa0, np.where(kind == 1, target, x0 + 1.0), v_end, 0.0, T_all))
     brake = kind == 2
     coeffs[brake] = 0.0
     coeffs[brake, 0], coeffs[brake, 1] = x0[brake], np.maximum(vv0[brake], 0.0)
     coeffs[brake, 2] = -0.5 * np.maximum(vv0[brake], 0.0) / T_all[brake]
     s, v, a = evaluate(coeffs, t, T_all)
-    extra = [_extra_rows(e, cfg) for e in egos]
+    extra = _extra_rows(egos, cfg)
     if any(x is not None for x in extra):  # insert each ego's wait-then-go rows into its block
         cut = np.concatenate([[0], np.cumsum(n_rows)])
         n_rows = n_rows.copy()
@@ -193,7 +208,12 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     th_eff = np.array([e.theta[0] for e in egos])[owner]
     k_end = cfg.cost_index
     lag = np.maximum(vstar[owner] - v[:, k_end], 0.0) ** 2 / (2.0 * cfg.accel_max_mps2)  # distance lost regaining v*
-    cost = th_eff * (D - s[:, k_end] + lag) / D + cfg.accel_weight * np.mean(a[:, : h + 1] ** 2, axis=1)
+    # Among plans that end alike, the one that makes its progress earlier (else a car could
+    # put its stop off forever, always choosing the longest polynomial that ends there).
+    tt = t[: k_end + 1]
+    mean_s = np.sum(0.5 * (s[:, 1:k_end + 1] + s[:, :k_end]) * np.diff(tt), axis=1) / tt[-1]
+    cost = (th_eff * ((D - s[:, k_end] + lag) + cfg.progress_weight * (D - mean_s)) / D
+            + cfg.accel_weight * np.mean(a[:, : h + 1] ** 2, axis=1))
     bounds = np.concatenate([[0], np.cumsum(n_rows)])
     out = []
     for i, e in enumerate(egos):
@@ -301,6 +321,14 @@ class EgoPlanner:
         inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(g > 0.01, g, np.inf)
         f_safe = np.minimum(inv_ttc.max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
         cost = c.cost + ego.theta[2] * f_safe
+        # The speed a follower can still use at the cost horizon is capped by its leader's: the
+        # distance lost regaining speed counts up to that speed, not up to v* (else a car behind
+        # a standing leader would be paid to creep towards it instead of stopping).
+        k, v_lead_end = cfg.cost_index, float(lead.speed_mps[cfg.cost_index])
+        if np.isfinite(lead.rear_s_m[k]) and v_lead_end < ego.vstar_mps:
+            v_end = c.v[:, k]
+            lag = lambda ref: np.maximum(ref - v_end, 0.0) ** 2 / (2.0 * cfg.accel_max_mps2)  # noqa: E731
+            cost = cost + ego.theta[0] * (lag(v_lead_end) - lag(ego.vstar_mps)) / max(ego.path.length_m, 1.0)
         self._lead[key] = (lead, ok, cost)
         return ok, cost
 

@@ -27,6 +27,7 @@ class LatticeConfig:
     # a car that must wait hurries to the stop line and stands there, then needs 5–6 s of free
     # time to cross from rest (measured on the bundled net); the game's d̄ uses the same horizon.
     cost_horizon_s: float = 10.0
+    progress_weight: float = 0.1  # weight of the time-mean remaining distance beside the end state's
     lookahead_s: float = 10.0  # grid on which plans are checked and kept (stops may take longer)
     tail_step_s: float = 0.5  # grid spacing between horizon_s and lookahead_s
     horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
@@ -62,6 +63,7 @@ class LatticeConfig:
     # can always stop behind a leader that brakes as hard as it can (Gipps-like safe distance).
     min_gap_m: float = 2.0
     headway_s: float = 0.0
+    follow_margin_m: float = 0.05  # following quintics end this much behind the required gap
     cav_gap_s: float = 1.5  # SPEC §5: CAV–CAV time gap at every shared conflict area
     hv_gap_s: float = 1.5
     hv_margin_m: float = 1.0  # predicted HV occupancy is widened by this at both ends
@@ -204,7 +206,8 @@ class Ego:
 
     ``junction_out_s_m``: where the junction ends on the ego path; with the first zone's
     ``s_in`` it bounds where stopping is forbidden ([D12]). ``stop_points_m`` and
-    ``follow_speeds_mps``: extra stop targets and target speeds (behind / at the leader's).
+    ``follow_speeds_mps``: extra stop targets and target speeds (behind / at the leader's); with
+    ``follow_rear_m`` (the leader's rear now) also following quintics to the gap behind it.
     """
 
     path: Path
@@ -221,6 +224,7 @@ class Ego:
     junction_out_s_m: float = -np.inf
     stop_points_m: tuple[float, ...] = ()
     follow_speeds_mps: tuple[float, ...] = ()
+    follow_rear_m: tuple[float, ...] = ()  # leaders' rear now, paired with follow_speeds_mps
 
     @property
     def commit_s_m(self) -> float:
