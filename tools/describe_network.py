@@ -15,6 +15,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from ncl_sumo.errors import UserError  # noqa: E402
 from ncl_sumo.scenario import _junction_connections, load_scenario  # noqa: E402
 
 
@@ -95,21 +96,24 @@ def main() -> None:
     if missing:
         print(f"error: no such net {missing[0]}", file=sys.stderr)
         sys.exit(2)
-    shown = " ".join(str(n.relative_to(ROOT)) if n.resolve().is_relative_to(ROOT) else str(n) for n in args.nets)
+    shown = " ".join(str(n.resolve().relative_to(ROOT)) if n.resolve().is_relative_to(ROOT) else str(n) for n in args.nets)
+    rows = [f"| [{n.name}](#{n.name.replace('.', '')}) | `{jid}` | {typ} | {ns} | {nx} | {nm} | {nd} |"
+            for n in args.nets for jid, typ, ns, nx, nm, nd in counts(n)]
+    sections = [describe(n) for n in args.nets]  # everything read before anything is printed
     print("# Bundled networks\n")
     print("Built from the plain-XML sources in `src/` by `python tools/build_networks.py` (every border approach and "
           "exit lane 40 m, lane width 3.2 m); this page by `python tools/describe_network.py > networks/README.md` "
           f"(nets: {shown}).\n")
     print("| net | junction | type | streams | crossings | merges | diverges |\n|---|---|---|---|---|---|---|")
-    for n in args.nets:
-        for jid, typ, ns, nx, nm, nd in counts(n):
-            print(f"| [{n.name}](#{n.name.replace('.', '')}) | `{jid}` | {typ} | {ns} | {nx} | {nm} | {nd} |")
-    print()
+    print("\n".join(rows) + "\n")
     print("Lengths and s-ranges are on the vehicles' expected paths: SUMO's lane centre lines with the corners of "
           "the internal lanes rounded (`ncl_sumo.geometry.SMOOTHING_M`), so a turn is ~0.2 m shorter than SUMO's "
           "lane lengths.\n")
-    print("\n".join(describe(n) for n in args.nets))
-
+    print("\n".join(sections))
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except UserError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
