@@ -205,6 +205,11 @@ def cmd_settings(argv: list[str]) -> int:
     return 0
 
 
+def one_line(text: str) -> str:
+    """``text`` with control characters (a newline or CR in a user's value) escaped: the message stays one line."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+
+
 def _on_sigterm(signum, frame) -> None:
     raise Terminated
 
@@ -271,7 +276,7 @@ def _main(argv: list[str]) -> int:
             argv = argv[1:]
         return cmd_run(argv)
     except UserError as exc:
-        print(f"ncl_sumo: error: {exc}", file=sys.stderr)
+        print(f"ncl_sumo: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
         how = "terminated" if isinstance(exc, Terminated) else "interrupted"

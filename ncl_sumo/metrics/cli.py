@@ -50,7 +50,7 @@ def load_run(run_dir: FsPath) -> tuple[pd.DataFrame, pd.DataFrame, list[Conflict
 def _run_dir(text: str) -> FsPath:
     import argparse
     p = FsPath(text)
-    if not text.strip() or (p.exists() and not p.is_dir()):
+    if not text.strip() or not p.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r} is not a directory; give a run directory")
     return p
 
