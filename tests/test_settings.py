@@ -118,3 +118,23 @@ def test_a_real_run_records_and_uses_the_setting(tmp_path, xxjh_net, monkeypatch
     assert m["settings"]["changed"] == {"fcfs.grant.buffer_s": 1.2} and m["settings"]["separation_s"] is None
     (cav, hv), = built
     assert cav.params.grant.buffer_s == 1.2 and cav.rule.buffer_s == 1.2  # the controller that drove the run
+
+
+def test_experiment_settings_reach_every_run_spec_and_the_report(tmp_path, xxjh_net):
+    import pickle
+
+    import pandas as pd
+
+    from ncl_sumo.experiments import report
+    from ncl_sumo.experiments.cases import SweepPlan
+    from ncl_sumo.experiments.cli import settings_line, write_experiment
+
+    s = S.parse_settings(["separation_s=1.0", "batch.rule.headway_s=2"])
+    specs = SweepPlan(cases=("case1",), seeds=1, duration_s=10.0, net_file=xxjh_net,
+                      out_dirs={"case1": tmp_path / "c1"}, settings=s).specs()
+    assert specs and all(pickle.loads(pickle.dumps(sp)).config().settings == s for sp in specs)
+    line = settings_line({"case1": tmp_path / "c1"}, s)
+    text = report.render([], {"case1": pd.DataFrame()}, report.ReportContext("cmd", 1, 10.0, "x", settings=line), tmp_path)
+    assert "**Settings:** `separation_s=1`, `batch.rule.headway_s=2`" in text
+    write_experiment(tmp_path / "c1", "case1", s)  # --report-only reads them back from experiment.json
+    assert settings_line({"case1": tmp_path / "c1"}, None) == "`separation_s=1 batch.rule.headway_s=2`"
