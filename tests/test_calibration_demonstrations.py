@@ -87,13 +87,18 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[Track], Pat
 def test_theta_is_recovered_from_sampled_rollouts(recorded: tuple[list[Track], Path]) -> None:
     tracks, path = recorded
     drivers = [t.track_id for t in tracks if int(t.track_id) % 2 == 1]
-    demos, ids, t0 = build_demonstrations(tracks, {i: path for i in drivers}, drivers, VSTAR_MPS)
+    demos, ids, t0 = build_demonstrations(tracks, {i: path for i in drivers}, drivers, VSTAR_MPS,
+                                          DemoSettings(expert="recorded"))
     assert demos.n_points == 2 * len(drivers)
     # The recorded horizon is one of the six rollouts: exactly that one is dropped as a duplicate.
     assert (demos.valid[:, :EXPERT_INDEX].sum(axis=1) == N_ACTIONS - 1).all()
     fit = fit_theta(demos)
     assert fit.converged
     np.testing.assert_allclose(fit.theta, THETA, rtol=0.10)
+    # "nearest" (the default): the same choices as one of the six rollouts, identical rollouts counted once
+    near, _, _ = build_demonstrations(tracks, {i: path for i in drivers}, drivers, VSTAR_MPS)
+    assert near.features.shape[1] == N_ACTIONS and near.valid[np.arange(near.n_points), near.expert].all()
+    np.testing.assert_allclose(fit_theta(near).theta, THETA, rtol=0.15)
 
 
 def test_decision_points_and_others(recorded: tuple[list[Track], Path]) -> None:

@@ -143,3 +143,58 @@ def test_synthetic_junction_has_both_kinds_of_event() -> None:
     assert {e.kind for e in events} == {"crossing", "merge"}
     assert all(e.pet_s < 3.0 for e in events)
     assert all(e.first != e.second for e in events)
+
+
+def _drive(tid: int, start: tuple[float, float], heading: float, speed: float, t0: float, n: int,
+              bend_after_m: float | None = None, bend_to: float | None = None) -> pd.DataFrame:
+    """A car at constant speed from ``start`` along ``heading`` (optionally turning to ``bend_to`` after some metres)."""
+    import pandas as pd
+    t = t0 + 0.1 * np.arange(n)
+    dist = speed * (t - t0)
+    h = np.full(n, heading)
+    if bend_after_m is not None:
+        h = np.where(dist > bend_after_m, bend_to, heading)
+    step = np.diff(np.concatenate([[0.0], dist]))
+    x = start[0] + np.cumsum(step * np.cos(h))
+    y = start[1] + np.cumsum(step * np.sin(h))
+    return pd.DataFrame({"track_id": tid, "frame_id": np.round(t * 10).astype(int), "timestamp_ms": np.round(t * 1000),
+                         "agent_type": "car", "x": x, "y": y, "vx": speed * np.cos(h), "vy": speed * np.sin(h),
+                         "psi_rad": h, "length": 4.5, "width": 1.8})
+
+
+def test_same_direction_neighbours_are_no_event_and_a_merge_is_a_merge() -> None:
+    import pandas as pd
+    from ncl_sumo.calibration.events import find_events
+    from ncl_sumo.calibration.loader import tracks_from_table
+    # two cars side by side in adjacent lanes 1.5 m apart (bodies could touch), same way: never a crossing
+    side = tracks_from_table(pd.concat([_drive(1, (0.0, 0.0), 0.0, 5.0, 0.0, 80),
+                                        _drive(2, (2.0, 1.5), 0.0, 5.0, 0.5, 80)]))
+    assert find_events(side) == []
+    # a car coming from the south turns east into the lane of a car that passed 1 s earlier: a merge
+    merge = tracks_from_table(pd.concat([_drive(1, (-20.0, 0.0), 0.0, 5.0, 0.0, 100),
+                                         _drive(2, (10.0, -20.0), np.pi / 2, 5.0, 4.5, 100,
+                                                   bend_after_m=20.0, bend_to=0.0)]))
+    events = find_events(merge)
+    assert len(events) == 1 and events[0].kind == "merge" and events[0].first == "1"
+
+
+def test_no_pet_from_beyond_the_end_of_a_track() -> None:
+    import pandas as pd
+    from ncl_sumo.calibration.events import find_events
+    from ncl_sumo.calibration.loader import tracks_from_table
+    # the east-bound car's recording ends while its body is still in the crossing: its exit is unknown
+    full = _drive(1, (-20.0, 0.0), 0.0, 5.0, 0.0, 100)
+    cut = full[full["x"] <= 1.0]
+    north = _drive(2, (0.0, -20.0), np.pi / 2, 5.0, 3.0, 100)
+    assert find_events(tracks_from_table(pd.concat([full, north])))  # with the whole track: an event
+    assert find_events(tracks_from_table(pd.concat([cut, north]))) == []
+
+
+def test_frame_gaps_split_tracks_and_are_reported() -> None:
+    from ncl_sumo.calibration.loader import Gap, tracks_from_table
+    df = _drive(7, (0.0, 0.0), 0.0, 5.0, 0.0, 60)
+    df = df[(df["timestamp_ms"] < 2000) | (df["timestamp_ms"] >= 4000)]  # 2 s without samples
+    gaps: list[Gap] = []
+    tracks = tracks_from_table(df, gaps=gaps)
+    assert [t.track_id for t in tracks] == ["7", "7~2"]
+    assert len(gaps) == 1 and gaps[0].track_id == "7" and gaps[0].to_s - gaps[0].from_s == pytest.approx(2.1)

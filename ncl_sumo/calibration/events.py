@@ -7,13 +7,12 @@ For a pair (i, j) of tracks of the same file, with recorded front-bumper polylin
    could overlap. At least one centre line must enter O (two lines between w/2 and w apart
    are adjacent lanes brushing, not a conflict). The paths meet at m = midpoint of the first
    point of each centre line inside O (the other's nearest point if only one enters).
-2. **Which pairs, which kind** — by direction of travel at m, not by arm labels alone:
-   headings within ``SAME_DIRECTION_RAD`` (30°) of each other at m are the same direction:
-   a *merge* if the two approached from different directions (headings
-   ``APPROACH_BACK_M`` = 10 m before m, or their first samples, 30° or more apart, and not
-   the same entry arm), otherwise following / adjacent lanes / diverging = no event. Other
-   pairs *cross*, except that a known common exit arm makes them a merge. Same entry arm
-   (when both movements are known) is never an event.
+2. **Which pairs, which kind** — by directions of travel, not by arm labels alone: two
+   vehicles whose headings ``APPROACH_BACK_M`` (10 m) before m (or at their first samples)
+   are within ``SAME_DIRECTION_RAD`` (30°) came the same way: following, adjacent lanes or
+   diverging, no event. Otherwise they *merge* if their headings 10 m after m (or at their
+   last samples) are within 30° (or their known exit arms are the same), else they *cross*.
+   Same entry arm (when both movements are known) is never an event.
 3. **Conflict zone**, sized from the bodies: Z = O ∩ disc(m, max(w_i, w_j)). A body touches Z
    while its front has reached s_in (first arc length of P_v within w_v/2 of Z) and its rear
    has not passed s_out (the last); enter = first time s_front ≥ s_in, exit = first time
@@ -93,6 +92,12 @@ def _approach_heading(sw: _Swept, k: int) -> float:
     return float(sw.track.yaw_rad[max(back, 0)])
 
 
+def _leaving_heading(sw: _Swept, k: int) -> float:
+    """Heading ``APPROACH_BACK_M`` after sample k (or at the last sample)."""
+    ahead = int(np.searchsorted(sw.s_m, sw.s_m[k] + APPROACH_BACK_M, side="left"))
+    return float(sw.track.yaw_rad[min(ahead, len(sw.s_m) - 1)])
+
+
 def _time_at(sw: _Swept, s_target: float) -> float:
     """First time the front has travelled ``s_target`` along the recording; NaN outside the recording."""
     s, t = sw.s_m, sw.track.t_s
@@ -131,12 +136,11 @@ def _pair_event(a: _Swept, b: _Swept, mv_a: Movement | None, mv_b: Movement | No
         e_b = b.track.xy_m[_nearest_sample(b, e_a)]
     meet = 0.5 * (e_a + e_b)
     k_a, k_b = _nearest_sample(a, meet), _nearest_sample(b, meet)
-    if abs(wrap_angle(a.track.yaw_rad[k_a] - b.track.yaw_rad[k_b])) < SAME_DIRECTION_RAD:
-        if abs(wrap_angle(_approach_heading(a, k_a) - _approach_heading(b, k_b))) < SAME_DIRECTION_RAD:
-            return None  # the same way all along: following, adjacent lanes, diverging
-        kind = "merge"
-    else:
-        kind = "merge" if known and mv_a[1] == mv_b[1] else "crossing"
+    same_before = abs(wrap_angle(_approach_heading(a, k_a) - _approach_heading(b, k_b))) < SAME_DIRECTION_RAD
+    same_after = abs(wrap_angle(_leaving_heading(a, k_a) - _leaving_heading(b, k_b))) < SAME_DIRECTION_RAD
+    if same_before:
+        return None  # came the same way: following, adjacent lanes, diverging
+    kind = "merge" if same_after or (known and mv_a[1] == mv_b[1]) else "crossing"
     zone = overlap.intersection(Point(meet).buffer(max(a.track.width_m, b.track.width_m)))
     if zone.is_empty or zone.area < 1e-6:
         return None
