@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
-from ncl_sumo.errors import UserError
+from ncl_sumo.errors import Terminated, UserError
 from ncl_sumo.experiments import results
 from ncl_sumo.experiments.cases import RunSpec
 from ncl_sumo.experiments.pool import ProcessPerCall
@@ -53,7 +53,7 @@ class SweepResult:
 
 
 def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
+    raise Terminated  # a KeyboardInterrupt: the sweep stops its runs as on Ctrl-C
 
 
 def local_executor(workers: int) -> cf.Executor:
