@@ -155,6 +155,7 @@ class NCLController:
         and a CAV that cannot stop any more has no plan that would give them the area (it
         fell back to emergency braking inside the junction, where it then blocked everyone)."""
         lat = self.cfg.lattice
+        slack = 0.0 if committed else self.cfg.plan_slack_s
         z_idx, te, tx, gap = [], [], [], []
         for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
             if s_m >= z.s_in_m:
@@ -165,7 +166,7 @@ class NCLController:
                 z_idx.append(k)
                 te.append(a)
                 tx.append(b)
-                gap.append(g if g is not None else (lat.cav_gap_s if mask_cav.get(owner, False) else lat.hv_gap_s))
+                gap.append(slack + (g if g is not None else (lat.cav_gap_s if mask_cav.get(owner, False) else lat.hv_gap_s)))
         return Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
 
     def _prediction(self, world: World, j: int) -> tuple[np.ndarray, np.ndarray]:

@@ -49,6 +49,8 @@ class Frame:
         statics = [ctrl._static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav, c)
                    for i, c in zip(self.planned, committed)]
         self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
+        self.statics = dict(zip(self.planned, statics))
+        self.relaxed: set[int] = set()  # committed vehicles that kept less than the separation this frame
         self.final: dict[int, Plan] = {}
         self.level: dict[int, int] = {}
         self.memo: dict[tuple, Plan] = {}
@@ -146,9 +148,29 @@ class Frame:
                     used.append(id(p))
         key = (i, id(lead), tuple(sorted(set(used))))
         if key not in self.memo:
-            res = Reservations.of(z_idx, te, tx, self.lat.cav_gap_s) if z_idx else Reservations()
-            self.memo[key] = self.planners[i].plan(Occupancy(res, lead))
+            gap = self.lat.cav_gap_s + (0.0 if i in self.committed else self.c.cfg.plan_slack_s)
+            res = Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
+            p = self.planners[i].plan(Occupancy(res, lead))
+            if p.fallback and i in self.committed:
+                p = self._relaxed(i, res, lead, p)
+            self.memo[key] = p
         return self.memo[key]
+
+    def _relaxed(self, i: int, res: Reservations, lead: LeaderTrack | None, p: Plan) -> Plan:
+        """A committed vehicle [D12] with no plan that keeps every separation: the plan that
+        keeps half of it, else none (entering only after the other has left). Braking hard
+        instead would stop it inside the junction, where it blocks every stream it crosses
+        (on a skewed net a late exit of the car ahead left 0.1 s too little, and such stops
+        became gridlocks). Counted as ``separation_relaxed``; a real overlap still falls back."""
+        for scale in (0.5, 0.0):
+            st = self.statics[i]
+            relaxed_static = Reservations(st.zone, st.t_enter_s, st.t_exit_s, st.gap_s * scale)
+            q = EgoPlanner(self.planners[i].ego, relaxed_static, self.lat).plan(
+                Occupancy(Reservations(res.zone, res.t_enter_s, res.t_exit_s, res.gap_s * scale), lead))
+            if not q.fallback:
+                self.relaxed.add(i)
+                return q
+        return p
 
     def run(self) -> Commands:
         w = self.w
@@ -178,6 +200,8 @@ class Frame:
         # falls back every frame until a gap opens); ``fallback_frames`` counts vehicle-frames.
         now = {w.ids[i] for i in self.planned if self.final[i].fallback}
         events["fallback"] = len(now - self.c._falling_back)
+        if self.relaxed:
+            events["separation_relaxed"] = len(self.relaxed)
         events["fallback_frames"] = len(now)
         self.c._falling_back = now
         return self._commands(events)
