@@ -52,7 +52,7 @@ def test_other_k_is_named_by_speed_rank() -> None:
     assert result.centres[0, 0] > result.centres[1, 0]
     forced = cluster_drivers(features, [str(i) for i in range(40)], k=4)
     assert forced.names == ("type_1", "type_2", "type_3", "type_4")
-    assert np.all(np.diff(forced.centres[:, 0]) <= 0)
+    assert np.all(np.diff(forced.centres[:, 1]) <= 0)  # ordered by v* (mean of the max speed)
 
 
 def test_few_vehicles_cap_k() -> None:

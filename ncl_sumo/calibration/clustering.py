@@ -98,8 +98,7 @@ def style_matrix(tracks: Sequence[Track], centre_xy_m: np.ndarray, zones_of: dic
     """(n, 5) :func:`style_features` of every track, a missing feature filled with its median over the tracks."""
     f = np.array([style_features(t, centre_xy_m, zones_of.get(t.track_id, np.zeros((0, 2)))) for t in tracks])
     f = f.reshape(len(tracks), len(STYLE_NAMES))
-    med = np.nanmedian(np.where(np.isfinite(f), f, np.nan), axis=0) if len(f) else np.zeros(f.shape[1])
-    med = np.where(np.isfinite(med), med, 0.0)
+    med = np.array([np.median(col[np.isfinite(col)]) if np.isfinite(col).any() else 0.0 for col in f.T])
     return np.where(np.isfinite(f), f, med)
 
 
