@@ -17,6 +17,11 @@ from ncl_sumo.settings import Settings
 VEHICLE_LENGTH_M = 4.5
 VEHICLE_WIDTH_M = 1.8
 STEP_S = 0.1
+# SPEC [D13]: the least time between one CAV leaving a conflict area and another CAV entering it,
+# the same for every CAV method (NCL, CL, FCFS, Batch, optimal), so that they are compared at
+# equal safety. 1.4 s keeps every CAV–CAV PET in the paper's "slight or potential" classes
+# (>= 1.31 s) with a 0.09 s margin for the 0.1 s frame; `--set separation_s=…` sweeps it.
+SEPARATION_S = 1.4
 # Upper bounds of the run options (an unbounded value would run, or build demand, forever)
 MAX_VOLUME_VEH_H = 3600.0  # one vehicle per second per lane, about twice a lane's saturation flow
 MAX_DURATION_S = 86400.0  # one simulated day (864,000 frames)

@@ -14,11 +14,19 @@ from ncl_sumo.controllers.fcfs import FCFSController
 from ncl_sumo.controllers.optimal import OptimalController
 from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles
 from ncl_sumo.models.optimal import (InfeasibleSchedule, Occupied, ProgrammeSettings, Vehicle, compile_programme, crossing,
-                                     optimal_bound, solve)
+                                     optimal_bound)
+from ncl_sumo.models.optimal import solve as _solve
 
 VS = 4.42
 LIM = SpeedLimits(VS)
 C = 6.5 / VS  # occupancy of a 2 m area (front in → rear clear: 2 + 4.5 m) at v*
+
+
+SEP_1S = ProgrammeSettings(separation_s=1.0)  # the hand-worked scenes below use a 1 s separation
+
+
+def solve(vehicles, occupied=(), settings=SEP_1S):
+    return _solve(vehicles, occupied, settings)
 
 
 def car(vid, stream, d, v0=VS, lane=-1, **kw):

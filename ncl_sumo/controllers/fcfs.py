@@ -38,10 +38,10 @@ pairs whose bodies still touch: on the default net the two opposing left turns c
 Tuning (quick sweep, 120 s runs, ROP 1, default net; mean average travel speed over seeds 0–2,
 zero footprint collisions in every run):
 
-- ``buffer_s = 1.0``: SPEC §6 / the paper; not tuned.
+- ``buffer_s``: SPEC [D13]'s shared separation (``config.SEPARATION_S``); not tuned.
 - ``zone_margin_m = 0``: 0 / 0.1 / 0.2 m gave 3.72 / 3.66 / 3.63 m/s at 300 veh/h and
   2.98 / 2.93 / 2.90 m/s at 500 veh/h. No margin is needed: the heading SUMO reports (and the
-  footprint metric uses) is exactly the commanded path heading, and the 1 s buffer is the margin.
+  footprint metric uses) is exactly the commanded path heading, and the separation is the margin.
 - planning gap ``grant.min_gap_m = 2.5`` m (2.0 / 2.5 / 3.0 m: 3.58 / 3.58 / 3.57 m/s, i.e.
   insensitive); the safety filter keeps 2.2 m, so plans leave it slack and are rarely pushed.
 - HV settings (``hv_margin_m = 1``, ``hv_buffer_s = 1.5``, ``hv_check_buffer_s = 1``): at
@@ -65,7 +65,7 @@ class ReservationParams:
     """Settings shared by FCFS and Batch.
 
     Attributes:
-        grant: window separations and search (buffer_s = 1 s: SPEC §6).
+        grant: window separations and search (buffer_s: SPEC [D13]'s separation_s).
         hv_margin_m: predicted HV occupancy widened by this at both ends of each area [m].
         hv_check_buffer_s: a granted window closer than this to a predicted HV window is re-planned.
         accel_mps2 / decel_mps2: planning limits (Table 2's accelerate / decelerate).

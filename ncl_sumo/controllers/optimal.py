@@ -9,7 +9,7 @@ prediction that now clashes, or every ``resolve_every_s`` if set) it solves the 
 minimum-delay programme of :mod:`ncl_sumo.models.optimal` for all uncommitted CAVs at once:
 
 - **committed** CAVs (they can no longer stop comfortably before their gate, [D12]) keep their
-  windows; those windows are fixed occupancies with the 1 s buffer;
+  windows; those windows are fixed occupancies with the separation (buffer_s);
 - **HVs** are predicted at constant speed and their windows are fixed occupancies with
   ``hv_buffer_s``, exactly as FCFS treats them;
 - **same lane**: uncommitted CAVs of one entry lane keep their lane order in the programme, the
@@ -40,7 +40,7 @@ class OptimalParams:
     """Settings of the optimal controller.
 
     Attributes:
-        reservation: the shared reservation settings (buffer_s = 1 s is the programme's separation).
+        reservation: the shared reservation settings (buffer_s is the programme's separation, SPEC [D13]).
         time_limit_s: HiGHS time limit per solve [s]; a solve stopped with a schedule uses it.
         resolve_every_s: also re-solve this often [s] (0: only when the set changes).
         horizon_s: largest lateness a vehicle may be given [s].

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ncl_sumo.config import CAV, STEP_S, VEHICLE_LENGTH_M
+from ncl_sumo.config import CAV, SEPARATION_S, STEP_S, VEHICLE_LENGTH_M
 from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import Path
 
@@ -56,15 +56,15 @@ class LatticeConfig:
     curvature_max_1pm: float = 0.3
     # A zone counts as entered this far before s_in and as left this far after s_out (station
     # spacing and oblique footprints); stop points sit a little further back still.
-    zone_margin_m: float = 0.25
-    stop_margin_m: float = 0.35
+    zone_margin_m: float = 0.05
+    stop_margin_m: float = 0.15
     stop_speed_mps: float = 0.1  # slower than this (and not accelerating) counts as stopped
     # Gap to the leader's rear >= min_gap + (v² − v_lead²)⁺ / (2 |accel_min|) + headway · v: it
     # can always stop behind a leader that brakes as hard as it can (Gipps-like safe distance).
     min_gap_m: float = 2.0
     headway_s: float = 0.0
     follow_margin_m: float = 0.05  # following quintics end this much behind the required gap
-    cav_gap_s: float = 1.5  # SPEC §5: CAV–CAV time gap at every shared conflict area
+    cav_gap_s: float = SEPARATION_S  # SPEC [D13]: CAV–CAV separation at every shared conflict area
     hv_gap_s: float = 1.5
     hv_margin_m: float = 1.0  # predicted HV occupancy is widened by this at both ends
     lane_half_width_m: float = 1.6

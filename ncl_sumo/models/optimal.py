@@ -60,8 +60,9 @@ controller can reach on a run's demand. There every (vehicle, area) entry is a v
 own, bounded only by what no controller can beat: entry no earlier than the earliest arrival
 there, no earlier than the previous area's entry plus the distance at v*, occupancy at least the
 crossing at v* (front in → rear clear), the same-stream follower at each point no earlier than
-its leader + L/v* (bumpers may touch), separation ``separation_s`` (1 s, the smallest any method
-here keeps). Every recorded run maps onto a feasible point of that programme, so its optimum
+its leader + L/v* (bumpers may touch), separation ``separation_s`` (by default ``config.SEPARATION_S``,
+which every method keeps; a run with NCL ``separation_relaxed`` events kept less, and is not
+bounded by it). Every recorded run maps onto a feasible point of that programme, so its optimum
 (the delay at the last area plus the free run to the path's end) is below every method's
 measured total delay. A demand too large to solve at once is cut into windows of consecutive
 vehicles (at the largest gaps in earliest arrival); the constraints *between* windows are
@@ -81,6 +82,7 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import coo_matrix
 
+from ncl_sumo.config import SEPARATION_S
 from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s, free_profile
 
 _TOL = 1e-6
@@ -173,7 +175,7 @@ class ProgrammeSettings:
         mip_rel_gap: HiGHS relative gap (0: exact).
     """
 
-    separation_s: float = 1.0
+    separation_s: float = SEPARATION_S
     lane_gap_m: float = 2.5
     crossing: str = "fixed"
     horizon_s: float = 120.0
@@ -597,7 +599,7 @@ class Bound:
     statuses: tuple[str, ...]
 
 
-def optimal_bound(vehicles: Sequence[Vehicle], free_delay_s: float = 0.0, separation_s: float = 1.0,
+def optimal_bound(vehicles: Sequence[Vehicle], free_delay_s: float = 0.0, separation_s: float = SEPARATION_S,
                   max_window: int = 24, time_limit_s: float = 5.0) -> Bound:
     """Lower bound of Σ lateness at the last area over ``vehicles`` (relaxed programme, module
     docstring), plus ``free_delay_s``. Demands above ``max_window`` vehicles are cut into windows
@@ -708,7 +710,7 @@ def run_vehicles(run_dir: FsPath | str, lim_accel_mps2: float = 2.0, lim_decel_m
     return out, free
 
 
-def bound_from_run(run_dir: FsPath | str, separation_s: float = 1.0, max_window: int = 24,
+def bound_from_run(run_dir: FsPath | str, separation_s: float = SEPARATION_S, max_window: int = 24,
                    time_limit_s: float = 5.0) -> float:
     """Lower bound on the run's ``total_delay_s`` [s] (every CAV's demand as recorded; intended
     for 100 % CAV runs — HVs, if any, are scheduled as if they were CAVs)."""

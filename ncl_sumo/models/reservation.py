@@ -20,6 +20,7 @@ from typing import Callable, Protocol
 import numpy as np
 import shapely
 
+from ncl_sumo.config import SEPARATION_S
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, arrival_profiles, earliest_arrival_s
 from ncl_sumo.world import Junction
@@ -108,7 +109,8 @@ class GrantRule:
     """How windows are granted.
 
     Attributes:
-        buffer_s: separation between windows of conflicting streams at an area [s] (paper: 1 s).
+        buffer_s: separation between windows of conflicting streams at an area [s] (SPEC [D13]:
+            ``config.SEPARATION_S``, the same for every CAV method).
         hv_buffer_s: separation from predicted HV windows when planning [s].
         strict_groups: windows of a group start only after every conflicting window of earlier
             groups at that area (Batch: "each batch passes as a whole"); False lets a later
@@ -120,7 +122,7 @@ class GrantRule:
         brake_mps2: emergency deceleration both are assumed to have.
     """
 
-    buffer_s: float = 1.0
+    buffer_s: float = SEPARATION_S  # SPEC [D13], the same for every CAV method
     hv_buffer_s: float = 1.5
     strict_groups: bool = False
     step_s: float = 0.1
