@@ -53,7 +53,9 @@ def controllers() -> dict[str, type]:
     from ncl_sumo.controllers.fcfs import ReservationParams
     from ncl_sumo.controllers.hv import HVParams
     from ncl_sumo.controllers.ncl_game import GameConfig
-    return {"ncl": GameConfig, "cl": GameConfig, "fcfs": ReservationParams, "batch": BatchParams, "hv": HVParams}
+    from ncl_sumo.controllers.optimal import OptimalParams
+    return {"ncl": GameConfig, "cl": GameConfig, "fcfs": ReservationParams, "batch": BatchParams,
+            "optimal": OptimalParams, "hv": HVParams}
 
 
 # --- introspection ---------------------------------------------------------------------------------------------
@@ -317,7 +319,7 @@ def apply_separation(controller: str, params: Any, separation_s: float | None) -
         return _replace(params, ("lattice", "cav_gap_s"), separation_s)
     if controller == "fcfs":
         return _replace(params, ("grant", "buffer_s"), separation_s)
-    if controller == "batch":
+    if controller in ("batch", "optimal"):
         return _replace(params, ("reservation", "grant", "buffer_s"), separation_s)
     return params  # hv: HVs do not use it
 
@@ -361,7 +363,7 @@ def differences(controller: str, params: Any) -> dict[str, Any]:
 
 def controllers_of(method: str) -> tuple[str, ...]:
     """The settings namespaces a method uses (sumo and follower: none)."""
-    return (method, "hv") if method in ("ncl", "cl", "fcfs", "batch") else ()
+    return (method, "hv") if method in ("ncl", "cl", "fcfs", "batch", "optimal") else ()
 
 
 def record(settings: Settings | None, method: str) -> dict:
@@ -387,7 +389,7 @@ def table() -> str:
     """The text ``python -m ncl_sumo settings`` prints."""
     rows = [(SEPARATION_KEY, "float", "unset", "s",
              "least time between one CAV leaving a conflict area and another CAV entering it, for every CAV "
-             "method (sets ncl/cl lattice.cav_gap_s, fcfs grant.buffer_s, batch reservation.grant.buffer_s; "
+             "method (sets ncl/cl lattice.cav_gap_s, fcfs grant.buffer_s, batch/optimal reservation.grant.buffer_s; "
              "a <controller>.<field> key overrides it)")]
     rows += [(k.key, type_name(k.type_), format_value(k.default), k.unit, k.meaning) for k in keys().values()]
     w = [max(len(r[i]) for r in rows) for i in range(4)]

@@ -48,7 +48,8 @@ def test_separation_maps_onto_every_cav_method_and_a_field_key_overrides_it():
     assert S.params_for("cl", s).lattice.cav_gap_s == 1.3
     assert S.params_for("batch", s).reservation.grant.buffer_s == 1.3
     assert S.params_for("fcfs", s).grant.buffer_s == 0.8  # the explicit key wins
-    assert S.params_for("ncl", S.Settings()).lattice.cav_gap_s == 1.5  # unset: each keeps its own default
+    from ncl_sumo.models.lattice_types import LatticeConfig
+    assert S.params_for("ncl", S.Settings()).lattice.cav_gap_s == LatticeConfig().cav_gap_s  # unset: own default
     rec = S.record(s, "batch")
     assert rec["separation_s"] == 1.3 and rec["changed"] == {"batch.reservation.grant.buffer_s": 1.3}
 
@@ -80,7 +81,8 @@ def test_settings_command_lists_every_key(capsys):
         assert k in out
     assert "separation_s" in out
     line = next(ln for ln in out.splitlines() if ln.startswith("fcfs.grant.buffer_s "))
-    assert " 1 " in line and " s " in line and "separation" in line
+    from ncl_sumo.models.reservation import GrantRule
+    assert f" {GrantRule().buffer_s:g} " in line and " s " in line and "separation" in line
 
 
 def test_build_controllers_gets_the_effective_params(xxjh_net):
@@ -138,3 +140,13 @@ def test_experiment_settings_reach_every_run_spec_and_the_report(tmp_path, xxjh_
     assert "**Settings:** `separation_s=1`, `batch.rule.headway_s=2`" in text
     write_experiment(tmp_path / "c1", "case1", s)  # --report-only reads them back from experiment.json
     assert settings_line({"case1": tmp_path / "c1"}, None) == "`separation_s=1 batch.rule.headway_s=2`"
+
+
+def test_optimal_is_a_namespace_and_takes_the_separation(xxjh_net):
+    from ncl_sumo.controllers.registry import build_controllers
+    from ncl_sumo.scenario import load_scenario
+
+    s = S.parse_settings(["separation_s=1.2", "optimal.time_limit_s=0.2"])
+    assert "optimal.reservation.grant.buffer_s" in S.keys()
+    cav, _ = build_controllers(Method.OPTIMAL, load_scenario(xxjh_net)[0], s)
+    assert cav.opt.time_limit_s == 0.2 and cav.opt.reservation.grant.buffer_s == 1.2

@@ -26,8 +26,8 @@ def build_controllers(method: Method, scenario: Scenario,
     if method is Method.FOLLOWER:
         return PathFollower(), PathFollower()
     cav: Controller
-    if method is Method.OPTIMAL:  # its own defaults (OptimalParams); not yet a --set namespace
-        return OptimalController(scenario), HVController(scenario, params_for("hv", settings))
+    if method is Method.OPTIMAL:
+        return OptimalController(scenario, params_for("optimal", settings)), HVController(scenario, params_for("hv", settings))
     params = params_for(method.value, settings)
     if method in (Method.NCL, Method.CL):
         cav = NCLController(scenario, normalized=method is Method.NCL, config=params)
