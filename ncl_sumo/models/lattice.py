@@ -56,7 +56,10 @@ class _Candidates:
 
 
 def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
-    stops = [z.s_in_m - cfg.stop_margin_m for z in ego.zones] + list(ego.stop_points_m)
+    # Only before the first conflict area: a stop before a later one lies past the first one's
+    # entry, inside the junction, where [D12] rejects every stop anyway.
+    first = ego.commit_s_m + (cfg.stop_margin_m - cfg.zone_margin_m)
+    stops = [z.s_in_m - cfg.stop_margin_m for z in ego.zones if z.s_in_m <= first] + list(ego.stop_points_m)
     if wide:
         n = int(cfg.wide_stop_range_m / cfg.wide_stop_step_m + 1e-9)
         stops += [ego.s_m + k * cfg.wide_stop_step_m for k in range(1, n + 1)]

@@ -42,7 +42,7 @@ class LatticeConfig:
     # [D14] Slot-reaching candidates: reach the first conflict area's entry at chosen times
     # (every slot_step_s from the earliest reachable one, over slot_span_s) with the speed to
     # cross it — models/arrival.py's closed-form profiles, the ones FCFS and Batch drive.
-    slot_step_s: float = 0.25
+    slot_step_s: float = 0.5
     slot_span_s: float = 10.0
     slot_decel_mps2: float = 2.0  # Table 2's "decelerate": how hard a slot profile may slow down
     # A standing vehicle also samples "wait, then go to v*" (not in the paper): without it a
@@ -57,7 +57,10 @@ class LatticeConfig:
     # A zone counts as entered this far before s_in and as left this far after s_out (station
     # spacing and oblique footprints); stop points sit a little further back still.
     zone_margin_m: float = 0.05
-    stop_margin_m: float = 0.15
+    # Where a waiting CAV stands: clear of the HVs' contact margin (HVParams.contact_margin_m,
+    # 0.25 m); at 0.15 m an HV passing in front saw a collision course with the waiting CAV and
+    # stopped inside the junction, and the CAV waited for it (ROP 0.6, 300 s, seed 0: gridlock).
+    stop_margin_m: float = 0.35
     stop_speed_mps: float = 0.1  # slower than this (and not accelerating) counts as stopped
     # Gap to the leader's rear >= min_gap + (v² − v_lead²)⁺ / (2 |accel_min|) + headway · v: it
     # can always stop behind a leader that brakes as hard as it can (Gipps-like safe distance).
