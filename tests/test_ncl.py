@@ -1,6 +1,8 @@
 """The NCL / CL game (SPEC §5, Algorithm 2) on hand-built junctions, stepped frame by frame."""
 from __future__ import annotations
 
+import dataclasses
+
 from collections.abc import Sequence
 
 import numpy as np
@@ -294,7 +296,7 @@ def test_a_stream_that_waited_too_long_goes_first() -> None:
         sim.add("b0", B, 30.0, 0.0)  # standing 8 m short of the crossing (at 38 m the game itself lets b go first)
         sim.add("a0", A, 33.0, CAV.vstar_mps)
         sim.add("a1", A, 23.0, CAV.vstar_mps)
-        ctrl._still_since["b0"] = -waited_s
+        ctrl.memory = dataclasses.replace(ctrl.memory, still_since={"b0": -waited_s})
         sim.step(0.0)
         chosen.append(ctrl.allocation_log[-1][2][B.stream_id])
     assert chosen == [1, 0]  # the game alone lets stream a go; after 25 s standing, b goes
@@ -338,7 +340,7 @@ def test_a_starving_stream_does_not_override_a_committed_vehicle() -> None:
     sim = Sim(CROSS, ctrl)
     sim.add("a0", A, area.s_in_a_m + 0.5, 0.5)  # inside the area, slow
     sim.add("b0", B, area.s_in_b_m - 3.0, 0.0)  # standing before it ...
-    ctrl._still_since["b0"] = -25.0  # ... for 25 s: urgent
+    ctrl.memory = dataclasses.replace(ctrl.memory, still_since={"b0": -25.0})  # ... for 25 s: urgent
     sim.run(15.0)
     assert A.stream_id not in ctrl.allocation_log[0][2] and ctrl.allocation_log[0][2][B.stream_id] == 0
     assert not any(any_overlap(w) for w in sim.worlds)
@@ -352,7 +354,7 @@ def test_a_vehicle_that_can_no_longer_stop_before_the_area_is_committed() -> Non
     """Commitment starts where braking can no longer stop the vehicle before its first area:
     the game then plans only the other stream, around it."""
     area = CROSS.junctions[0].conflicts[0]
-    zone_in = min(r[1] for r in NCLController(CROSS)._zones[A.stream_id])
+    zone_in = min(r[1] for r in NCLController(CROSS).zones[A.stream_id])
     for gap_m, committed in ((1.5, True), (6.0, False)):  # braking distance from v* ≈ 2.5 m
         ctrl = NCLController(CROSS)
         sim = Sim(CROSS, ctrl)
@@ -374,7 +376,7 @@ def test_a_standing_vehicle_claims_a_later_slot_in_a_crossing_platoon() -> None:
     sim.add("b0", B, area.s_in_b_m - 1.0, 0.0)
     for k in range(4):  # the first one is committed; 8 m apart at v*
         sim.add(f"a{k}", A, area.s_in_a_m - 1.0 - 8.0 * k, CAV.vstar_mps)
-    ctrl._still_since["b0"] = -25.0  # urgent: the starvation guard makes it level 0
+    ctrl.memory = dataclasses.replace(ctrl.memory, still_since={"b0": -25.0})  # urgent: the starvation guard makes it level 0
     sim.run(20.0, [(1.8 * (k + 1), f"a{k + 4}", A) for k in range(10)])
     assert not any(any_overlap(w) for w in sim.worlds)
     assert first_time(sim.trajectory("b0"), area.s_out_b_m + L) < 8.0  # 12.5 s without the candidates
@@ -388,8 +390,8 @@ def test_a_committed_vehicle_stops_for_a_committed_one_stuck_in_its_area() -> No
     c = make_stream("c", line(10, -40, 10, 40), 36.8, 43.2)
     scen = scenario([a_long, B, c], [(0, 1), (0, 2)])
     ctrl = NCLController(scen)
-    zone_c = [r for r in ctrl._zones[c.stream_id] if r[3] == a_long.stream_id][0]
-    zone_a = [r for r in ctrl._zones[a_long.stream_id] if r[3] == c.stream_id][0]
+    zone_c = [r for r in ctrl.zones[c.stream_id] if r[3] == a_long.stream_id][0]
+    zone_a = [r for r in ctrl.zones[a_long.stream_id] if r[3] == c.stream_id][0]
     sim = Sim(scen, ctrl)
     sim.add("c0", c, zone_c[1] + 0.2, 0.0)  # standing in the crossing with a ...
     sim.add("hv", c, zone_c[2] + ctrl.cfg.lattice.hv_margin_m + L + 0.1, 0.0, cav=False)  # ... behind a standing HV
@@ -424,15 +426,15 @@ def test_an_hv_crawling_before_the_area_is_waiting_not_arriving(hv_speed_mps: fl
     in the junction had no feasible plan and stood, while the HV waited for it. Slower than
     ``hv_crawl_mps`` an HV before the area reserves nothing; faster, it is predicted as before."""
     ctrl = NCLController(CROSS)
-    zone_b = [r for r in ctrl._zones[B.stream_id] if r[3] == A.stream_id][0]
-    zone_a = [r for r in ctrl._zones[A.stream_id] if r[3] == B.stream_id][0]
+    zone_b = [r for r in ctrl.zones[B.stream_id] if r[3] == A.stream_id][0]
+    zone_a = [r for r in ctrl.zones[A.stream_id] if r[3] == B.stream_id][0]
     sim = Sim(CROSS, ctrl)
     sim.add("hv", B, zone_b[1] - 2.5, hv_speed_mps, cav=False)
     sim.add("cav", A, zone_a[1] - 1.0, 2.0)  # committed: cannot stop before the area
     sim.step(0.0)
     w = sim.worlds[-1]
-    vehs = [ctrl._vehicle(w, i) for i in range(w.n)]
-    rows = ctrl._static(w, vehs, np.array([False, True]), np.zeros(2, dtype=bool))
+    vehs = [ctrl.vehicle(w, i) for i in range(w.n)]
+    rows = ctrl.static_rows(w, vehs, np.array([False, True]), np.zeros(2, dtype=bool), ctrl.memory.exits)
     assert any(r[0] == "hv" for rr in rows.values() for r in rr) == reserved
     if not reserved:
         sim.state["hv"][1] = 0.0  # it keeps waiting
@@ -458,8 +460,36 @@ def test_a_queued_front_waits_for_the_other_stream_ahead_of_it() -> None:
         sim.add("l0", left, 38.0, 0.0)
         sim.add("s0", straight, 38.0 - L - 2.0 if queued else 20.0, 0.0)
         sim.add("c0", c, 20.0, CAV.vstar_mps)
-        ctrl._still_since.update({"l0": -9.0, "s0": -25.0})
+        ctrl.memory = dataclasses.replace(ctrl.memory, still_since={"l0": -9.0, "s0": -25.0})
         sim.step(0.0)
         levels[queued] = ctrl.allocation_log[-1][2]
     assert levels[True][left.stream_id] == 0 and levels[True][straight.stream_id] != 0
     assert levels[False][straight.stream_id] == 0
+
+
+# --- one frame on its own ---------------------------------------------------------------------
+def test_one_frame_is_a_function_of_world_and_memory() -> None:
+    """A frame reads the previous frame's Memory and returns the next one; it changes nothing
+    else, so replaying it from the same (world, memory) gives the same commands and memory."""
+    from ncl_sumo.controllers.ncl_frame import Frame
+
+    ctrl = NCLController(CROSS)
+    sim = Sim(CROSS, ctrl)
+    sim.add("a0", A, 30.0, CAV.vstar_mps)
+    sim.add("a1", A, 20.0, CAV.vstar_mps)
+    sim.add("b0", B, 32.0, 0.0)  # standing before the crossing: the game lets it go, a0 waits
+    for k in range(25):  # a0 slows to a wait (its clock runs)
+        sim.step(k * 0.1)
+    world = sim.worlds[-1]
+    mask = np.ones(world.n, dtype=bool)
+    before = ctrl.memory
+    runs = [Frame(ctrl, world, mask, before).run() for _ in range(2)]
+    assert ctrl.memory is before  # the frame did not write into the controller
+    (c1, m1), (c2, m2) = runs
+    assert np.array_equal(c1.x_m, c2.x_m) and np.array_equal(c1.speed_mps, c2.speed_mps) and m1 == m2
+    waiting = set(m1.still_since) & set(before.still_since)
+    assert waiting and all(m1.still_since[v] == before.still_since[v] < world.time_s for v in waiting)
+    assert set(m1.committed_at) <= set(world.ids) and m1.lateral_acc.keys() == set(world.ids)
+    # from an empty memory the same world is another frame: those waits start now
+    _, fresh = Frame(ctrl, world, mask).run()
+    assert all(fresh.still_since[v] == world.time_s for v in waiting)

@@ -29,19 +29,19 @@ plans they avoid, so allocations that pose a vehicle the same problem share its 
 
 import dataclasses
 import time
-from collections.abc import Hashable
+from collections.abc import Hashable, Mapping
 
 import numpy as np
 
 from ncl_sumo.config import STEP_S
-from ncl_sumo.controllers.ncl_frame import Frame
+from ncl_sumo.controllers.ncl_frame import Frame, Memory
 from ncl_sumo.controllers.ncl_game import GameConfig, GameVehicle, allocations, objective, straight_equivalent_m
 from ncl_sumo.controllers.ncl_paths import earliest_s, path_map, stream_zones
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.lattice import LeaderTrack, Reservations, Zone
 from ncl_sumo.world import Commands, Scenario, World
 
-__all__ = ["GameConfig", "NCLController", "allocations", "objective", "straight_equivalent_m"]
+__all__ = ["GameConfig", "Memory", "NCLController", "allocations", "objective", "straight_equivalent_m"]
 
 
 class NCLController:
@@ -51,7 +51,9 @@ class NCLController:
     ``frame_ms``: wall time of every :meth:`decide` call [ms]. ``Commands.level_k`` is each CAV's
     level (-1 once it has cleared every junction); ``Commands.events``: ``fallback`` (vehicles
     that fell back to emergency braking this frame, once per episode) and ``fallback_frames``
-    (vehicles on a fallback plan this frame).
+    (vehicles on a fallback plan this frame). ``memory``: what the next frame starts from
+    (:class:`~ncl_sumo.controllers.ncl_frame.Memory`); everything else here is fixed by the
+    scenario and the settings, or a cache of pure functions of them.
     """
 
     def __init__(self, scenario: Scenario, normalized: bool = True, config: GameConfig | None = None):
@@ -59,52 +61,50 @@ class NCLController:
         self.scenario = scenario
         self.allocation_log: list[tuple[float, str, dict[str, int]]] = []
         self.frame_ms: list[float] = []
-        self._zones = {sid: sorted(rows, key=lambda r: r[1]) for sid, rows in stream_zones(scenario).items()}
-        self._conflicting = {sid: {r[3] for r in rows} for sid, rows in self._zones.items()}
-        self._exits: dict[tuple[str, Hashable], tuple[float, str]] = {}  # (veh, zone) → (exit time, stream)
-        self._maps: dict[tuple[Path, Path], object] = {}
-        self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}
-        self._lateral_acc: dict[str, float] = {}  # last commanded lateral acceleration (not in World)
-        self._falling_back: set[str] = set()  # vehicles on their fallback plan in the last frame
-        self._still_since: dict[str, float] = {}  # since when each vehicle has been waiting (slow)
-        self._last_entry: dict[str, float] = {}  # first conflict-area entry of each vehicle's last plan
-        self._last_zone_entry: dict[str, dict[Hashable, float]] = {}  # per zone, of the last plan [s, absolute]
-        self._committed_at: dict[str, float] = {}  # when each committed vehicle became committed [s]
+        self.memory = Memory()
+        self.zones = {sid: sorted(rows, key=lambda r: r[1]) for sid, rows in stream_zones(scenario).items()}
+        self.conflicting = {sid: {r[3] for r in rows} for sid, rows in self.zones.items()}  # stream → foes
+        self._maps: dict[tuple[Path, Path], object] = {}  # cache of path_map
+        self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}  # cache: zones on each vehicle's path
 
     # --- per-frame context -----------------------------------------------------------------
-    def _vehicle(self, world: World, i: int) -> GameVehicle:
+    def vehicle(self, world: World, i: int) -> GameVehicle:
         info, s = world.info[i], float(world.s_m[i])
         cur = info.stream_at(s, self.scenario) if s < info.path.length_m else None
         if cur is None:
             return GameVehicle(i, None, (), (), -np.inf, np.inf)
         sid, off = cur
-        rows = self._zones.get(sid, [])
+        rows = self.zones.get(sid, [])
         zones = tuple(Zone(k, s_in + off, s_out + off) for k, s_in, s_out, _ in rows)
         st = self.scenario.stream(sid)
         return GameVehicle(i, sid, zones, tuple(r[3] for r in rows), st.junction_out_s_m + off, st.junction_in_s_m + off)
 
-    def _remember_exits(self, world: World) -> None:
-        """Record when each vehicle's rear leaves each conflict area on its path (all its
-        streams, so that a merge area left in the frame the junction is cleared counts)."""
+    def remember_exits(self, world: World, exits: Mapping[tuple[str, Hashable], tuple[float, str]]
+                       ) -> dict[tuple[str, Hashable], tuple[float, str]]:
+        """``exits`` plus when each vehicle's rear left each conflict area on its path this frame
+        (all its streams, so that a merge area left in the frame the junction is cleared
+        counts), less those older than ``exit_memory_s``."""
         now = world.time_s
+        exits = dict(exits)
         for i, info in enumerate(world.info):
             if info.veh_id not in self._path_zones:
                 self._path_zones[info.veh_id] = [(k, s_out + off, sid) for sid, off in info.streams
-                                                 for k, _, s_out, _ in self._zones.get(sid, [])]
+                                                 for k, _, s_out, _ in self.zones.get(sid, [])]
             rear = float(world.s_m[i]) - info.length_m
             for k, s_out, sid in self._path_zones[info.veh_id]:
                 key = (info.veh_id, k)
-                if rear >= s_out and key not in self._exits:
+                if rear >= s_out and key not in exits:
                     late = (rear - s_out) / max(float(world.speed_mps[i]), 0.1)
-                    self._exits[key] = (now - min(late, STEP_S), sid)
-        for key in [k for k, (t, _) in self._exits.items() if t < now - self.cfg.exit_memory_s]:
-            del self._exits[key]
+                    exits[key] = (now - min(late, STEP_S), sid)
+        for key in [k for k, (t, _) in exits.items() if t < now - self.cfg.exit_memory_s]:
+            del exits[key]
         if len(self._path_zones) > 2 * world.n + 64:  # forget vehicles that left
             present = set(world.ids)
             self._path_zones = {v: z for v, z in self._path_zones.items() if v in present}
+        return exits
 
-    def _static(self, world: World, vehs: list[GameVehicle], mask: np.ndarray,
-                queued: np.ndarray) -> dict[tuple[Hashable, str], list]:
+    def static_rows(self, world: World, vehs: list[GameVehicle], mask: np.ndarray, queued: np.ndarray,
+                    exits: Mapping[tuple[str, Hashable], tuple[float, str]]) -> dict[tuple[Hashable, str], list]:
         """Rows (veh, t_enter, t_exit, gap, yields) per (zone, stream of the occupant): predicted
         HVs and recent exits of everybody; ``yields``: an HV that can still stop before its
         junction entry (see :meth:`_static_for`).
@@ -121,7 +121,7 @@ class NCLController:
         """
         lat = self.cfg.lattice
         rows: dict[tuple[Hashable, str], list] = {}
-        for (vid, key), (t_exit, sid) in self._exits.items():
+        for (vid, key), (t_exit, sid) in exits.items():
             rows.setdefault((key, sid), []).append((vid, -np.inf, t_exit - world.time_s, None, False))
         for vh in vehs:
             if mask[vh.i] or vh.stream is None:
@@ -146,7 +146,7 @@ class NCLController:
                 rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s, yields))
         return rows
 
-    def _static_for(self, vid: str, s_m: float, vh: GameVehicle, rows: dict, mask_cav: dict[str, bool],
+    def static_for(self, vid: str, s_m: float, vh: GameVehicle, rows: dict, mask_cav: dict[str, bool],
                     committed: bool) -> Reservations:
         """The static rows that concern vehicle ``vid`` at ``s_m``. Zones it has entered are
         skipped: the gap to whoever left before was checked when it entered. A committed CAV
@@ -169,21 +169,21 @@ class NCLController:
                 gap.append(slack + (g if g is not None else (lat.cav_gap_s if mask_cav.get(owner, False) else lat.hv_gap_s)))
         return Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
 
-    def _prediction(self, world: World, j: int) -> tuple[np.ndarray, np.ndarray]:
+    def prediction(self, world: World, j: int) -> tuple[np.ndarray, np.ndarray]:
         """A non-planned leader: constant speed, or its current braking until it stops."""
         t = self.cfg.lattice.t_s
         v0, a0 = max(float(world.speed_mps[j]), 0.0), min(float(world.accel_mps2[j]), 0.0)
         tt = np.minimum(t, v0 / -a0) if a0 < 0 else t
         return float(world.s_m[j]) + v0 * tt + 0.5 * a0 * tt**2, np.maximum(v0 + a0 * tt, 0.0)
 
-    def _map(self, a: Path, b: Path):
+    def path_map(self, a: Path, b: Path):
         key = (a, b)  # Paths hash by identity; the key keeps them alive, so ids cannot be reused
         if key not in self._maps:
             self._maps[key] = path_map(a, b)
         return self._maps[key]
 
-    def _track(self, world: World, i: int, j: int, front_s: np.ndarray, speed: np.ndarray) -> LeaderTrack | None:
-        f = self._map(world.info[i].path, world.info[j].path)
+    def track(self, world: World, i: int, j: int, front_s: np.ndarray, speed: np.ndarray) -> LeaderTrack | None:
+        f = self.path_map(world.info[i].path, world.info[j].path)
         if f is None:
             return None
         return LeaderTrack(f(front_s - world.info[j].length_m), speed)
@@ -191,6 +191,8 @@ class NCLController:
     # --- the frame -------------------------------------------------------------------------
     def decide(self, world: World, mask: np.ndarray) -> Commands:
         tic = time.perf_counter()
-        cmd = Frame(self, world, np.asarray(mask, dtype=bool)).run()
+        frame = Frame(self, world, np.asarray(mask, dtype=bool), self.memory)
+        cmd, self.memory = frame.run()
+        self.allocation_log.extend(frame.allocations)
         self.frame_ms.append((time.perf_counter() - tic) * 1e3)
         return cmd

@@ -1,9 +1,15 @@
 """One frame of the NCL game (:class:`Frame`): commitment, level-k planning of every
 allocation, the choice of the best one, and the commands (the steps are listed in
-:mod:`ncl_sumo.controllers.ncl`)."""
+:mod:`ncl_sumo.controllers.ncl`).
+
+A frame is a function of (the controller's fixed context, the world, the :class:`Memory` of the
+previous frame): :meth:`Frame.run` returns the commands and the next :class:`Memory`, and
+touches nothing else, so one frame can be replayed and tested on its own.
+"""
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Hashable, Mapping
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -21,20 +27,44 @@ if TYPE_CHECKING:
 _TOL_M = 1e-6
 
 
+@dataclass(frozen=True)
+class Memory:
+    """Everything NCL carries from one frame to the next, keyed by vehicle id.
+
+    exits: (vehicle, zone) → (when its rear left that conflict area [s], its stream), for the
+        separation to whoever left recently.
+    still_since: since when each vehicle has been waiting (slower than ``waiting_speed_mps``).
+    committed_at: when each committed vehicle [D12] became committed [s].
+    last_entry: when each vehicle's last plan entered its first conflict area [s, absolute].
+    last_zone_entry: the same per conflict area.
+    lateral_acc: the last commanded lateral acceleration (the world does not report it).
+    falling_back: vehicles on their fallback plan in the last frame (a fallback counts once).
+    """
+
+    exits: Mapping[tuple[str, Hashable], tuple[float, str]] = field(default_factory=dict)
+    still_since: Mapping[str, float] = field(default_factory=dict)
+    committed_at: Mapping[str, float] = field(default_factory=dict)
+    last_entry: Mapping[str, float] = field(default_factory=dict)
+    last_zone_entry: Mapping[str, Mapping[Hashable, float]] = field(default_factory=dict)
+    lateral_acc: Mapping[str, float] = field(default_factory=dict)
+    falling_back: frozenset[str] = frozenset()
+
+
 class Frame:
     """Everything computed for one :meth:`NCLController.decide` call."""
 
-    def __init__(self, ctrl: NCLController, world: World, mask: np.ndarray):
-        self.c, self.w, self.mask = ctrl, world, mask
+    def __init__(self, ctrl: NCLController, world: World, mask: np.ndarray, memory: Memory = Memory()):
+        self.c, self.w, self.mask, self.mem = ctrl, world, mask, memory
         self.lat = ctrl.cfg.lattice
-        self.vehs = [ctrl._vehicle(world, i) for i in range(world.n)]
-        ctrl._remember_exits(world)
+        self.allocations: list[tuple[float, str, dict[str, int]]] = []  # (time, junction, chosen allocation)
+        self.vehs = [ctrl.vehicle(world, i) for i in range(world.n)]
+        self.exits = ctrl.remember_exits(world, memory.exits)
         self.planned = [int(i) for i in np.flatnonzero(mask) if world.s_m[i] < world.info[i].path.length_m]
         still = {}
         for i in range(world.n):
             if world.speed_mps[i] < ctrl.cfg.waiting_speed_mps:  # creeping up a few cm is still waiting
-                still[world.ids[i]] = ctrl._still_since.get(world.ids[i], world.time_s)
-        ctrl._still_since = still
+                still[world.ids[i]] = memory.still_since.get(world.ids[i], world.time_s)
+        self.still_since = still
         self.leader = self._leaders()
         queued = np.zeros(world.n, dtype=bool)
         for i in range(world.n):
@@ -42,11 +72,11 @@ class Frame:
             if j >= 0 and not mask[i]:
                 gap = float(world.s_m[j]) - world.info[j].length_m - float(world.s_m[i])  # approximate, own path
                 queued[i] = gap < ctrl.cfg.queue_gap_m
-        rows = ctrl._static(world, self.vehs, mask, queued)
+        rows = ctrl.static_rows(world, self.vehs, mask, queued, self.exits)
         mask_cav = {world.ids[i]: bool(mask[i]) for i in range(world.n)}
         egos = [self._ego(i) for i in self.planned]
         committed = [self._committed_ego(e) for e in egos]
-        statics = [ctrl._static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav, c)
+        statics = [ctrl.static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav, c)
                    for i, c in zip(self.planned, committed)]
         self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
         self.statics = dict(zip(self.planned, statics))
@@ -58,8 +88,8 @@ class Frame:
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
         self.committed = {i for i, c in zip(self.planned, committed) if c}
-        since = ctrl._committed_at
-        ctrl._committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
+        since = memory.committed_at
+        self.committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
 
     def _committed_ego(self, ego: Ego) -> bool:
         """[D12] A vehicle is committed once it can no longer stop before its first conflict area
@@ -84,7 +114,7 @@ class Frame:
             pa, s_i, rear_i = w.info[i].path, float(w.s_m[i]), float(w.s_m[i]) - w.info[i].length_m
             best = np.inf
             for pb, js in groups.items():
-                f = self.c._map(pa, pb)
+                f = self.c.path_map(pa, pb)
                 if f is None:
                     continue
                 r = f(rears[pb])
@@ -101,14 +131,14 @@ class Frame:
         rear: tuple[float, ...] = ()
         j = self.leader[i]
         if j >= 0:  # behind the leader where it is now and where braking would leave it; its speed
-            s_pred, _ = self.c._prediction(w, j)
-            tr = self.c._track(w, i, j, np.array([w.s_m[j], s_pred[-1]]), np.zeros(2))
+            s_pred, _ = self.c.prediction(w, j)
+            tr = self.c.track(w, i, j, np.array([w.s_m[j], s_pred[-1]]), np.zeros(2))
             if tr is not None:
                 stops = tuple(float(x) - self.lat.min_gap_m for x in tr.rear_s_m if np.isfinite(x))
                 if np.isfinite(tr.rear_s_m[0]):
                     follow, rear = (max(float(w.speed_mps[j]), 0.0),), (float(tr.rear_s_m[0]),)
         dd = v * float(np.sin(wrap_angle(w.yaw_rad[i] - info.path.heading(s))))
-        ddd = self.c._lateral_acc.get(info.veh_id, 0.0)
+        ddd = self.mem.lateral_acc.get(info.veh_id, 0.0)
         return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, ddd, info.driver.vstar_mps,
                    info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow, rear)
 
@@ -120,8 +150,8 @@ class Frame:
         p = (plans or {}).get(j) or self.final.get(j)
         key = (i, id(p) if p is not None else -1)
         if key not in self.tracks:
-            front, speed = (p.s_m, p.v_mps) if p is not None else self.c._prediction(self.w, j)
-            self.tracks[key] = self.c._track(self.w, i, j, front, speed)
+            front, speed = (p.s_m, p.v_mps) if p is not None else self.c.prediction(self.w, j)
+            self.tracks[key] = self.c.track(self.w, i, j, front, speed)
         return self.tracks[key]
 
     def _shared(self, i: int, stream: str | None) -> list[tuple[int, Hashable]]:
@@ -172,7 +202,8 @@ class Frame:
                 return q
         return p
 
-    def run(self) -> Commands:
+    def run(self) -> tuple[Commands, Memory]:
+        """The commands of this frame and the memory the next frame starts from."""
         w = self.w
         by_junction: dict[str, dict[str, list[int]]] = {}
         free = []
@@ -192,19 +223,18 @@ class Frame:
             open_ = {s: [i for i in v if i not in self.committed] for s, v in streams.items()}
             open_ = {s: v for s, v in open_.items() if v}
             alloc, plans = self._play(self.c.scenario.junction(jid), open_, streams) if open_ else ({}, {})
-            self.c.allocation_log.append((w.time_s, jid, alloc))
+            self.allocations.append((w.time_s, jid, alloc))
             for s, members in open_.items():
                 for i in members:
                     self.final[i], self.level[i] = plans[i], alloc[s]
         # A fallback is counted once when a vehicle falls back (a vehicle stuck in the junction
         # falls back every frame until a gap opens); ``fallback_frames`` counts vehicle-frames.
         now = {w.ids[i] for i in self.planned if self.final[i].fallback}
-        events["fallback"] = len(now - self.c._falling_back)
+        events["fallback"] = len(now - self.mem.falling_back)
         if self.relaxed:
             events["separation_relaxed"] = len(self.relaxed)
         events["fallback_frames"] = len(now)
-        self.c._falling_back = now
-        return self._commands(events)
+        return self._commands(events, frozenset(now))
 
     def _commit_order(self, members: list[int]) -> list[int]:
         """The fixed order in which committed vehicles [D12] are planned: by when they became
@@ -212,18 +242,18 @@ class Frame:
         among those committed in the same frame by who their last plans had first at every
         conflict area they share (those plans were separated when they were made, so this
         order keeps them feasible); then by first entry, then furthest past the commitment point."""
-        w, c = self.w, self.c
-        entry = {i: c._last_zone_entry.get(w.ids[i], {}) for i in members}
+        w, m = self.w, self.mem
+        entry = {i: m.last_zone_entry.get(w.ids[i], {}) for i in members}
 
         def key(i: int) -> tuple:
-            return (c._last_entry.get(w.ids[i], np.inf), -(w.s_m[i] - self.planners[i].ego.commit_s_m), w.ids[i])
+            return (m.last_entry.get(w.ids[i], np.inf), -(w.s_m[i] - self.planners[i].ego.commit_s_m), w.ids[i])
 
         def before(j: int, i: int) -> bool:  # j's last plan entered a zone shared with i first
             return any(t < entry[i][k] for k, t in entry[j].items() if k in entry[i])
 
         groups: dict[float, list[int]] = {}
         for i in members:
-            groups.setdefault(c._committed_at.get(w.ids[i], w.time_s), []).append(i)
+            groups.setdefault(self.committed_at.get(w.ids[i], w.time_s), []).append(i)
         order: list[int] = []
         for t in sorted(groups):
             todo = sorted(groups[t], key=key)
@@ -245,7 +275,7 @@ class Frame:
         standing = {i for i in order if w.speed_mps[i] < self.lat.stop_speed_mps}
         done: list[tuple[int, Plan]] = []
         for k, i in enumerate(order):
-            conflicting = self.c._conflicting.get(self.vehs[i].stream, ())
+            conflicting = self.c.conflicting.get(self.vehs[i].stream, ())
             avoid = [(j, p) for j, p in done if self.vehs[j].stream in conflicting]
             avoid += [(j, self.planners[j].fallback()) for j in order[k + 1:]
                       if j in standing and self.vehs[j].stream in conflicting]
@@ -258,7 +288,7 @@ class Frame:
         """The game among the uncommitted vehicles ``streams``; ``members`` also holds each
         stream's committed vehicles (planned already), which count in d̄."""
         ids = sorted(streams)
-        conflicting = self.c._conflicting
+        conflicting = self.c.conflicting
         urgent = self._urgent(streams)
         # Level-0 plans (allocation independent) give the first-come order of level 2 [D10].
         level0 = self._plans_for({s: 0 for s in ids}, streams, {})
@@ -308,7 +338,7 @@ class Frame:
         in front (giving the queued stream level 0 moved nobody while the left turner ahead of
         it starved)."""
         limit, now, w = self.c.cfg.starvation_s, self.w.time_s, self.w
-        waited = {s: now - self.c._still_since.get(w.ids[v[0]], now) for s, v in streams.items()}
+        waited = {s: now - self.still_since.get(w.ids[v[0]], now) for s, v in streams.items()}
         member = {i: s for s, v in streams.items() for i in v}
         for s, v in streams.items():
             j = int(self.leader[v[0]])
@@ -355,7 +385,7 @@ class Frame:
                 get(j)
             lead = self.leader_track(i, plans)
             others = [(o_i, get(o_i)) for o in avoid.get(member[i], ()) for o_i in streams[o]]
-            mine = self.c._conflicting.get(member[i], ())
+            mine = self.c.conflicting.get(member[i], ())
             others += [(j, p) for j, p in fixed if self.vehs[j].stream in mine]
             plans[i] = self.plan(i, lead, others)
             busy.discard(i)
@@ -366,7 +396,7 @@ class Frame:
                 get(i)
         return plans
 
-    def _commands(self, events: dict[str, int]) -> Commands:
+    def _commands(self, events: dict[str, int], falling_back: frozenset[str]) -> tuple[Commands, Memory]:
         w = self.w
         idx = np.flatnonzero(self.mask)
         m = idx.size
@@ -388,10 +418,11 @@ class Frame:
             yaw[k] = float(heading) + (float(np.arctan2(p.dd_mps[1], v[k])) if v[k] > 0.1 else 0.0)
             level[k] = self.level.get(i, -1)
             lat_acc[w.ids[i]] = float(p.ddd_mps2[1])
-        self.c._lateral_acc = lat_acc
         # When each plan enters its first conflict area [s, absolute; −inf: entered]: the order of commitment.
-        self.c._last_entry = {w.ids[i]: w.time_s + float(p.windows_s[:, 0].min(initial=np.inf))
+        last_entry = {w.ids[i]: w.time_s + float(p.windows_s[:, 0].min(initial=np.inf))
                               for i, p in self.final.items()}
-        self.c._last_zone_entry = {w.ids[i]: {k: w.time_s + float(e) for k, e in zip(p.zone_keys, p.windows_s[:, 0])}
+        last_zone_entry = {w.ids[i]: {k: w.time_s + float(e) for k, e in zip(p.zone_keys, p.windows_s[:, 0])}
                                    for i, p in self.final.items()}
-        return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events)
+        memory = Memory(self.exits, self.still_since, self.committed_at, last_entry, last_zone_entry, lat_acc,
+                        falling_back)
+        return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events), memory

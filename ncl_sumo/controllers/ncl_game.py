@@ -26,11 +26,11 @@ class GameConfig:
     starvation_s: float = 8.0
     waiting_speed_mps: float = 0.5  # slower than this counts as waiting, for starvation_s
     per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
-    queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController._static)
+    queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController.static_rows)
     # an HV that can still stop before its junction entry braking at this (the HV norm's
     # commitment, hv_rules.RightOfWayParams.commit_decel_mps2) yields to committed CAVs
     hv_commit_decel_mps2: float = 2.0
-    hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController._static)
+    hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController.static_rows)
     # An uncommitted vehicle plans with this much more than the separation, a committed one with
     # the separation itself: the slack absorbs the difference between a plan and what the other
     # vehicle then does (a late exit), so that commitment rarely finds the separation broken.
