@@ -76,7 +76,7 @@ class SumoSession:
             os.dup2(self._log_fd, 2)
         try:
             libsumo.start(["sumo", *sumo_args])
-        except Exception:
+        except BaseException:  # also Ctrl-C / SIGTERM during start-up: stderr must come back
             self._restore_stderr()
             raise
         self._subscribed: set[str] = set()

@@ -323,3 +323,22 @@ def test_killing_an_experiment_stops_its_workers(tmp_path):  # item 8
         err = p.stderr.read()
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
     assert not list((out / "runs").glob(".*.partial")), "the worker left its partial run"
+
+
+def _run_files(d, traj_rows, scenario):
+    cols = "time_s,veh_id,vtype,stream,x_m,y_m,s_m,speed_mps,heading_rad"
+    (d / "trajectories.csv").write_text(cols + "\n" + "\n".join(traj_rows) + "\n")
+    (d / "vehicles.csv").write_text("veh_id,stream,s_offset_m,length_m,path_length_m,depart_s,arrived_s\n"
+                                    "v0,S,0,4.5,90,0,\n")
+    (d / "scenario.json").write_text(json.dumps(scenario))
+
+
+def test_metrics_on_a_trajectory_table_with_nan(capsys, tmp_path):  # item 4
+    ok = {"junctions": [{"conflicts": [], "streams": [{"stream_id": "S", "junction_in_s_m": 40, "junction_out_s_m": 50}]}]}
+    _run_files(tmp_path, ["0.0,v0,cav,S,0,0,0,4,0", "0.1,v0,cav,S,nan,0,0.4,4,0"], ok)
+    in_process_error(capsys, ["metrics", str(tmp_path)], "x_m")
+
+
+def test_metrics_on_a_scenario_file_missing_keys(capsys, tmp_path):  # item 4
+    _run_files(tmp_path, ["0.0,v0,cav,S,0,0,0,4,0"], {"junctions": [{"streams": []}]})
+    in_process_error(capsys, ["metrics", str(tmp_path)], "scenario.json")

@@ -19,6 +19,8 @@ from ncl_sumo.metrics.summary import compute_metrics
 from ncl_sumo.world import ConflictArea
 
 TRAJ_COLUMNS = {"time_s", "veh_id", "vtype", "stream", "x_m", "y_m", "s_m", "speed_mps", "heading_rad"}
+NUMERIC_COLUMNS = {"time_s", "x_m", "y_m", "s_m", "speed_mps", "heading_rad", "s_offset_m", "length_m", "path_length_m",
+                   "depart_s"}  # arrived_s is empty for a vehicle that did not arrive
 
 
 def _csv(path: FsPath, required: set[str]) -> pd.DataFrame:
@@ -31,6 +33,10 @@ def _csv(path: FsPath, required: set[str]) -> pd.DataFrame:
     missing = required - set(df.columns)
     if missing:
         raise UserError(f"{path}: missing columns {', '.join(sorted(missing))}; rerun the simulation to rewrite it")
+    numeric = [c for c in sorted(required & NUMERIC_COLUMNS)]
+    bad = [c for c in numeric if not pd.api.types.is_numeric_dtype(df[c]) or df[c].isna().any()]
+    if bad:  # a NaN position or time would silently drop the vehicle from every metric
+        raise UserError(f"{path}: missing or non-numeric values in {', '.join(bad)}; rerun the simulation to rewrite it")
     return df
 
 
@@ -41,9 +47,13 @@ def load_run(run_dir: FsPath) -> tuple[pd.DataFrame, pd.DataFrame, list[Conflict
         sc = json.loads((run_dir / "scenario.json").read_text())
     except (OSError, ValueError) as exc:
         raise UserError(f"{run_dir / 'scenario.json'}: unreadable ({exc}); rerun the simulation") from None
-    conflicts = [ConflictArea(c["area_id"], c["stream_a"], c["stream_b"], c["kind"], c["s_in_a_m"], c["s_out_a_m"],
-                              c["s_in_b_m"], c["s_out_b_m"]) for j in sc["junctions"] for c in j["conflicts"]]
-    spans = {s["stream_id"]: (s["junction_in_s_m"], s["junction_out_s_m"]) for j in sc["junctions"] for s in j["streams"]}
+    try:
+        conflicts = [ConflictArea(c["area_id"], c["stream_a"], c["stream_b"], c["kind"], c["s_in_a_m"], c["s_out_a_m"],
+                                  c["s_in_b_m"], c["s_out_b_m"]) for j in sc["junctions"] for c in j["conflicts"]]
+        spans = {s["stream_id"]: (s["junction_in_s_m"], s["junction_out_s_m"])
+                 for j in sc["junctions"] for s in j["streams"]}
+    except (KeyError, TypeError) as exc:
+        raise UserError(f"{run_dir / 'scenario.json'}: not a scenario file (missing {exc}); rerun the simulation") from None
     return traj, veh, conflicts, blocking_spans(conflicts, spans)
 
 
