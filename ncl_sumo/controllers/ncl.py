@@ -4,9 +4,9 @@ Every frame and junction (SPEC §5):
 
 0. Commitment [D12]: a CAV that can no longer stop before its first conflict area (the
    lattice's hardest braking, :func:`~ncl_sumo.models.lattice.braking_distance_m`) is
-   committed until it clears the junction. Committed CAVs are planned first, in the order their
-   last plans entered the conflict areas, and every allocation's plans avoid them: no level,
-   starvation guard or objective can make another stream drive into one.
+   committed until it clears the junction. Committed CAVs are planned first, in a fixed order
+   (see Liveness below), and every allocation's plans avoid them: no level, starvation guard or
+   objective can make another stream drive into one.
 1. Active streams: streams holding an uncommitted controlled CAV that has not cleared the
    junction [D9] (a stream of committed CAVs only adds the same constant to every O).
 2. k-allocations ``A ← A²_lane``: an ordered pair of distinct active streams at levels 0 and 1,
@@ -21,6 +21,41 @@ Every frame and junction (SPEC §5):
    (NCL; CL skips this); O = Σ_j 1 / max(d̄_j, 1 m), committed vehicles included in d̄. The
    best allocation is the one with the fewest fallback plans, then the largest O.
 5. Every CAV executes the first step of its plan; the game is replayed next frame.
+
+Trajectories realise the allocation [D14]: besides polynomials to target speeds and stop points,
+every uncommitted CAV samples profiles that reach its first conflict area at chosen times with
+the speed to cross it, and the cost values the state at a 10 s horizon (position plus the
+distance still to be lost regaining v*), so a car that must yield slows early and meets its
+slot instead of stopping at the line. Every CAV–CAV passage keeps ``separation_s`` [D13]
+(``lattice.cav_gap_s``); an uncommitted vehicle plans with ``plan_slack_s`` more.
+
+Liveness — why plans cannot wait on each other in a cycle (CAVs among themselves):
+
+- Waiting happens only outside the conflict areas: the only stops a plan may contain are
+  before the first area (``stop_margin_m`` short of it, clear of the HVs' contact margin) or
+  behind a leader; past the first area's entry a plan may not stop until the junction is
+  cleared [D12]. So a vehicle inside the junction is committed, and a waiting vehicle blocks
+  no area.
+- Committed vehicles are planned first, in one total order that later frames keep (when each
+  committed, then the order their previous plans held at every area they share), each
+  around those before it only. The first of them avoids nobody but its same-lane leader, so it
+  always has a plan through; each next one committed behind the earlier ones when its previous
+  plan went through behind them, so that order is a total order at every area. When a real
+  trajectory deviates from its plan (a late exit) and no plan keeps the full separation, a
+  committed vehicle keeps half of it, else only the order (``separation_relaxed`` events)
+  rather than braking to a stop inside the junction: it still leaves the junction.
+- Uncommitted vehicles are then planned per allocation around everything committed; their
+  level (0, 1, 2 with first-come order among level 2 [D10]) is a total order too. A cycle of
+  waits would need a vehicle inside the junction waiting for one outside it, which the order
+  excludes.
+- Starvation (a stream the objective keeps at level 1 or 2) is not a cycle but unbounded
+  waiting; the guard gives a stream whose front waited ``starvation_s`` level 0 (not in the paper).
+
+With HVs the argument is weaker, because HVs follow their own game: CAVs avoid predicted HV
+occupancy, an HV standing or crawling before an area is taken as waiting (it reserves nothing),
+and a committed CAV ignores HVs that can still stop (the HV norm lets it go first). An HV whose
+game stops it inside the junction reserves its area for good; that can still hold CAVs, and the
+sweeps count such deadlocks (docs/results).
 
 Plans that do not depend on the allocation (level 0, leaders' plans, HV predictions, every
 vehicle's candidate lattice) are made once per frame; level-k plans are cached by the exact
