@@ -248,6 +248,9 @@ def main(argv: list[str] | None = None) -> int:
         _STDERR_FD = None
     try:
         return _main(argv)
+    except BrokenPipeError:  # output piped into e.g. `head`, which stopped reading: not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     finally:
         if _STDERR_FD is not None:
             os.close(_STDERR_FD)

@@ -375,19 +375,24 @@ def record(settings: Settings | None, method: str) -> dict:
     return {SEPARATION_KEY: settings.separation_s, "changed": changed, "fingerprint": settings.fingerprint()}
 
 
+def _default_separation() -> float:
+    from ncl_sumo.config import SEPARATION_S  # the default of every CAV method's own field (SPEC [D13])
+    return SEPARATION_S
+
+
 def describe(settings: Settings | None) -> str:
     """One line for reports: what was set."""
     if settings is None or settings.is_default:
-        return "defaults (no --set; separation_s unset: each method keeps its own gap/buffer)"
+        return f"defaults (no --set): every CAV method at separation_s = {_default_separation():g} s"
     parts = settings.as_args()
     if settings.separation_s is None:
-        parts.append("separation_s unset (each method keeps its own gap/buffer)")
+        parts.append(f"separation_s not set (default {_default_separation():g} s for every CAV method)")
     return ", ".join(f"`{p}`" if "=" in p else p for p in parts)
 
 
 def table() -> str:
     """The text ``python -m ncl_sumo settings`` prints."""
-    rows = [(SEPARATION_KEY, "float", "unset", "s",
+    rows = [(SEPARATION_KEY, "float", format_value(_default_separation()), "s",
              "least time between one CAV leaving a conflict area and another CAV entering it, for every CAV "
              "method (sets ncl/cl lattice.cav_gap_s, fcfs grant.buffer_s, batch/optimal reservation.grant.buffer_s; "
              "a <controller>.<field> key overrides it)")]
