@@ -44,7 +44,7 @@ from pathlib import Path as FsPath
 
 import pandas as pd
 
-from ncl_sumo.cli import OneLineParser, _path, add_set_option, default_net
+from ncl_sumo.cli import OneLineParser, _int, _path, add_set_option, default_net
 from ncl_sumo.config import MAX_DURATION_S, STEP_S, DriverPopulation, Method
 from ncl_sumo.errors import UserError
 from ncl_sumo.experiments import figures, findings, report, results, sweep
@@ -55,18 +55,6 @@ from ncl_sumo.settings import Settings, describe, parse_settings
 DEFAULT_SEEDS = 10
 EXPERIMENT_FILE = "experiment.json"
 MAX_WORKERS = 256
-
-
-def _int(name: str, low: int, high: int):
-    def conv(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} takes a whole number, got {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"{name} must be in [{low}, {high}], got {value}")
-        return value
-    return conv
 
 
 def _duration(name: str):
