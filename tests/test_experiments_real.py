@@ -36,8 +36,9 @@ def test_interaction8_with_ncl_and_batch(tmp_path, xxjh_net):
         assert cells[6] == "1" and cells[7] == "0 / 0" and cells[8] == "0"
         assert cells[11] == cells[12]  # 100 % CAV: every PET is a CAV–CAV PET
         assert int(cells[13].split()[-1]) >= 1
+        assert cells[14].endswith("%") and 0.0 <= float(cells[14][:-1]) <= 100.0  # CAVs that came to a stop
     ncl = [c.strip() for c in rows[1].split("|")]
-    assert float(ncl[12]) >= 1.31 and ncl[13].startswith("0 of")  # NCL's 1.5 s CAV–CAV gap
+    assert float(ncl[12]) >= 1.31 and ncl[13].startswith("0 of")  # the shared separation, 1.4 s
 
 
 def test_safety_table_reports_an_unreadable_run_in_one_line(tmp_path):

@@ -6,7 +6,8 @@
 One Markdown row per (case, method, ROP, volume, HV mix): runs, collisions (footprint overlaps,
 ours / SUMO's), of ours those involving a CAV, deadlocks (of them gridlocks), fallbacks, the
 smallest PET and the smallest CAV–CAV PET (both vehicles CAVs) with how many CAV–CAV PETs fall
-below 1.31 s (the paper's "slight" threshold). Everything is read from each run's
+below 1.31 s (the paper's "slight" threshold), and the share of CAVs that came to a stop (speed
+below 0.5 m/s at some frame in the study area). Everything is read from each run's
 ``metrics.json``, ``vehicles.csv`` and ``trajectories.csv``; nothing is recomputed from SUMO.
 """
 from __future__ import annotations
@@ -49,6 +50,18 @@ def cav_cav_pets(run_dir: Path, cavs: set[str]) -> list[float]:
     return [float(x) for x in pairs.loc[both, "pet_s"]]
 
 
+STOP_MPS = 0.5  # "comes to a stop": slower than this at some frame (the NCL game's waiting speed)
+
+
+def cavs_that_stopped(run_dir: Path, cavs: set[str]) -> tuple[int, int]:
+    """(CAVs slower than STOP_MPS at some recorded frame, CAVs recorded) of one run."""
+    import pandas as pd
+    traj = pd.read_csv(run_dir / "trajectories.csv", usecols=["veh_id", "speed_mps"])
+    traj = traj[traj["veh_id"].astype(str).isin(cavs)]
+    slowest = traj.groupby("veh_id")["speed_mps"].min()
+    return int((slowest < STOP_MPS).sum()), int(slowest.size)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("experiment_dir", type=Path)
@@ -70,8 +83,9 @@ def main() -> int:
         print(f"error: no finished runs under {args.experiment_dir}", file=sys.stderr)
         return 2
     print("| case | method | ROP | veh/h/lane | HV mix | runs | collisions (ours / SUMO) | of ours with a CAV | "
-          "deadlocks (gridlocks) | fallbacks | min PET [s] | min CAV–CAV PET [s] | CAV–CAV PETs < 1.31 s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "deadlocks (gridlocks) | fallbacks | min PET [s] | min CAV–CAV PET [s] | CAV–CAV PETs < 1.31 s | "
+          "CAVs that stopped |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(table))
     return 0
 
@@ -91,7 +105,7 @@ def points(experiment_dir: Path, cases: list[str] | None, methods: list[str] | N
 
 def row(key: tuple, runs: list[tuple[dict, Path]]) -> str:
     """The Markdown row of one experiment point."""
-    with_cav = 0
+    with_cav = stopped = recorded = 0
     cc: list[float] = []
     for m, d in runs:
         if m["rop"] == 0:
@@ -99,13 +113,16 @@ def row(key: tuple, runs: list[tuple[dict, Path]]) -> str:
         cavs = cav_ids(d)
         with_cav += sum(1 for a, b, _ in m["collision_pairs"] if a in cavs or b in cavs)
         cc += cav_cav_pets(d, cavs)
+        n_stop, n_cav = cavs_that_stopped(d, cavs)
+        stopped, recorded = stopped + n_stop, recorded + n_cav
     pets = [m["min_pet_s"] for m, _ in runs if m.get("min_pet_s") is not None]
     case, method, rop, vol, mix = key
     return (f"| {case} | {method} | {rop:g} | {vol:g} | {mix} | {len(runs)} | "
             f"{sum(m['collisions'] for m, _ in runs)} / {sum(m['sumo_collisions'] for m, _ in runs)} | {with_cav} | "
             f"{sum(m['deadlocks'] for m, _ in runs)} ({sum(m.get('gridlocks', 0) for m, _ in runs)}) | "
             f"{sum(m['fallbacks'] for m, _ in runs)} | {(f'{min(pets):.2f}' if pets else '-')} | "
-            f"{(f'{min(cc):.2f}' if cc else '-')} | {sum(p < SLIGHT_S for p in cc)} of {len(cc)} |")
+            f"{(f'{min(cc):.2f}' if cc else '-')} | {sum(p < SLIGHT_S for p in cc)} of {len(cc)} | "
+            f"{(f'{stopped / recorded:.1%}' if recorded else '-')} |")
 
 
 if __name__ == "__main__":
