@@ -37,6 +37,15 @@ def test_interaction8_with_ncl_and_batch(tmp_path, xxjh_net):
         assert cells[11] == cells[12]  # 100 % CAV: every PET is a CAV–CAV PET
         assert int(cells[13].split()[-1]) >= 1
         assert cells[14].endswith("%") and 0.0 <= float(cells[14][:-1]) <= 100.0  # CAVs that came to a stop
+    # tools/optimal_table.py: no method's recorded delay is below its run's minimum-delay bound
+    # (tolerance: the bound's 0.1 s discretisation of arrival times over 8 vehicles)
+    tool = tool.parent / "optimal_table.py"
+    res = subprocess.run([sys.executable, str(tool), str(tmp_path)], capture_output=True, text=True, check=True)
+    opt = [[c.strip() for c in r.split("|")] for r in res.stdout.splitlines() if r.startswith("| interaction8 |")]
+    assert [r[3] for r in opt] == ["batch", "ncl"]
+    for r in opt:
+        delay, lower = float(r[5]), float(r[6])
+        assert lower > 0 and delay >= lower - 8 * 0.1
     ncl = [c.strip() for c in rows[1].split("|")]
     assert float(ncl[12]) >= 1.31 and ncl[13].startswith("0 of")  # the shared separation, 1.4 s
 
