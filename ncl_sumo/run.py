@@ -50,6 +50,17 @@ def write_outputs(run_dir: FsPath, res: LoopResult) -> None:
     pd.DataFrame(rows, columns=["time_s", "junction", "stream", "level_k"]).to_csv(run_dir / "allocations.csv", index=False)
 
 
+def _optimal_bound(run_dir: FsPath, separation_s: float) -> float | None:
+    """:func:`ncl_sumo.models.optimal.bound_from_run` [s], rounded; None if the run has no
+    completed trip through a conflict area (nothing to bound)."""
+    from ncl_sumo.models.optimal import InfeasibleSchedule, bound_from_run
+    try:
+        value = bound_from_run(run_dir, separation_s=separation_s)
+    except InfeasibleSchedule:  # the relaxed programme has no infeasible input; never seen
+        return None
+    return round(float(value), 3) if np.isfinite(value) else None
+
+
 def run(cfg: RunConfig, progress=None) -> tuple[FsPath, dict]:
     """Run one simulation into ``cfg.out_dir``; returns (run directory, metrics)."""
     from ncl_sumo.metrics.safety import blocking_spans
@@ -93,6 +104,9 @@ def run(cfg: RunConfig, progress=None) -> tuple[FsPath, dict]:
             "ncl_sumo_version": __version__,
             "settings": settings.record(cfg.settings, cfg.method.value),
         }
+        separation = settings.effective_separation(cfg.method.value, cfg.settings)
+        if cfg.rop == 1.0 and separation is not None:  # 100 % CAV: the minimum-delay bound of this demand
+            metrics["optimal_delay_s"] = _optimal_bound(partial, separation)
         if cfg.hv_mix_given is not None:
             metrics["hv_mix_given"] = dict(cfg.hv_mix_given)  # the shares did not sum to 1; hv_mix is normalised
         rundir.finalize(partial, cfg.out_dir, metrics)

@@ -324,6 +324,17 @@ def apply_separation(controller: str, params: Any, separation_s: float | None) -
     return params  # hv: HVs do not use it
 
 
+def effective_separation(method: str, settings: Settings | None) -> float | None:
+    """The CAV–CAV separation ``method``'s controller keeps with these settings [s] (None: a
+    method without one, e.g. sumo, follower) — the inverse of :func:`apply_separation`."""
+    if method not in ("ncl", "cl", "fcfs", "batch", "optimal"):
+        return None
+    params = params_for(method, settings)
+    if method in ("ncl", "cl"):
+        return float(params.lattice.cav_gap_s)
+    return float(params.grant.buffer_s if method == "fcfs" else params.reservation.grant.buffer_s)
+
+
 def _replace(obj: Any, path: tuple[str, ...], value: Any) -> Any:
     head, *rest = path
     new = _replace(getattr(obj, head), tuple(rest), value) if rest else value

@@ -139,3 +139,6 @@ def test_fcfs_in_sumo_has_no_collision_and_no_deadlock(tmp_path, xxjh_net):
     assert m["vehicles_arrived"] > 5
     assert m["collisions"] == 0 and m["sumo_collisions"] == 0
     assert m["deadlocks"] == 0
+    # 100 % CAV: the minimum-delay bound of the run's own demand (issue 13) is recorded, and FCFS is
+    # not below it (tolerance: 0.1 s frames per completed trip)
+    assert 0.0 < m["optimal_delay_s"] <= m["total_delay_s"] + 0.1 * m["vehicles_arrived"]
