@@ -5,20 +5,25 @@ pick the lowest cost, widening the sampling when nothing survives, and braking a
 (flagged ``fallback``) when the widened lattice is empty too.
 
 - Longitudinal: quartics to target speeds 0..v* (and the leader's speed) over 1–5 s (velocity
-  keeping), braking to rest at 1, 2 and 4 m/s², and quintics to stop points (before each
-  conflict area ahead, behind the leader) over 1–10 s (a stop from cruising speed 20 m ahead
-  takes longer than 5 s); all continue at their end speed on one 10 s grid (Δt = 0.1 s for the
-  first 5 s); the cost looks at the first 5 s. Lateral: quintics from the offset back to zero.
+  keeping), braking to rest at 1, 2 and 4 m/s², quintics to stop points (before the first
+  conflict area, behind the leader) over 1–10 s (a stop from cruising speed 20 m ahead takes
+  longer than 5 s), following quintics that end at the leader's speed at the required gap, and
+  [D14] slot profiles (:mod:`ncl_sumo.models.arrival`) that reach the first conflict area at a
+  chosen time with the speed to cross it; a standing vehicle also samples wait-then-go. All
+  continue at their end speed on one 10 s grid (Δt = 0.1 s for the first 5 s). Lateral:
+  quintics from the offset back to zero.
 - Feasible: a ∈ [−4, 2] m/s², v ∈ [0, v*], the curvature limit, no stop inside the junction
   after the first conflict area ([D12]), a safe distance to the same-lane leader's track
   (``min_gap + (v² − v_lead²)⁺ / 8``: it can stop behind a leader braking at −4 m/s²), and
-  every conflict-area window separated from the others' windows by their gap (1.5 s between
-  CAVs).
-- Cost = −R with the vehicle's θ and SPEC §2's features: efficiency −d/D (d the remaining path
-  at the horizon end, D the path length), comfort −ō/w, safety −min(1/TTC, 1/τ)·τ against the
-  leader over SPEC's 1 s evaluation horizon, plus a tiny acceleration term that breaks ties.
-  Crossing traffic is a hard constraint (the window gap), not a cost, so an unconstrained
-  optimum that respects the windows is also the constrained optimum: it is reused.
+  every conflict-area window separated from the others' windows by their gap (``separation_s``
+  between CAVs, [D13]).
+- Cost = −R with the vehicle's θ and SPEC §2's features, the efficiency valued at the end of a
+  10 s horizon: −(d + (v_ref − v)⁺² / (2 a_max)) / D, d the remaining path, v_ref = v* (a
+  follower's leader's end speed if lower), plus 0.1 × the time-mean remaining distance as a
+  tie-break; comfort −ō/w over 5 s; safety −min(1/TTC, 1/τ)·τ against the leader over SPEC's
+  1 s evaluation horizon; a tiny acceleration term breaks ties. Crossing traffic is a hard
+  constraint (the window gap), not a cost, so an unconstrained optimum that respects the
+  windows is also the constrained optimum: it is reused.
 
 "What others occupy" is an :class:`Occupancy`: :class:`Reservations` (per zone of the ego path,
 windows ``(t_enter, t_exit)`` with a required gap) and an optional :class:`LeaderTrack`. A
