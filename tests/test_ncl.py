@@ -493,3 +493,19 @@ def test_one_frame_is_a_function_of_world_and_memory() -> None:
     # from an empty memory the same world is another frame: those waits start now
     _, fresh = Frame(ctrl, world, mask).run()
     assert all(fresh.still_since[v] == world.time_s for v in waiting)
+
+
+def test_the_delay_objective_weighs_cars_where_the_paper_weighs_streams() -> None:
+    """A lone car and a two-car stream reach the crossing almost together: the paper's objective
+    (Σ over streams of 1/d̄) gives the lone car right of way, the delay ablation (least total
+    remaining distance over every car) the stream with two cars."""
+    chosen = {}
+    for delay in (False, True):
+        ctrl = NCLController(CROSS, config=GameConfig(delay_objective=delay))
+        sim = Sim(CROSS, ctrl)
+        sim.add("b0", B, 28.0, CAV.vstar_mps)  # the lone car
+        sim.add("a0", A, 27.0, CAV.vstar_mps)
+        sim.add("a1", A, 18.0, CAV.vstar_mps)
+        sim.step(0.0)
+        chosen[delay] = ctrl.allocation_log[-1][2][B.stream_id]
+    assert chosen == {False: 0, True: 1}

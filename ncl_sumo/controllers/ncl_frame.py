@@ -318,7 +318,9 @@ class Frame:
             def plan_of(i: int) -> Plan:
                 return plans[i] if i in plans else self.final[i]
 
-            if self.c.cfg.per_vehicle_objective:  # Σ over vehicles (another reading of Algorithm 2)
+            if self.c.cfg.delay_objective:  # ablation, not the paper: least total remaining distance
+                o = -sum(self._remaining(i, plan_of(i), h) for s in ids for i in members[s])
+            elif self.c.cfg.per_vehicle_objective:  # Σ over vehicles (another reading of Algorithm 2)
                 o = objective({(s, i): self._remaining(i, plan_of(i), h) for s in ids for i in members[s]},
                               {(s, i): is_turn[s] for s in ids for i in members[s]}, self.c.cfg)
             else:  # [D11]: d̄ per stream, mean over its vehicles

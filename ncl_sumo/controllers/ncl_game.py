@@ -26,6 +26,9 @@ class GameConfig:
     starvation_s: float = 8.0
     waiting_speed_mps: float = 0.5  # slower than this counts as waiting, for starvation_s
     per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
+    # Ablation, not the paper's objective: O = −Σ over every vehicle of its time-mean remaining
+    # distance (a delay proxy: each metre still to go counts the same, whoever's it is)
+    delay_objective: bool = False
     queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController.static_rows)
     # an HV that can still stop before its junction entry braking at this (the HV norm's
     # commitment, hv_rules.RightOfWayParams.commit_decel_mps2) yields to committed CAVs
