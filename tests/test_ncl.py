@@ -509,3 +509,22 @@ def test_the_delay_objective_weighs_cars_where_the_paper_weighs_streams() -> Non
         sim.step(0.0)
         chosen[delay] = ctrl.allocation_log[-1][2][B.stream_id]
     assert chosen == {False: 0, True: 1}
+
+
+def test_a_leader_is_kept_across_a_diverge_until_the_paths_are_a_body_width_plus_apart(fourarm2lane_net) -> None:
+    """fourarm2lane, ROP 0.6, seed 0: a right-turner lost the straight car ahead of it (same
+    entry lane) when their centre lines were 2 m apart, and its front corner swept the other's
+    rear. The leader now stays mapped onto the follower's path until they are 3 m apart."""
+    from ncl_sumo.controllers.ncl_paths import path_map
+    from ncl_sumo.scenario import load_scenario
+
+    scen, _ = load_scenario(fourarm2lane_net)
+    streams = {s.stream_id: s for j in scen.junctions for s in j.streams}
+    straight, right = streams["C:W2C_0->C2E_0"], streams["C:W2C_0->C2S_0"]
+    f = path_map(right.path, straight.path)  # the straight car's positions on the right-turner's path
+    s = np.linspace(straight.junction_in_s_m, straight.junction_out_s_m, 200)
+    apart = np.hypot(*(straight.path.xy_m[np.searchsorted(straight.path.s_m, s).clip(0, len(straight.path.s_m) - 1)]
+                       - right.path.point(s)).T)
+    mapped = np.isfinite(f(s))
+    assert mapped[apart < 2.9].all()  # still "in the way" where the centre lines are up to 2.9 m apart
+    assert not mapped[apart > 3.5].any()

@@ -12,12 +12,15 @@ from ncl_sumo.models.reservation import footprint_zones
 from ncl_sumo.world import Scenario
 
 
-def path_map(a: Path, b: Path, together_m: float = 2.0) -> Callable[[np.ndarray], np.ndarray] | None:
+def path_map(a: Path, b: Path, together_m: float = 3.0) -> Callable[[np.ndarray], np.ndarray] | None:
     """s on path b → s on path a where the two run together (NaN elsewhere); None if nowhere.
 
     They run together on the lanes they share and, beyond those, for as long as the paths stay
     within ``together_m`` of each other: just after a diverge (two connections out of one lane)
     a vehicle whose front has turned onto its own junction lane is still in the other's way.
+    ``together_m`` is 3 m, the vehicle width plus the off-tracking of a turning body: at 2 m a
+    right-turner lost the straight car ahead of it as soon as their centre lines were 2 m apart,
+    and its front corner swept the other's rear (fourarm2lane, ROP 0.6, seed 0: a CAV–CAV contact).
     """
     if a is b:
         return lambda s: s
