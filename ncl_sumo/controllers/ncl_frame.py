@@ -19,6 +19,7 @@ from ncl_sumo.controllers.ncl_game import allocations, objective
 from ncl_sumo.geometry import Path, wrap_angle
 from ncl_sumo.models.lattice import (Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations, braking_distance_m,
                                      make_planners)
+from ncl_sumo.models.lattice_types import time_mean
 from ncl_sumo.world import Commands, Junction, World
 
 if TYPE_CHECKING:
@@ -363,8 +364,7 @@ class Frame:
         """Time-mean remaining path of plan p over the cost horizon [m] (cached per plan)."""
         key = id(p)
         if key not in self.remain:
-            t, s = p.t_s[: h + 1], p.s_m[: h + 1]
-            mean_s = float(np.sum(0.5 * (s[1:] + s[:-1]) * np.diff(t)) / t[-1])
+            mean_s = float(time_mean(p.s_m[: h + 1], p.t_s[: h + 1]))
             self.remain[key] = (p, self.w.info[i].path.length_m - mean_s)
         return self.remain[key][1]
 

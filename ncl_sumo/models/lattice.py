@@ -39,7 +39,7 @@ import numpy as np
 from ncl_sumo.config import CAV, VEHICLE_LENGTH_M
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.lattice_types import (_TOL, Ego, LatticeConfig, LeaderTrack, Occupancy, Plan, Reservations, Zone,
-                                           braking_distance_m, crossing_times, separated)
+                                           braking_distance_m, crossing_times, separated, time_mean)
 from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s
 from ncl_sumo.models.polynomials import evaluate, quartic, quintic
 
@@ -218,8 +218,7 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     lag = np.maximum(vstar[owner] - v[:, k_end], 0.0) ** 2 / (2.0 * cfg.accel_max_mps2)  # distance lost regaining v*
     # Among plans that end alike, the one that makes its progress earlier (else a car could
     # put its stop off forever, always choosing the longest polynomial that ends there).
-    tt = t[: k_end + 1]
-    mean_s = np.sum(0.5 * (s[:, 1:k_end + 1] + s[:, :k_end]) * np.diff(tt), axis=1) / tt[-1]
+    mean_s = time_mean(s[:, : k_end + 1], t[: k_end + 1])
     cost = (th_eff * ((D - s[:, k_end] + lag) + cfg.progress_weight * (D - mean_s)) / D
             + cfg.accel_weight * np.mean(a[:, : h + 1] ** 2, axis=1))
     bounds = np.concatenate([[0], np.cumsum(n_rows)])

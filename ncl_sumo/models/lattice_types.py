@@ -113,9 +113,10 @@ class LatticeConfig:
         """Grid index of the cost horizon's end."""
         return int(round(self.horizon_s / self.step_s))
 
-    @property
+    @functools.cached_property
     def cost_index(self) -> int | None:
-        """Grid index of ``cost_horizon_s`` (None if it is not a grid time)."""
+        """Grid index of ``cost_horizon_s`` (None if it is not a grid time); cached, the planner
+        asks for it per candidate batch and per leader."""
         k = int(np.argmin(np.abs(self.t_s - self.cost_horizon_s)))
         return k if abs(float(self.t_s[k]) - self.cost_horizon_s) < 1e-9 else None
 
@@ -261,6 +262,12 @@ class Plan:
     def window_of(self) -> dict[Hashable, tuple[float, float]]:
         """zone key → (t_enter, t_exit) (the game looks windows up many times per plan)."""
         return {k: (float(w[0]), float(w[1])) for k, w in zip(self.zone_keys, self.windows_s)}
+
+
+def time_mean(s_m: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """Time-weighted (trapezoid) mean of ``s_m`` (..., N) over the grid ``t_s`` (N,) from 0: the
+    grid is finer at first, so a plain mean of the samples would weight the first seconds more."""
+    return np.sum(0.5 * (s_m[..., 1:] + s_m[..., :-1]) * np.diff(t_s), axis=-1) / t_s[-1]
 
 
 def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thresholds_m: np.ndarray) -> np.ndarray:
