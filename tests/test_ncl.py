@@ -145,10 +145,12 @@ LEFT = make_stream("t", T_PATH, 34.0, 57.6, "l")
 TURN_SCENE = scenario([STRAIGHT, LEFT], [(0, 1)])
 
 
-@pytest.mark.parametrize("gap_m", [8.0, 12.0, 20.0])
+@pytest.mark.parametrize("gap_m", [12.0, 16.0, 20.0])
 def test_normalisation_gives_the_straight_stream_priority(gap_m: float) -> None:
     """Equal distance to the crossing; the left turn has the shorter remaining path, so CL
-    (1/d̄ alone) lets it go first and NCL's straight-equivalent distance lets the straight go."""
+    (1/d̄ alone) lets it go first and NCL's straight-equivalent distance lets the straight go.
+    (Both can still stop comfortably before the junction entry at 34 m, so neither is
+    committed and the game decides.)"""
     chosen = {}
     for normalized in (True, False):
         sim = Sim(TURN_SCENE, NCLController(TURN_SCENE, normalized=normalized))
@@ -168,7 +170,7 @@ def test_a_committed_vehicle_keeps_priority_and_never_stops_in_the_junction() ->
     area = TURN_SCENE.junctions[0].conflicts[0]
     sim = Sim(TURN_SCENE, NCLController(TURN_SCENE))
     sim.add("t0", LEFT, area.s_in_b_m + 0.5, 1.0)
-    sim.add("s0", STRAIGHT, area.s_in_a_m - 7.0, CAV.vstar_mps)
+    sim.add("s0", STRAIGHT, area.s_in_a_m - 12.0, CAV.vstar_mps)  # can still yield comfortably
     sim.run(15.0)
     first = sim.ctrl.allocation_log[0][2]
     assert LEFT.stream_id not in first and first[STRAIGHT.stream_id] == 0
@@ -351,14 +353,18 @@ def test_a_starving_stream_does_not_override_a_committed_vehicle() -> None:
 
 
 def test_a_vehicle_that_can_no_longer_stop_before_the_area_is_committed() -> None:
-    """Commitment starts where braking can no longer stop the vehicle before its first area:
-    the game then plans only the other stream, around it."""
+    """Commitment starts where comfortable braking (the HV norm's 2 m/s²) can no longer stop
+    the vehicle before its hold line (the junction entry or the first area, whichever comes
+    first): the game then plans only the other stream, around it."""
     area = CROSS.junctions[0].conflicts[0]
+    cfg = GameConfig()
     zone_in = min(r[1] for r in NCLController(CROSS).zones[A.stream_id])
-    for gap_m, committed in ((1.5, True), (6.0, False)):  # braking distance from v* ≈ 2.5 m
+    hold = min(zone_in - cfg.lattice.zone_margin_m, A.junction_in_s_m)
+    stop_m = CAV.vstar_mps**2 / (2.0 * cfg.hv_commit_decel_mps2)  # ≈ 4.9 m
+    for gap_m, committed in ((stop_m - 0.5, True), (stop_m + 0.5, False)):
         ctrl = NCLController(CROSS)
         sim = Sim(CROSS, ctrl)
-        sim.add("a0", A, zone_in - 0.25 - gap_m, CAV.vstar_mps)
+        sim.add("a0", A, hold - gap_m, CAV.vstar_mps)
         sim.add("b0", B, area.s_in_b_m - 8.0, CAV.vstar_mps)
         sim.add("b1", B, area.s_in_b_m - 16.0, CAV.vstar_mps)
         sim.step(0.0)

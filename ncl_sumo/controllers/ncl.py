@@ -2,11 +2,15 @@
 
 Every frame and junction (SPEC §5):
 
-0. Commitment [D12]: a CAV that can no longer stop before its first conflict area (the
-   lattice's hardest braking, :func:`~ncl_sumo.models.lattice.braking_distance_m`) is
-   committed until it clears the junction. Committed CAVs are planned first, in a fixed order
-   (see Liveness below), and every allocation's plans avoid them: no level, starvation guard or
-   objective can make another stream drive into one.
+0. Commitment [D12]: a CAV that can no longer stop before its hold line (the junction entry,
+   or its first conflict area where that comes first) braking at the HV norm's comfortable
+   ``hv_commit_decel_mps2`` is committed until it leaves that stream — the same rule by which
+   HVs (:mod:`ncl_sumo.models.hv_rules`) judge who is committed, so both agree. So is every
+   CAV that the last plan of a committed one let go first at a shared area (the order of
+   the last plans is kept). Committed CAVs are planned first, in a fixed order (see Liveness
+   below), and every allocation's plans avoid them: no level, starvation guard or objective
+   can make another stream drive into one, and the game re-orders only vehicles that can
+   still yield comfortably.
 1. Active streams: streams holding an uncommitted controlled CAV that has not cleared the
    junction [D9] (a stream of committed CAVs only adds the same constant to every O).
 2. k-allocations ``A ← A²_lane``: an ordered pair of distinct active streams at levels 0 and 1,
@@ -31,11 +35,12 @@ slot instead of stopping at the line. Every CAV–CAV passage keeps ``separation
 
 Liveness — why plans cannot wait on each other in a cycle (CAVs among themselves):
 
-- Waiting happens only outside the conflict areas: the only stops a plan may contain are
-  before the first area (``stop_margin_m`` short of it, clear of the HVs' contact margin) or
-  behind a leader; past the first area's entry a plan may not stop until the junction is
-  cleared [D12]. So a vehicle inside the junction is committed, and a waiting vehicle blocks
-  no area.
+- Waiting happens only outside the junction: the only stops a plan may contain are before
+  the hold line (``stop_margin_m`` short of the junction entry or of the first area, whichever
+  comes first) or behind a leader; past the hold line a plan may not stop until the junction
+  is cleared [D12]. So a vehicle inside the junction is committed, and a waiting vehicle
+  blocks no area. (Waiting past the junction entry, short of the first area, looked committed
+  to the HVs' norm, which then waited for the CAV while it waited for them: a gridlock.)
 - Committed vehicles are planned first, in one total order that later frames keep (when each
   committed, then the order their previous plans held at every area they share), each
   around those before it only. The first of them avoids nobody but its same-lane leader, so it

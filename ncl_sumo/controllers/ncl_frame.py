@@ -17,7 +17,7 @@ import numpy as np
 from ncl_sumo.config import STEP_S
 from ncl_sumo.controllers.ncl_game import allocations, objective
 from ncl_sumo.geometry import Path, wrap_angle
-from ncl_sumo.models.lattice import (Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations, braking_distance_m,
+from ncl_sumo.models.lattice import (Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations,
                                      make_planners)
 from ncl_sumo.models.lattice_types import time_mean
 from ncl_sumo.world import Commands, Junction, World
@@ -36,6 +36,7 @@ class Memory:
         separation to whoever left recently.
     still_since: since when each vehicle has been waiting (slower than ``waiting_speed_mps``).
     committed_at: when each committed vehicle [D12] became committed [s].
+    commit_stream: the stream on which it committed (commitment holds until it leaves it).
     last_entry: when each vehicle's last plan entered its first conflict area [s, absolute].
     last_zone_entry: the same per conflict area.
     lateral_acc: the last commanded lateral acceleration (the world does not report it).
@@ -45,6 +46,7 @@ class Memory:
     exits: Mapping[tuple[str, Hashable], tuple[float, str]] = field(default_factory=dict)
     still_since: Mapping[str, float] = field(default_factory=dict)
     committed_at: Mapping[str, float] = field(default_factory=dict)
+    commit_stream: Mapping[str, str] = field(default_factory=dict)
     last_entry: Mapping[str, float] = field(default_factory=dict)
     last_zone_entry: Mapping[str, Mapping[Hashable, float]] = field(default_factory=dict)
     lateral_acc: Mapping[str, float] = field(default_factory=dict)
@@ -79,6 +81,7 @@ class Frame:
         committed = [self._committed_ego(e) for e in egos]
         statics = [ctrl.static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav, c)
                    for i, c in zip(self.planned, committed)]
+        own = {i for i, c in zip(self.planned, committed) if c}
         self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
         self.statics = dict(zip(self.planned, statics))
         self.relaxed: set[int] = set()  # committed vehicles that kept less than the separation this frame
@@ -88,18 +91,50 @@ class Frame:
         self.shared: dict[tuple[int, str | None], list[tuple[int, Hashable]]] = {}
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
-        self.committed = {i for i, c in zip(self.planned, committed) if c}
+        self.own = own  # committed by their own state (the others joined through _yielded_to)
+        sticky = {i for i in self.planned
+                  if self.vehs[i].stream is not None and memory.commit_stream.get(world.ids[i]) == self.vehs[i].stream}
+        self.committed = self._yielded_to(own | sticky)  # committed stays committed on its stream
         since = memory.committed_at
         self.committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
+        self.commit_stream = {world.ids[i]: str(self.vehs[i].stream) for i in self.committed}
 
     def _committed_ego(self, ego: Ego) -> bool:
-        """[D12] A vehicle is committed once it can no longer stop before its first conflict area
-        (where the planner deems it entered, margin included) braking as hard as the lattice may:
-        it will enter that area whatever the allocation, so every allocation must plan around it."""
+        """[D12] A vehicle is committed once it can no longer stop before its hold line
+        (:meth:`~ncl_sumo.models.lattice_types.Ego.hold_s_m`: the junction entry or the first
+        conflict area, whichever comes first) braking at ``hv_commit_decel_mps2`` — the HVs'
+        norm's own commitment, so that CAVs and HVs agree on who is committed. Every allocation
+        plans around it, and it ignores HVs that can still stop (they wait for it).
+
+        Committing at the lattice's hardest braking instead let the receding-horizon game
+        re-order a car 5 m from the line at 4.4 m/s: it braked hard and stopped there (most of
+        NCL's stops at 300 veh/h)."""
         if not np.isfinite(ego.junction_out_s_m) or not ego.zones:
             return False
-        entry = ego.commit_s_m - self.lat.zone_margin_m
-        return ego.s_m + braking_distance_m(ego.v_mps, self.lat) > entry + _TOL_M
+        line = ego.hold_s_m(self.lat.zone_margin_m)
+        stop_m = max(ego.v_mps, 0.0) ** 2 / (2.0 * self.c.cfg.hv_commit_decel_mps2)
+        return ego.s_m + stop_m > line + _TOL_M
+
+    def _yielded_to(self, committed: set[int]) -> set[int]:
+        """``committed`` plus every vehicle that the last plan of one in the set let go first at
+        a conflict area they share, repeatedly: the order of commitment keeps the order the
+        last plans had (``_commit_order``), so a car that commits while yielding to a farther
+        one keeps yielding instead of taking its slot (the farther one would then have to brake
+        hard). These join the committed order only; they still plan around every HV."""
+        w, m = self.w, self.mem.last_zone_entry
+        out, todo = set(committed), list(committed)
+        uncommitted = [i for i in self.planned if i not in out and self.vehs[i].stream is not None]
+        while todo:
+            a = todo.pop()
+            ea = m.get(w.ids[a], {})
+            for b in list(uncommitted):
+                eb = m.get(w.ids[b], {})
+                if self.vehs[b].stream in self.c.conflicting.get(self.vehs[a].stream, ()) and \
+                        any(t < ea[k] for k, t in eb.items() if k in ea):
+                    out.add(b)
+                    todo.append(b)
+                    uncommitted.remove(b)
+        return out
 
     def _leaders(self) -> np.ndarray:
         """The vehicle whose rear is nearest ahead on each planned vehicle's path (-1: none),
@@ -141,7 +176,8 @@ class Frame:
         dd = v * float(np.sin(wrap_angle(w.yaw_rad[i] - info.path.heading(s))))
         ddd = self.mem.lateral_acc.get(info.veh_id, 0.0)
         return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, ddd, info.driver.vstar_mps,
-                   info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow, rear)
+                   info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow, rear,
+                   vh.junction_in_s_m)
 
     def leader_track(self, i: int, plans: dict[int, Plan] | None) -> LeaderTrack | None:
         """Leader of i: its plan in this allocation, else its final plan, else a prediction."""
@@ -182,7 +218,7 @@ class Frame:
             gap = self.lat.cav_gap_s + (0.0 if i in self.committed else self.c.cfg.plan_slack_s)
             res = Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
             p = self.planners[i].plan(Occupancy(res, lead))
-            if p.fallback and i in self.committed:
+            if p.fallback and i in self.own:
                 p = self._relaxed(i, res, lead, p)
             self.memo[key] = p
         return self.memo[key]
@@ -425,6 +461,6 @@ class Frame:
                               for i, p in self.final.items()}
         last_zone_entry = {w.ids[i]: {k: w.time_s + float(e) for k, e in zip(p.zone_keys, p.windows_s[:, 0])}
                                    for i, p in self.final.items()}
-        memory = Memory(self.exits, self.still_since, self.committed_at, last_entry, last_zone_entry, lat_acc,
-                        falling_back)
+        memory = Memory(self.exits, self.still_since, self.committed_at, self.commit_stream, last_entry,
+                        last_zone_entry, lat_acc, falling_back)
         return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events), memory

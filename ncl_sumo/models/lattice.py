@@ -63,8 +63,8 @@ class _Candidates:
 def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
     # Only before the first conflict area: a stop before a later one lies past the first one's
     # entry, inside the junction, where [D12] rejects every stop anyway.
-    first = ego.commit_s_m + (cfg.stop_margin_m - cfg.zone_margin_m)
-    stops = [z.s_in_m - cfg.stop_margin_m for z in ego.zones if z.s_in_m <= first] + list(ego.stop_points_m)
+    stops = [ego.hold_s_m(cfg.zone_margin_m) - (cfg.stop_margin_m - cfg.zone_margin_m)] if ego.zones else []
+    stops += list(ego.stop_points_m)
     if wide:
         n = int(cfg.wide_stop_range_m / cfg.wide_stop_step_m + 1e-9)
         stops += [ego.s_m + k * cfg.wide_stop_step_m for k in range(1, n + 1)]
@@ -188,9 +188,8 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     vmax = np.maximum(vstar, v0)[owner]
     ok = ((a >= cfg.accel_min_mps2 - _TOL) & (a <= cfg.accel_max_mps2 + _TOL) & (v >= -_TOL)
           & (v <= vmax[:, None] + _TOL)).all(1)
-    # [D12]: past the first conflict area's entry, no stop until the junction is cleared.
-    # (counted from where the planner deems the first zone entered, margin included)
-    commit = np.array([e.commit_s_m - cfg.zone_margin_m if np.isfinite(e.junction_out_s_m) else np.inf
+    # [D12]: past the hold line (Ego.hold_s_m), no stop until the junction is cleared.
+    commit = np.array([e.hold_s_m(cfg.zone_margin_m) if np.isfinite(e.junction_out_s_m) else np.inf
                        for e in egos])[owner]
     j_out = np.array([e.junction_out_s_m for e in egos])[owner]
     length = np.array([e.length_m for e in egos])[owner]

@@ -229,11 +229,20 @@ class Ego:
     stop_points_m: tuple[float, ...] = ()
     follow_speeds_mps: tuple[float, ...] = ()
     follow_rear_m: tuple[float, ...] = ()  # leaders' rear now, paired with follow_speeds_mps
+    junction_in_s_m: float = np.inf  # where the junction begins on the ego path (inf: not given)
 
     @property
     def commit_s_m(self) -> float:
-        """Front position past which the vehicle is committed ([D12]): the first zone's entry."""
+        """The first zone's entry (where the slot profiles arrive)."""
         return min((z.s_in_m for z in self.zones), default=np.inf)
+
+    def hold_s_m(self, zone_margin_m: float) -> float:
+        """Front position past which no plan may stop until the junction is cleared [D12]: the
+        first zone's entry (as the planner deems it entered) or the junction entry, whichever
+        comes first. Waiting past the junction entry, short of the first area, looks committed
+        to the HVs' norm (:mod:`ncl_sumo.models.hv_rules`), which then waits for the CAV while
+        the CAV waits for them (a gridlock at ROP 0.6, 300 s, seed 4)."""
+        return min(self.commit_s_m - zone_margin_m, self.junction_in_s_m)
 
 
 @dataclass(frozen=True, eq=False)
