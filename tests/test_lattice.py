@@ -5,6 +5,8 @@ of scripted obstacles are shifted by Δt every step.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -34,7 +36,7 @@ def drive(ego: Ego, steps: int, windows=None, leader=None):
         lead = leader(k) if leader else None
         rear = (float(lead.rear_s_m[0]),) * len(ego.follow_speeds_mps) if lead is not None else ()
         e = Ego(ego.path, s, v, a, d, dd, ddd, ego.vstar_mps, ego.theta, ego.length_m, ego.zones, ego.junction_out_s_m,
-                ego.stop_points_m, ego.follow_speeds_mps, rear)
+                ego.stop_points_m, ego.follow_speeds_mps, rear, ego.junction_in_s_m)
         occ = Occupancy(windows(k) if windows else Reservations(), lead)
         p = plan_trajectory(e, occ)
         plans.append(p)
@@ -92,6 +94,20 @@ def test_stops_before_a_blocked_conflict_area_and_close_to_it() -> None:
     assert v[-1] < 0.05
     assert s[-1] > ZONE.s_in_m - 1.5  # and waits at the area, not far upstream
     assert a.min() >= CFG.accel_min_mps2 - 1e-6 and not any(p.fallback for p in plans)
+
+
+def test_waits_before_the_junction_entry_when_it_comes_before_the_first_area() -> None:
+    """The hold line is the junction entry when that comes first [D12]: a CAV standing past
+    the entry, short of its first area, looked committed to the HVs' norm (a gridlock)."""
+    entry = ZONE.s_in_m - 4.5
+    ego = Ego(ROAD, 5.0, VSTAR, zones=(ZONE,), junction_out_s_m=ZONE.s_out_m + 5.0, junction_in_s_m=entry)
+    assert ego.hold_s_m(CFG.zone_margin_m) == entry
+    t, s, v, a, d, plans = drive(ego, 150, windows=lambda k: BLOCKED)
+    assert s.max() < entry  # stands before the junction, not between its entry and the area
+    assert v[-1] < 0.05 and s[-1] > entry - 1.5 and not any(p.fallback for p in plans)
+    # no plan that gets past the entry may stop before the junction is cleared
+    free = plan_trajectory(dataclasses.replace(ego, s_m=entry + 0.5, v_mps=1.0), Occupancy(BLOCKED))
+    assert free.fallback
 
 
 def test_yields_to_a_crossing_obstacle_and_passes_behind_it_with_the_gap() -> None:

@@ -534,3 +534,29 @@ def test_a_leader_is_kept_across_a_diverge_until_the_paths_are_a_body_width_plus
     mapped = np.isfinite(f(s))
     assert mapped[apart < 2.9].all()  # still "in the way" where the centre lines are up to 2.9 m apart
     assert not mapped[apart > 3.5].any()
+
+
+def test_a_vehicle_that_commits_while_yielding_keeps_yielding() -> None:
+    """a0 commits (it can no longer stop comfortably) while its last plan let the farther b0 go
+    first: b0 joins the committed order ahead of it, so a0 keeps yielding instead of taking the
+    slot b0 was planned into (b0 would have had to brake hard)."""
+    area = CROSS.junctions[0].conflicts[0]
+    cfg = GameConfig()
+    key = NCLController(CROSS).zones[A.stream_id][0][0]
+    hold_a = min(min(r[1] for r in NCLController(CROSS).zones[A.stream_id]) - cfg.lattice.zone_margin_m,
+                 A.junction_in_s_m)
+    for yielded in (True, False):
+        ctrl = NCLController(CROSS)
+        sim = Sim(CROSS, ctrl)
+        sim.add("a0", A, hold_a - 4.0, CAV.vstar_mps)  # inside its comfortable stopping distance
+        sim.add("b0", B, area.s_in_b_m - 14.0, CAV.vstar_mps)  # can still yield comfortably
+        first, second = (2.0, 3.5) if yielded else (3.5, 2.0)
+        ctrl.memory = dataclasses.replace(ctrl.memory, last_zone_entry={"b0": {key: first}, "a0": {key: second}},
+                                          last_entry={"b0": first, "a0": second})
+        sim.step(0.0)
+        alloc = ctrl.allocation_log[-1][2]
+        assert (B.stream_id not in alloc) is yielded  # b0 committed with a0, ahead of it
+        sim.run(12.0)
+        t_a, t_b = first_time(sim.trajectory("a0"), area.s_in_a_m), first_time(sim.trajectory("b0"), area.s_in_b_m)
+        assert (t_b < t_a) is yielded
+        assert not any(any_overlap(w) for w in sim.worlds) and sim.events.get("fallback", 0) == 0
