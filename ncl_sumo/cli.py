@@ -12,8 +12,17 @@ import sys
 import threading
 from pathlib import Path as FsPath
 
-from ncl_sumo.config import (MAX_DURATION_S, MAX_SEED, MAX_VOLUME_VEH_H, STEP_S, DriverPopulation, Method, RunConfig,
-                             mix_is_normalised, parse_hv_mix_shares)
+from ncl_sumo.config import (
+    MAX_DURATION_S,
+    MAX_SEED,
+    MAX_VOLUME_VEH_H,
+    STEP_S,
+    DriverPopulation,
+    Method,
+    RunConfig,
+    mix_is_normalised,
+    parse_hv_mix_shares,
+)
 from ncl_sumo.errors import Terminated, UserError
 
 DEFAULT_NET = FsPath("networks/xxjh.net.xml")
@@ -156,9 +165,11 @@ def _summary(run_dir: FsPath, m: dict) -> str:
         ("avg travel speed [m/s]", f(m["avg_travel_speed_mps"])), ("total delay [s]", f(m["total_delay_s"], 1)),
         ("SUMO timeLoss total [s]", f(m["sumo_timeloss_total_s"], 1)), ("min PET [s]", f(m["min_pet_s"])),
         ("PET classes s/g/sl/p", "/".join(str(m["pet_classes"][k]) for k in ("serious", "general", "slight", "potential"))),
-        ("low-speed share", f(m["low_speed_share"])), ("collisions (ours / SUMO)", f"{m['collisions']} / {m.get('sumo_collisions', 'n/a')}"),
+        ("low-speed share", f(m["low_speed_share"])),
+        ("collisions (ours / SUMO)", f"{m['collisions']} / {m.get('sumo_collisions', 'n/a')}"),
         ("deadlocks", str(m["deadlocks"])), ("fallbacks", str(m["fallbacks"])),
-        ("decision ms p50 / p99", f"{f(m['decision_ms_p50'])} / {f(m['decision_ms_p99'])}"), ("wall time [s]", f(m["wall_time_s"])),
+        ("decision ms p50 / p99", f"{f(m['decision_ms_p50'])} / {f(m['decision_ms_p99'])}"),
+        ("wall time [s]", f(m["wall_time_s"])),
     ]
     w = max(len(k) for k, _ in rows)
     return "\n".join([f"run directory: {run_dir}"] + [f"  {k:<{w}}  {v}" for k, v in rows])

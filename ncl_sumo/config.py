@@ -60,7 +60,8 @@ class DriverType:
         if not isinstance(self.name, str) or not self.name.isidentifier():
             raise UserError(f"driver type name {self.name!r} must be a plain identifier (letters, digits, _)")
         if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (self.v0_mps, self.vstar_mps)):
-            raise UserError(f"driver type {self.name}: v0 and v* must be finite numbers, got v0={self.v0_mps}, v*={self.vstar_mps}")
+            raise UserError(f"driver type {self.name}: v0 and v* must be finite numbers, "
+                            f"got v0={self.v0_mps}, v*={self.vstar_mps}")
         if not (0.0 <= self.v0_mps <= self.vstar_mps and self.vstar_mps > 0.0):
             raise UserError(f"driver type {self.name}: need 0 <= v0 <= v* and v* > 0, got v0={self.v0_mps}, v*={self.vstar_mps}")
         if (len(self.theta) != 3 or not all(isinstance(t, (int, float)) and math.isfinite(t) and t >= 0 for t in self.theta)

@@ -151,7 +151,8 @@ def adopt_routes(cfg: RunConfig, route_file: FsPath, out_file: FsPath) -> int:
     known = {cfg.population.cav.name, *(t.name for t in cfg.population.hv_types)}
     for v in root.iter("vehicle"):
         if v.get("type") not in known:
-            raise UserError(f"route file {route_file}: vehicle {v.get('id')} has type {v.get('type')!r}; use one of {sorted(known)}")
+            raise UserError(f"route file {route_file}: vehicle {v.get('id')} has type {v.get('type')!r}; "
+                            f"use one of {sorted(known)}")
     for vt in list(root.iter("vType")):
         root.remove(vt)
     for k, el in enumerate(vtype_elements(cfg)):

@@ -68,7 +68,8 @@ class Path:
         smoothing_m: float = 0.0,
     ) -> "Path":
         """The path through ``points_xy``, its corners rounded by a Gaussian of σ = ``smoothing_m``
-        along the line (0: none; :func:`ncl_sumo.scenario.lanes_path` uses ``SMOOTHING_M``). SUMO's internal lanes are coarse polylines (a left turn is
+        along the line (0: none; :func:`ncl_sumo.scenario.lanes_path` uses ``SMOOTHING_M``). SUMO's internal lanes are
+        coarse polylines (a left turn is
         four chords meeting at 0.39 rad corners, netconvert's default internal-link detail):
         no vehicle with a bounded yaw rate follows such a corner, and a driver standing at
         one could not start without leaving its path. Straight ends are kept exactly (the

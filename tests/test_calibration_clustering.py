@@ -7,8 +7,21 @@ import numpy as np
 import pytest
 
 from ncl_sumo.calibration.clustering import (
-    FEATURE_NAMES, STYLE_NAMES, THREE_NAMES, bootstrap_ari, cluster_drivers, cluster_table, driver_features, elbow_k,
-    feature_matrix, plot_elbow, style_features, style_matrix, style_names, table_markdown)
+    FEATURE_NAMES,
+    STYLE_NAMES,
+    THREE_NAMES,
+    bootstrap_ari,
+    cluster_drivers,
+    cluster_table,
+    driver_features,
+    elbow_k,
+    feature_matrix,
+    plot_elbow,
+    style_features,
+    style_matrix,
+    style_names,
+    table_markdown,
+)
 from ncl_sumo.calibration.loader import tracks_from_table
 from ncl_sumo.calibration.synthetic import speed_profile, synthetic_tracks
 from ncl_sumo.config import AGGRESSIVE, CONSERVATIVE, NORMAL

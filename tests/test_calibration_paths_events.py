@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -148,7 +149,6 @@ def test_synthetic_junction_has_both_kinds_of_event() -> None:
 def _drive(tid: int, start: tuple[float, float], heading: float, speed: float, t0: float, n: int,
               bend_after_m: float | None = None, bend_to: float | None = None) -> pd.DataFrame:
     """A car at constant speed from ``start`` along ``heading`` (optionally turning to ``bend_to`` after some metres)."""
-    import pandas as pd
     t = t0 + 0.1 * np.arange(n)
     dist = speed * (t - t0)
     h = np.full(n, heading)
@@ -164,6 +164,7 @@ def _drive(tid: int, start: tuple[float, float], heading: float, speed: float, t
 
 def test_same_direction_neighbours_are_no_event_and_a_merge_is_a_merge() -> None:
     import pandas as pd
+
     from ncl_sumo.calibration.events import find_events
     from ncl_sumo.calibration.loader import tracks_from_table
     # two cars side by side in adjacent lanes 1.5 m apart (bodies could touch), same way: never a crossing
@@ -180,6 +181,7 @@ def test_same_direction_neighbours_are_no_event_and_a_merge_is_a_merge() -> None
 
 def test_no_pet_from_beyond_the_end_of_a_track() -> None:
     import pandas as pd
+
     from ncl_sumo.calibration.events import find_events
     from ncl_sumo.calibration.loader import tracks_from_table
     # the east-bound car's recording ends while its body is still in the crossing: its exit is unknown

@@ -24,6 +24,7 @@ from ncl_sumo.calibration.pipeline import CalibrationSettings, calibrate
 from ncl_sumo.calibration.recovery import compare, export_runs, simulate
 from ncl_sumo.cli import main as cli_main
 from ncl_sumo.config import DriverPopulation
+from ncl_sumo.errors import UserError
 
 
 @pytest.fixture(scope="session")
@@ -61,7 +62,7 @@ def test_export_tracks_bad_input_is_one_line(tmp_path: Path, capsys: pytest.Capt
     assert cli_main(["export-tracks", str(tmp_path / "empty"), "--out", str(tmp_path / "t.csv")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("ncl_sumo: error:") for line in err)
-    with pytest.raises(Exception):
+    with pytest.raises(UserError):
         export_tracks(tmp_path / "empty", tmp_path / "t.csv")
 
 

@@ -53,7 +53,8 @@ def test_net_without_unsignalized_junction(tmp_path):
     (["--duration", "0"], "--duration"),
 ])
 def test_bad_options(tmp_path, args, needle):
-    p = cli(*args, "--rop", "0.5", "--out", str(tmp_path / "o")) if "--rop" not in args else cli(*args, "--out", str(tmp_path / "o"))
+    out = ("--out", str(tmp_path / "o"))
+    p = cli(*args, "--rop", "0.5", *out) if "--rop" not in args else cli(*args, *out)
     assert_clean_error(p, needle)
     assert not (tmp_path / "o").exists()
 

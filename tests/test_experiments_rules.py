@@ -72,7 +72,8 @@ def test_case_definitions_follow_spec():
     assert all(p.rop == 1.0 for p in c1.points)
     assert [p.rop for p in CASES["case2"].points] == [1.0, 0.6, 0.2] and set(CASES["case2"].roles) == {"ncl", "batch"}
     a = {p.label: dict(p.hv_mix) for p in CASES["case3a"].points}
-    assert a["half-aggressive"] == {"aggressive": 0.5, "normal": 0.5} and a["half-conservative"] == {"conservative": 0.5, "normal": 0.5}
+    assert a["half-aggressive"] == {"aggressive": 0.5, "normal": 0.5}
+    assert a["half-conservative"] == {"conservative": 0.5, "normal": 0.5}
     hv, cav = CASES["case3b"].points
     assert (hv.rop, dict(hv.hv_mix)) == (0.0, {"aggressive": 0.13, "normal": 0.41, "conservative": 0.46})
     # the normal share became CAVs: overall shares aggressive 13 %, CAV 41 %, conservative 46 %

@@ -3,8 +3,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scenes import (any_overlap, apply_commands, crossing_paths, crossing_scenario, events_of, make_world, simulate, stream_offsets,
-                    vehicle)
+from scenes import (
+    any_overlap,
+    apply_commands,
+    crossing_paths,
+    crossing_scenario,
+    events_of,
+    make_world,
+    simulate,
+    stream_offsets,
+    vehicle,
+)
 
 from ncl_sumo.config import CAV, NORMAL, Method, RunConfig
 from ncl_sumo.controllers.fcfs import FCFSController, ReservationParams

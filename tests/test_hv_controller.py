@@ -3,13 +3,24 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scenes import (
+    any_overlap,
+    crossing_paths,
+    crossing_scenario,
+    curved_path,
+    events_of,
+    footprint_distance,
+    make_world,
+    simulate,
+    straight_path,
+    stream_offsets,
+    vehicle,
+)
 
 from ncl_sumo.config import AGGRESSIVE, CAV, CONSERVATIVE, NORMAL, DriverType
 from ncl_sumo.controllers.hv import HVController, HVParams, off_path_penalty
 from ncl_sumo.models.kinematics import ACCELERATE, MAINTAIN, TURN_LEFT, TURN_RIGHT
 from ncl_sumo.world import World
-from scenes import (any_overlap, crossing_paths, crossing_scenario, curved_path, events_of, footprint_distance,
-                    make_world, simulate, straight_path, stream_offsets, vehicle)
 
 A_PATH, B_PATH = crossing_paths()
 CROSSING = crossing_scenario(A_PATH, B_PATH)

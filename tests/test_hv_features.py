@@ -7,8 +7,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ncl_sumo.config import NORMAL, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
-from ncl_sumo.models.features import (COMFORT, EFFICIENCY, SAFETY, FeatureParams, Footprints, disc_radius_m,
-                                      box_contact_depth, inverse_ttc, max_risk, reward, trajectory_features)
+from ncl_sumo.models.features import (
+    COMFORT,
+    EFFICIENCY,
+    SAFETY,
+    FeatureParams,
+    Footprints,
+    box_contact_depth,
+    disc_radius_m,
+    inverse_ttc,
+    max_risk,
+    reward,
+    trajectory_features,
+)
 
 R2 = 2.0 * float(disc_radius_m(VEHICLE_LENGTH_M, VEHICLE_WIDTH_M))  # contact distance of two disc centres
 T = 10

@@ -5,10 +5,22 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from ncl_sumo.models.kinematics import (ACCELERATE, ACTIONS, BRAKE, CAUTION_RANK, DECELERATE, MAINTAIN,
-                                        TURN_LEFT, TURN_RIGHT, PathTable, TrackingParams, rollout, unicycle_step)
 from scenes import curved_path, straight_path
+
+from ncl_sumo.models.kinematics import (
+    ACCELERATE,
+    ACTIONS,
+    BRAKE,
+    CAUTION_RANK,
+    DECELERATE,
+    MAINTAIN,
+    TURN_LEFT,
+    TURN_RIGHT,
+    PathTable,
+    TrackingParams,
+    rollout,
+    unicycle_step,
+)
 
 CURVE = curved_path(radius_m=12.0)
 LINE = straight_path(80.0, (5.0, -3.0), 0.3)

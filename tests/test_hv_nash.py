@@ -8,8 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ncl_sumo.models.kinematics import (ACCELERATE, BRAKE, CAUTION_RANK, DECELERATE, MAINTAIN, TURN_LEFT,
-                                        TURN_RIGHT)
+from ncl_sumo.models.kinematics import ACCELERATE, BRAKE, CAUTION_RANK, DECELERATE, MAINTAIN, TURN_LEFT, TURN_RIGHT
 from ncl_sumo.models.nash import PairwiseGame, best_response, solve_pure_nash, solve_tensor_game
 
 A = 6

@@ -22,7 +22,8 @@ from ncl_sumo.world import World
 
 def test_aggregate_log_counts_repeats_and_folds_ssm_collisions(tmp_path):
     log = tmp_path / "sumo.log"
-    geo = "Warning: Cannot compute SSM due to bad internal lane geometry at junction 'C'. Crossing point between traffic from links 1 and 4 not found."
+    geo = ("Warning: Cannot compute SSM due to bad internal lane geometry at junction 'C'. "
+           "Crossing point between traffic from links 1 and 4 not found.")
     lines = [geo] * 5 + ["Warning: Vehicle 'v1' moved by TraCI ... time=3.00."]
     lines += [f"Warning: SSM device of vehicle '{a}' detected collision with vehicle '{b}' at time={t:.2f}."
               for t in (4.0, 4.1, 4.2) for a, b in (("v2", "v3"), ("v3", "v2"))]

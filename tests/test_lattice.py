@@ -14,8 +14,20 @@ from hypothesis import strategies as st
 
 from ncl_sumo.config import CAV
 from ncl_sumo.geometry import Path
-from ncl_sumo.models.lattice import (Ego, EgoPlanner, LatticeConfig, LeaderTrack, Occupancy, Reservations, Zone,
-                                     braking_distance_m, crossing_times, make_planners, plan_to_arrive, plan_trajectory)
+from ncl_sumo.models.lattice import (
+    Ego,
+    EgoPlanner,
+    LatticeConfig,
+    LeaderTrack,
+    Occupancy,
+    Reservations,
+    Zone,
+    braking_distance_m,
+    crossing_times,
+    make_planners,
+    plan_to_arrive,
+    plan_trajectory,
+)
 from ncl_sumo.models.polynomials import evaluate, quartic, quintic
 
 CFG = LatticeConfig()

@@ -7,8 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ncl_sumo.metrics.efficiency import (
-    average_travel_speed, completed_trips, low_speed_share, speed_time_series, total_delay)
+from ncl_sumo.metrics.efficiency import average_travel_speed, completed_trips, low_speed_share, speed_time_series, total_delay
 
 
 def vehicle_rows(veh_id: str, path_m: float, vstar: float, depart: float, arrived: float,

@@ -14,8 +14,8 @@ from collections import defaultdict
 import numpy as np
 import pandas as pd
 import pytest
-
 from builtnets import two_junction_net
+
 from ncl_sumo.config import VEHICLE_LENGTH_M, Method, RunConfig
 from ncl_sumo.metrics.pet import pet_pairs
 from ncl_sumo.run import run

@@ -13,8 +13,15 @@ from ncl_sumo.config import CAV, Method, RunConfig
 from ncl_sumo.controllers.fcfs import FCFSController
 from ncl_sumo.controllers.optimal import OptimalController
 from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles
-from ncl_sumo.models.optimal import (InfeasibleSchedule, Occupied, ProgrammeSettings, Vehicle, compile_programme, crossing,
-                                     optimal_bound)
+from ncl_sumo.models.optimal import (
+    InfeasibleSchedule,
+    Occupied,
+    ProgrammeSettings,
+    Vehicle,
+    compile_programme,
+    crossing,
+    optimal_bound,
+)
 from ncl_sumo.models.optimal import solve as _solve
 
 VS = 4.42

@@ -6,11 +6,22 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ncl_sumo.models.arrival import (SpeedLimits, arrival_profiles, earliest_arrival_s, free_profile,
-                                     stop_profile)
-from ncl_sumo.models.reservation import (BatchBook, BatchRule, BatchSequencer, FCFSSequencer, GrantRule, LeaderTrack,
-                                         Request, WindowTable, conflicts, constant_speed_windows, earliest_grant,
-                                         footprint_zones, group_batches)
+from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s, free_profile, stop_profile
+from ncl_sumo.models.reservation import (
+    BatchBook,
+    BatchRule,
+    BatchSequencer,
+    FCFSSequencer,
+    GrantRule,
+    LeaderTrack,
+    Request,
+    WindowTable,
+    conflicts,
+    constant_speed_windows,
+    earliest_grant,
+    footprint_zones,
+    group_batches,
+)
 from ncl_sumo.scenario import load_scenario
 
 LIM = SpeedLimits(4.42)

@@ -84,7 +84,10 @@ def main() -> None:
                 with tempfile.TemporaryDirectory() as tmp:
                     # "hv" times the human-driver game alone: every vehicle an HV (rop 0); the CAV
                     # method then only chooses the HV controller, it drives nobody.
-                    m = next((Method(x) for x in ("ncl", "fcfs", "batch") if available(x)), None) if method == "hv" else Method(method)
+                    if method == "hv":
+                        m = next((Method(x) for x in ("ncl", "fcfs", "batch") if available(x)), None)
+                    else:
+                        m = Method(method)
                     if m is None:
                         continue
                     cfg = RunConfig(args.net, Path(tmp) / "run", m, rop=0.0 if method == "hv" else 1.0,

@@ -48,7 +48,8 @@ def describe(net_file: Path) -> str:
         out += [f"Junction `{j.junction_id}` (type `{node.getType()}`): {len(j.streams)} streams, "
                 f"{sum(c.kind == 'crossing' for c in j.conflicts)} crossing conflicts, "
                 f"{sum(c.kind == 'merge' for c in j.conflicts)} merges, "
-                f"{sum(1 for a in j.streams for b in j.streams if a.stream_id < b.stream_id and a.from_lane == b.from_lane)} diverges.", "",
+                f"{sum(1 for a in j.streams for b in j.streams if a.stream_id < b.stream_id and a.from_lane == b.from_lane)}"
+                " diverges.", "",
                 "| # | stream (from lane → to lane) | direction | path [m] | junction s-range [m] |", "|---|---|---|---|---|"]
         for k, st in enumerate(j.streams):
             out.append(f"| {k} | `{st.from_lane}` → `{st.to_lane}` | {st.direction} | {st.path.length_m:.1f} | "

@@ -26,7 +26,8 @@ def main() -> None:
         settings = Path(tmp) / "shot.settings.xml"
         settings.write_text(
             "<viewsettings>\n"
-            '  <scheme name="ncl_sumo"><vehicles vehicleMode="0" vehicleQuality="2" vehicleName_show="1" vehicleName_size="40.00"/></scheme>\n'
+            '  <scheme name="ncl_sumo"><vehicles vehicleMode="0" vehicleQuality="2" vehicleName_show="1"'
+            ' vehicleName_size="40.00"/></scheme>\n'
             f'  <viewport zoom="{args.zoom}" x="{(x0 + x1) / 2}" y="{(y0 + y1) / 2}"/>\n'
             '  <delay value="0"/>\n'
             f'  <snapshot file="{args.png.resolve()}" time="{args.time}"/>\n'

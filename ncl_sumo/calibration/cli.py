@@ -40,12 +40,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=FsPath, required=True, help="output directory")
     p.add_argument("--map", type=FsPath, default=None, help="Lanelet2 .osm map of the site (expected paths from its lanes)")
     p.add_argument("--layout", choices=sorted(LAYOUTS), default="interaction",
-                   help="CSV layout (default interaction: track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width)")
+                   help="CSV layout (default interaction: "
+                        "track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width)")
     p.add_argument("--agent-types", default="car", help="comma-separated agent types to keep, or 'all' (default car)")
-    p.add_argument("--pet", type=_number(float, "--pet"), default=3.0, help="PET threshold of an interaction event [s] (default 3)")
+    p.add_argument("--pet", type=_number(float, "--pet"), default=3.0,
+                   help="PET threshold of an interaction event [s] (default 3)")
     p.add_argument("--k", type=_number(int, "--k"), default=None, help="number of clusters (default: elbow of the SSE curve)")
     p.add_argument("--k-max", type=_number(int, "--k-max"), default=8, help="largest k tried (default 8)")
-    p.add_argument("--l2", type=_number(float, "--l2"), default=DEFAULT_L2, help=f"L2 weight λ per decision point of the IRL objective (default {DEFAULT_L2:g})")
+    p.add_argument("--l2", type=_number(float, "--l2"), default=DEFAULT_L2,
+                   help=f"L2 weight λ per decision point of the IRL objective (default {DEFAULT_L2:g})")
     p.add_argument("--irl-method", choices=("lbfgs", "gradient"), default="lbfgs",
                    help="lbfgs (scipy L-BFGS-B, default) or gradient (Algorithm 1)")
     p.add_argument("--horizon", type=_number(float, "--horizon"), default=1.0, help="IRL evaluation horizon H [s] (default 1)")

@@ -21,7 +21,8 @@ Only the free speed is clustered by default: on simulated traffic of the three t
 (tests/test_calibration_recovery.py, 62 cars) the approach and zone speeds are dominated by
 queueing (an aggressive car behind a conservative one approaches at 1.6 m/s), and K-means on
 free speed alone recovered the simulated types with ARI 0.82 against 0.48 with the approach
-speed added, 0.43 with approach and zone speeds. A feature a track has no samples for (a track that starts inside the junction has no
+speed added, 0.43 with approach and zone speeds. A feature a track has no samples for (a track that starts inside the
+junction has no
 approach) takes that feature's median over the vehicles.
 
 K-means (scikit-learn, ``n_init=10``) runs for k = 1..k_max (default 8) on the rows in a

@@ -176,7 +176,7 @@ def build_demonstrations(
     closest = np.argmin(gap, axis=1)
     rows_dup = np.flatnonzero(gap[np.arange(n), closest] <= settings.duplicate_tol_m)
     valid[rows_dup, closest[rows_dup]] = False
-    for i, (e, _) in enumerate(rows):
+    for i, (_e, _) in enumerate(rows):
         cat = lambda rolled, mine: np.concatenate([rolled, mine[None]], axis=0)  # noqa: E731  (6 actions + expert)
         oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], times[i], settings.neighbour_radius_m)
         features[i] = trajectory_features(

@@ -183,7 +183,7 @@ def fit_theta(demos: Demonstrations, l2: float = DEFAULT_L2, method: str = "lbfg
         alpha = learning_rate if learning_rate is not None else 1.0 / (_curvature_bound(demos) + 2.0 * l2)
         converged = False
         epoch = 0
-        for epoch in range(1, epochs + 1):
+        for _epoch in range(1, epochs + 1):
             grad = objective(theta, demos, l2)[1]
             new = np.maximum(theta + alpha * grad, 0.0)
             step = new - theta

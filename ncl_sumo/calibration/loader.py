@@ -20,8 +20,7 @@ from typing import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from ncl_sumo.calibration.layouts import (
-    CANONICAL_COLUMNS, LAYOUTS, NUMERIC_COLUMNS, check_time_increasing, get_layout)
+from ncl_sumo.calibration.layouts import CANONICAL_COLUMNS, LAYOUTS, NUMERIC_COLUMNS, check_time_increasing, get_layout
 from ncl_sumo.errors import UserError
 
 DEFAULT_AGENT_TYPES: tuple[str, ...] = ("car",)

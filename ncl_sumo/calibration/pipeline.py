@@ -49,8 +49,7 @@ import pandas as pd
 from ncl_sumo.calibration import clustering
 from ncl_sumo.calibration.demonstrations import DemoSettings, build_demonstrations
 from ncl_sumo.calibration.events import PET_THRESHOLD_S, InteractionEvent, event_vehicles, find_events
-from ncl_sumo.calibration.irl import (BOOTSTRAP_SAMPLES, DEFAULT_L2, Demonstrations, IrlQuality, IrlResult, assess,
-                                      fit_theta)
+from ncl_sumo.calibration.irl import BOOTSTRAP_SAMPLES, DEFAULT_L2, Demonstrations, IrlQuality, IrlResult, assess, fit_theta
 from ncl_sumo.calibration.loader import DEFAULT_AGENT_TYPES, MAX_GAP_S, Gap, load_tracks
 from ncl_sumo.calibration.paths import Movements, best_candidates, expected_paths, find_movements, map_movements
 from ncl_sumo.config import AGGRESSIVE, CAV, CONSERVATIVE, NORMAL, DriverPopulation, DriverType
@@ -298,7 +297,7 @@ def irl_markdown(result: clustering.ClusterResult, fits: dict[str, IrlResult], s
              "is a placeholder, not a measurement.", "",
              "| type | vehicles | points | " + " | ".join(f"θ_{w} (se) [95 % interval]" for w in WEIGHTS) + " | source |",
              "|" + "---|" * (4 + len(WEIGHTS))]
-    for c, name in enumerate(result.names):
+    for name in result.names:
         q = quality[name]
         cells = []
         for i in range(len(WEIGHTS)):

@@ -55,8 +55,19 @@ import numpy as np
 
 from ncl_sumo.config import STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, free_profile, stop_profile
-from ncl_sumo.models.reservation import (HV_RANK, FCFSSequencer, GrantRule, LeaderTrack, Request, Sequencer,
-                                         WindowTable, conflicts, constant_speed_windows, earliest_grant, footprint_zones)
+from ncl_sumo.models.reservation import (
+    HV_RANK,
+    FCFSSequencer,
+    GrantRule,
+    LeaderTrack,
+    Request,
+    Sequencer,
+    WindowTable,
+    conflicts,
+    constant_speed_windows,
+    earliest_grant,
+    footprint_zones,
+)
 from ncl_sumo.world import Commands, Scenario, VehicleInfo, World
 
 

@@ -57,11 +57,29 @@ from scipy.sparse.csgraph import connected_components
 
 from ncl_sumo.config import NORMAL
 from ncl_sumo.geometry import Path
-from ncl_sumo.models.features import (COMFORT, EFFICIENCY, SAFETY, FeatureParams, Footprints, comfort_feature,
-                                      box_contact_depth, efficiency_feature, max_risk)
-from ncl_sumo.models.kinematics import (ACTIONS, CAUTION_RANK, MAINTAIN, PathTable, Rollout, TrackingParams,
-                                        find_leaders, interacting_pairs, rollout)
+from ncl_sumo.models.features import (
+    COMFORT,
+    EFFICIENCY,
+    SAFETY,
+    FeatureParams,
+    Footprints,
+    box_contact_depth,
+    comfort_feature,
+    efficiency_feature,
+    max_risk,
+)
 from ncl_sumo.models.hv_rules import ENTRY, STREAM, RightOfWayParams, committed_rows, right_of_way_stops, waiting_rows
+from ncl_sumo.models.kinematics import (
+    ACTIONS,
+    CAUTION_RANK,
+    MAINTAIN,
+    PathTable,
+    Rollout,
+    TrackingParams,
+    find_leaders,
+    interacting_pairs,
+    rollout,
+)
 from ncl_sumo.models.nash import PairwiseGame
 from ncl_sumo.world import Commands, Scenario, World
 

@@ -17,8 +17,7 @@ import numpy as np
 from ncl_sumo.config import STEP_S
 from ncl_sumo.controllers.ncl_game import allocations, objective
 from ncl_sumo.geometry import Path, wrap_angle
-from ncl_sumo.models.lattice import (Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations,
-                                     make_planners)
+from ncl_sumo.models.lattice import Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations, make_planners
 from ncl_sumo.models.lattice_types import time_mean
 from ncl_sumo.world import Commands, Junction, World
 

@@ -153,7 +153,7 @@ class OptimalController(ReservationController):
         """The programme's vehicles, in lane order (None: it cannot be scheduled this frame)."""
         now, gap = world.time_s, self.params.grant.min_gap_m
         pos = {}
-        for lane, seq in self._lane_seq.items():
+        for seq in self._lane_seq.values():
             for k, vid in enumerate(seq):
                 pos[vid] = k
         loose.sort(key=lambda r: (r.lane, pos.get(world.ids[by_rec[id(r)]], 0)))

@@ -48,8 +48,17 @@ from ncl_sumo.cli import OneLineParser, _int, _path, add_set_option, default_net
 from ncl_sumo.config import MAX_DURATION_S, STEP_S, DriverPopulation, Method
 from ncl_sumo.errors import UserError
 from ncl_sumo.experiments import figures, findings, report, results, sweep
-from ncl_sumo.experiments.cases import (CASE_ORDER, CASES, DEFAULT_DURATION_S, MAX_SEEDS, QUICK_DURATION_S, QUICK_SEEDS,
-                                        RunSpec, SweepPlan, parse_methods)
+from ncl_sumo.experiments.cases import (
+    CASE_ORDER,
+    CASES,
+    DEFAULT_DURATION_S,
+    MAX_SEEDS,
+    QUICK_DURATION_S,
+    QUICK_SEEDS,
+    RunSpec,
+    SweepPlan,
+    parse_methods,
+)
 from ncl_sumo.settings import Settings, describe, parse_settings
 
 DEFAULT_SEEDS = 10
@@ -146,7 +155,7 @@ def check_out_dirs(dirs: dict[str, FsPath], top: FsPath, settings: Settings) -> 
                 if not os.access(p, os.W_OK | os.X_OK):
                     raise UserError(f"--out: {p} is not writable; choose a writable directory")
                 break
-    for case, d in dirs.items():
+    for d in dirs.values():
         meta = read_experiment(d)
         if meta is not None and meta.get("settings_fingerprint") != settings.fingerprint():
             given = meta.get("settings") or []

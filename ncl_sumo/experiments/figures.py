@@ -188,7 +188,8 @@ def interaction8(t: pd.DataFrame, case_dir: FsPath, out: FsPath) -> FsPath:
         ts = speed_time_series(traj, 1.0)
         speed_ax.plot(ts["t_s"], ts["mean_speed_mps"], color=_color(r),
                       label=f"{label(t, r)}: total delay {delay:.1f} s" if pd.notna(delay) else label(t, r))
-    speed_ax.set(xlabel="simulation time [s]", ylabel="mean speed [m/s]", title=f"Mean speed of the vehicles present (seed {seed})")
+    speed_ax.set(xlabel="simulation time [s]", ylabel="mean speed [m/s]",
+                 title=f"Mean speed of the vehicles present (seed {seed})")
     speed_ax.legend()
     speed_ax.grid(alpha=0.3)
     present = sorted(set(t_ for r in rs for t_ in _vtypes(_run_dirs(t, case_dir, role=r, seed=seed)[0])))

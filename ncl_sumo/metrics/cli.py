@@ -14,8 +14,8 @@ from ncl_sumo.errors import UserError
 from ncl_sumo.metrics.crosscheck import pet_agreement, pet_side_by_side
 from ncl_sumo.metrics.pet import PET_WINDOW_S, pet_pairs
 from ncl_sumo.metrics.safety import blocking_spans
-from ncl_sumo.metrics.sumo_outputs import read_ssm_pets
 from ncl_sumo.metrics.summary import compute_metrics
+from ncl_sumo.metrics.sumo_outputs import read_ssm_pets
 from ncl_sumo.world import ConflictArea
 
 TRAJ_COLUMNS = {"time_s", "veh_id", "vtype", "stream", "x_m", "y_m", "s_m", "speed_mps", "heading_rad"}

@@ -29,7 +29,14 @@ import pandas as pd
 
 from ncl_sumo.metrics.pet import CROSSING_COLUMNS, _crossings
 from ncl_sumo.metrics.safety import (
-    COLLISION_COLUMNS, DeadlockReport, _blocked_at_end, _gridlocked, _stalled, footprint_collisions, junction_exits)
+    COLLISION_COLUMNS,
+    DeadlockReport,
+    _blocked_at_end,
+    _gridlocked,
+    _stalled,
+    footprint_collisions,
+    junction_exits,
+)
 from ncl_sumo.world import ConflictArea
 
 

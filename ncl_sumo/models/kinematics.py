@@ -310,19 +310,19 @@ def find_leaders(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: n
     s_on = np.full(n, np.nan)
     if n < 2:
         return leader, s_on
-    f, l = np.nonzero(~np.eye(n, dtype=bool))
-    dx, dy = x_m[l] - x_m[f], y_m[l] - y_m[f]
+    f, ld = np.nonzero(~np.eye(n, dtype=bool))
+    dx, dy = x_m[ld] - x_m[f], y_m[ld] - y_m[f]
     # Pre-filter: near, roughly ahead and roughly the same way (the projection decides).
     close = ((dx * dx + dy * dy < lookahead_m ** 2) & (dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f]) > -5.0)
-             & (np.cos(yaw_rad[l] - yaw_rad[f]) > 0.0))
-    f, l, dx, dy = f[close], l[close], dx[close], dy[close]
+             & (np.cos(yaw_rad[ld] - yaw_rad[f]) > 0.0))
+    f, ld, dx, dy = f[close], ld[close], dx[close], dy[close]
     guess = s_m[f] + dx * np.cos(yaw_rad[f]) + dy * np.sin(yaw_rad[f])
-    s_l, d_l = table.project(path_idx[f], x_m[l], y_m[l], guess, iterations=3)
+    s_l, d_l = table.project(path_idx[f], x_m[ld], y_m[ld], guess, iterations=3)
     _, _, h, _ = table.frame(path_idx[f], s_l)
-    ok = (s_l > s_m[f]) & (np.abs(d_l) < lateral_m) & (np.abs(wrap_angle(yaw_rad[l] - h)) < np.pi / 4)
-    f, l, s_l = f[ok], l[ok], s_l[ok]
+    ok = (s_l > s_m[f]) & (np.abs(d_l) < lateral_m) & (np.abs(wrap_angle(yaw_rad[ld] - h)) < np.pi / 4)
+    f, ld, s_l = f[ok], ld[ok], s_l[ok]
     order = np.lexsort((s_l, f))
     first = order[np.unique(f[order], return_index=True)[1]]
-    leader[f[first]] = l[first]
+    leader[f[first]] = ld[first]
     s_on[f[first]] = s_l[first]
     return leader, s_on

@@ -38,9 +38,21 @@ import numpy as np
 
 from ncl_sumo.config import CAV, VEHICLE_LENGTH_M
 from ncl_sumo.geometry import Path
-from ncl_sumo.models.lattice_types import (_TOL, Ego, LatticeConfig, LeaderTrack, Occupancy, Plan, Reservations, Zone,
-                                           braking_distance_m, crossing_times, separated, time_mean)
 from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s
+from ncl_sumo.models.lattice_types import (
+    _TOL,
+    Ego,
+    LatticeConfig,
+    LeaderTrack,
+    Occupancy,
+    Plan,
+    Reservations,
+    Zone,
+    braking_distance_m,
+    crossing_times,
+    separated,
+    time_mean,
+)
 from ncl_sumo.models.polynomials import evaluate, quartic, quintic
 
 __all__ = ["Ego", "EgoPlanner", "LatticeConfig", "LeaderTrack", "Occupancy", "Plan", "Reservations", "Zone",

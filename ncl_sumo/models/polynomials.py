@@ -10,7 +10,6 @@ import functools
 
 import numpy as np
 
-
 Scalar = float | np.ndarray
 
 
