@@ -120,6 +120,12 @@ def test_waits_before_the_junction_entry_when_it_comes_before_the_first_area() -
     # no plan that gets past the entry may stop before the junction is cleared
     free = plan_trajectory(dataclasses.replace(ego, s_m=entry + 0.5, v_mps=1.0), Occupancy(BLOCKED))
     assert free.fallback
+    # nor crawl to wait (inside, slower than junction_min_speed_mps only while accelerating): the
+    # area is busy for 5 s; crawling at 0.5 m/s would make it, so only the crawl rule rejects it
+    inside = dataclasses.replace(ego, s_m=entry + 0.5, v_mps=0.7)
+    busy = Occupancy(Reservations.of([0], [-np.inf], [5.0], [CFG.cav_gap_s]))
+    assert plan_trajectory(inside, busy).fallback
+    assert not plan_trajectory(inside, busy, dataclasses.replace(CFG, junction_min_speed_mps=CFG.stop_speed_mps)).fallback
 
 
 def test_yields_to_a_crossing_obstacle_and_passes_behind_it_with_the_gap() -> None:

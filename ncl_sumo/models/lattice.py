@@ -208,7 +208,7 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     rows = np.flatnonzero(ok & (s[:, -1] > commit + _TOL))  # only candidates that get past the entry
     if rows.size:
         sr, vr, ar = s[rows, 1:], v[rows, 1:], a[rows, 1:]
-        stopped = (vr < cfg.stop_speed_mps) & (ar <= 1e-9)
+        stopped = (vr < cfg.junction_min_speed_mps) & (ar <= 1e-9)
         inside = (sr > commit[rows, None] + _TOL) & (sr - length[rows, None] < j_out[rows, None])
         ok[rows] = ~(stopped & inside).any(1)
     Zmax = max((len(e.zones) for e in egos), default=0)

@@ -62,6 +62,10 @@ class LatticeConfig:
     # stopped inside the junction, and the CAV waited for it (ROP 0.6, 300 s, seed 0: gridlock).
     stop_margin_m: float = 0.35
     stop_speed_mps: float = 0.1  # slower than this (and not accelerating) counts as stopped
+    # Past the hold line a plan may not be slower than this unless it accelerates [D12]: a plan
+    # that crawled into the junction to wait for a merge gap deep inside it blocked the streams
+    # it crossed on the way (bundled net, 300 veh/h, seed 4: 0.7 m/s for 6 s); it now waits at the line.
+    junction_min_speed_mps: float = 1.0
     # Gap to the leader's rear >= min_gap + (v² − v_lead²)⁺ / (2 |accel_min|) + headway · v: it
     # can always stop behind a leader that brakes as hard as it can (Gipps-like safe distance).
     min_gap_m: float = 2.0
@@ -93,6 +97,8 @@ class LatticeConfig:
             raise UserError("lattice: start delays must lie in (0, lookahead_s) and start horizons be > 0")
         if self.n_speeds < 2 or self.wide_n_speeds < 2:
             raise UserError("lattice: need at least two sampled target speeds")
+        if not self.junction_min_speed_mps >= 0:
+            raise UserError("lattice: junction_min_speed_mps must be >= 0")
         if not self.accel_min_mps2 < 0 < self.accel_max_mps2:
             raise UserError("lattice: need accel_min < 0 < accel_max")
         if min(self.min_gap_m, self.headway_s, self.cav_gap_s, self.hv_gap_s, self.hv_margin_m, self.zone_margin_m) < 0:
