@@ -24,12 +24,14 @@ def assert_clean_error(p: subprocess.CompletedProcess, needle: str) -> None:
     assert len(lines) == 1, lines
 
 
+@pytest.mark.sumo
 def test_missing_net(tmp_path):
     p = cli("--net", str(tmp_path / "missing.net.xml"), "--out", str(tmp_path / "o"))
     assert_clean_error(p, "no such file")
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.sumo
 def test_malformed_net(tmp_path):
     bad = tmp_path / "bad.net.xml"
     bad.write_text("<net><edge")
@@ -37,6 +39,7 @@ def test_malformed_net(tmp_path):
     assert_clean_error(p, "not well-formed")
 
 
+@pytest.mark.sumo
 def test_net_without_unsignalized_junction(tmp_path):
     import sumolib
     (tmp_path / "n.nod.xml").write_text('<nodes><node id="a" x="0" y="0"/><node id="b" x="100" y="0"/></nodes>')
@@ -47,6 +50,7 @@ def test_net_without_unsignalized_junction(tmp_path):
     assert_clean_error(p, "no unsignalized junction")
 
 
+@pytest.mark.sumo
 @pytest.mark.parametrize("args,needle", [
     (["--rop", "1.5"], "--rop"), (["--rop", "x"], "--rop"), (["--volume", "-10"], "--volume"),
     (["--hv-mix", "normal"], "--hv-mix"), (["--hv-mix", "bold=1"], "unknown HV type"), (["--method", "magic"], "--method"),
@@ -59,6 +63,7 @@ def test_bad_options(tmp_path, args, needle):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.sumo
 def test_unwritable_out(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
@@ -66,6 +71,7 @@ def test_unwritable_out(tmp_path):
     assert_clean_error(p, "--out")
 
 
+@pytest.mark.sumo
 def test_out_that_is_not_a_run_is_not_replaced(tmp_path):
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "thesis.tex").write_text("precious")
@@ -81,12 +87,14 @@ def test_a_short_run_prints_a_summary(tmp_path):
     assert "avg travel speed" in p.stdout and (tmp_path / "r" / "metrics.json").is_file()
 
 
+@pytest.mark.sumo
 def test_metrics_on_an_unreadable_trajectory_file(tmp_path):
     (tmp_path / "trajectories.csv").write_bytes(b"\x00\xff\xfe garbage \x00")
     p = cli("metrics", str(tmp_path))
     assert_clean_error(p, "trajectories.csv")
 
 
+@pytest.mark.sumo
 def test_metrics_on_a_directory_that_is_not_a_run(tmp_path):
     p = cli("metrics", str(tmp_path))
     assert_clean_error(p, "no such file")

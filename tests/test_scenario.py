@@ -65,6 +65,7 @@ def test_missing_and_malformed_nets(tmp_path):
         load_scenario(bad)
 
 
+@pytest.mark.sumo
 def test_net_without_unsignalized_junction(tmp_path):
     import sumolib
     d = tmp_path

@@ -19,7 +19,7 @@ from ncl_sumo.calibration.irl import DEFAULT_L2
 from ncl_sumo.calibration.layouts import LAYOUTS
 from ncl_sumo.calibration.pipeline import CalibrationResult, CalibrationSettings, calibrate
 from ncl_sumo.calibration.synthetic import synthetic_tracks, write_interaction_csv
-from ncl_sumo.cli import OneLineParser
+from ncl_sumo.cli_args import OneLineParser
 from ncl_sumo.errors import UserError
 
 

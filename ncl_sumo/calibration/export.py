@@ -113,7 +113,7 @@ def export_tracks(run_dir: FsPath | str, out: FsPath | str) -> tuple[FsPath, FsP
 
 
 def parser() -> argparse.ArgumentParser:
-    from ncl_sumo.cli import OneLineParser
+    from ncl_sumo.cli_args import OneLineParser
     p = OneLineParser(prog="python -m ncl_sumo export-tracks", description=(
         "Write a run's trajectories in the INTERACTION-dataset CSV layout (input of 'calibrate'), "
         "and the simulated driver type of every track beside it (<out stem>.vehicles.csv)."))

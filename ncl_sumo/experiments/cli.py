@@ -44,7 +44,7 @@ from pathlib import Path as FsPath
 
 import pandas as pd
 
-from ncl_sumo.cli import OneLineParser, _int, _path, add_set_option, default_net
+from ncl_sumo.cli_args import OneLineParser, _int, _path, add_set_option, default_net
 from ncl_sumo.config import MAX_DURATION_S, STEP_S, DriverPopulation, Method
 from ncl_sumo.errors import UserError
 from ncl_sumo.experiments import figures, findings, report, results, sweep

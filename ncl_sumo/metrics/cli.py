@@ -77,7 +77,7 @@ def _pet_window(text: str) -> float:
 
 
 def main(argv: list[str]) -> int:
-    from ncl_sumo.cli import OneLineParser
+    from ncl_sumo.cli_args import OneLineParser
 
     ap = OneLineParser(prog="python -m ncl_sumo metrics", description=__doc__)
     ap.add_argument("run_dir", type=_run_dir)
