@@ -22,6 +22,11 @@ STEP_S = 0.1
 # equal safety. 1.4 s keeps every CAV–CAV PET in the paper's "slight or potential" classes
 # (>= 1.31 s) with a 0.09 s margin for the 0.1 s frame; `--set separation_s=…` sweeps it.
 SEPARATION_S = 1.4
+
+# Table 2's acceleration limits [m/s²], the defaults of every controller's and model's settings.
+ACCEL_MPS2 = 2.0  # "accelerate"
+DECEL_MPS2 = 2.0  # "decelerate": comfortable braking
+BRAKE_MPS2 = 4.0  # "brake": the hardest braking any controller plans
 # Upper bounds of the run options (an unbounded value would run, or build demand, forever)
 MAX_VOLUME_VEH_H = 3600.0  # one vehicle per second per lane, about twice a lane's saturation flow
 MAX_DURATION_S = 86400.0  # one simulated day (864,000 frames)

@@ -53,7 +53,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ncl_sumo.config import STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, DECEL_MPS2, STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, free_profile, stop_profile
 from ncl_sumo.models.reservation import (
     HV_RANK,
@@ -93,9 +93,9 @@ class ReservationParams:
     grant: GrantRule = field(default_factory=GrantRule)
     hv_margin_m: float = 1.0
     hv_check_buffer_s: float = 1.0
-    accel_mps2: float = 2.0
-    decel_mps2: float = 2.0
-    brake_mps2: float = 4.0
+    accel_mps2: float = ACCEL_MPS2
+    decel_mps2: float = DECEL_MPS2
+    brake_mps2: float = BRAKE_MPS2
     min_gap_m: float = 2.2
     stop_margin_m: float = 0.5
     leader_track_s: float = 40.0

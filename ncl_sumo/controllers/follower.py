@@ -11,15 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ncl_sumo.config import STEP_S
+from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, DECEL_MPS2, STEP_S
 from ncl_sumo.world import Commands, World
 
 
 @dataclass(frozen=True)
 class IDMParams:
-    accel_mps2: float = 2.0  # a: Table 2's "accelerate"
-    decel_mps2: float = 2.0  # b: comfortable braking, Table 2's "decelerate"
-    max_brake_mps2: float = 4.0  # Table 2's "brake"
+    accel_mps2: float = ACCEL_MPS2  # a: Table 2's "accelerate"
+    decel_mps2: float = DECEL_MPS2  # b: comfortable braking, Table 2's "decelerate"
+    max_brake_mps2: float = BRAKE_MPS2  # Table 2's "brake"
     min_gap_m: float = 2.0  # s0
     headway_s: float = 1.0  # T
     delta: float = 4.0

@@ -55,7 +55,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ncl_sumo.config import NORMAL
+from ncl_sumo.config import BRAKE_MPS2, NORMAL
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.features import (
     COMFORT,
@@ -130,7 +130,7 @@ class HVParams:
     leader_lookahead_m: float = 60.0
     leader_lateral_m: float = 1.6
     min_gap_m: float = 1.0
-    brake_mps2: float = 4.0
+    brake_mps2: float = BRAKE_MPS2
     max_sweeps: int = 10
     nearest_first: bool = True
     ttc_stride: int = 3

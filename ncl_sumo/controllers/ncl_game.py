@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ncl_sumo.config import DECEL_MPS2
 from ncl_sumo.errors import UserError
 from ncl_sumo.models.lattice import LatticeConfig, Zone
 
@@ -32,7 +33,7 @@ class GameConfig:
     queue_gap_m: float = 10.0  # an HV this close behind its leader is queued (see NCLController.static_rows)
     # an HV that can still stop before its junction entry braking at this (the HV norm's
     # commitment, hv_rules.RightOfWayParams.commit_decel_mps2) yields to committed CAVs
-    hv_commit_decel_mps2: float = 2.0
+    hv_commit_decel_mps2: float = DECEL_MPS2
     hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController.static_rows)
     # An uncommitted vehicle plans with this much more than the separation, a committed one with
     # the separation itself: the slack absorbs the difference between a plan and what the other

@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, DECEL_MPS2
+
 _EPS = 1e-9
 _TOL_MPS = 1e-6
 # R3/R4 must still be moving at the gate: one standing on it would be "there" before T
@@ -54,8 +56,8 @@ class SpeedLimits:
     """
 
     vstar_mps: float
-    accel_mps2: float = 2.0
-    decel_mps2: float = 2.0
+    accel_mps2: float = ACCEL_MPS2
+    decel_mps2: float = DECEL_MPS2
 
     def __post_init__(self) -> None:
         if not (self.vstar_mps > 0 and self.accel_mps2 > 0 and self.decel_mps2 > 0):
@@ -174,7 +176,7 @@ def free_profile(v0_mps: float, lim: SpeedLimits) -> Profiles:
     return Profiles(dur, v, acc, np.ones(1, dtype=bool))
 
 
-def stop_profile(d_stop_m: float, v0_mps: float, lim: SpeedLimits, brake_max_mps2: float = 4.0) -> tuple[Profiles, float]:
+def stop_profile(d_stop_m: float, v0_mps: float, lim: SpeedLimits, brake_max_mps2: float = BRAKE_MPS2) -> tuple[Profiles, float]:
     """Keep the current speed, then brake at ``b`` to stand still ``d_stop_m`` ahead.
 
     If that needs more than ``b``, brake at once at the rate that stops there (at most

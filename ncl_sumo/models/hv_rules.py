@@ -52,6 +52,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ncl_sumo.config import ACCEL_MPS2, DECEL_MPS2
+
 # Columns of the conflict rows: one row per (vehicle, conflict area on its path).
 S_IN, S_OUT, AREA, STREAM, ENTRY = range(5)
 
@@ -75,14 +77,14 @@ class RightOfWayParams:
             "accelerate").
     """
 
-    commit_decel_mps2: float = 2.0
+    commit_decel_mps2: float = DECEL_MPS2
     entry_margin_m: float = 0.5
     keep_clear_margin_m: float = 1.0
     patience_s: float = 4.0
     waiting_zone_m: float = 3.0
     waiting_speed_mps: float = 0.5
     gap_margin_s: float = 0.5
-    start_accel_mps2: float = 2.0
+    start_accel_mps2: float = ACCEL_MPS2
 
     def __post_init__(self) -> None:
         if not self.commit_decel_mps2 > 0.0:

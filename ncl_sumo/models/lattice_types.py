@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ncl_sumo.config import CAV, SEPARATION_S, STEP_S, VEHICLE_LENGTH_M
+from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, CAV, DECEL_MPS2, SEPARATION_S, STEP_S, VEHICLE_LENGTH_M
 from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import Path
 
@@ -44,15 +44,15 @@ class LatticeConfig:
     # cross it — models/arrival.py's closed-form profiles, the ones FCFS and Batch drive.
     slot_step_s: float = 0.5
     slot_span_s: float = 10.0
-    slot_decel_mps2: float = 2.0  # Table 2's "decelerate": how hard a slot profile may slow down
+    slot_decel_mps2: float = DECEL_MPS2  # Table 2's "decelerate": how hard a slot profile may slow down
     # A standing vehicle also samples "wait, then go to v*" (not in the paper): without it a
     # waiting vehicle's only plans are to stay put or go now, so it can never claim a later
     # slot in a conflicting stream's flow and the game could starve it.
     start_delays_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0)
     start_horizons_s: tuple[float, ...] = (2.0, 3.0, 4.0)
-    accel_min_mps2: float = -4.0  # Table 2's "brake"
+    accel_min_mps2: float = -BRAKE_MPS2  # Table 2's "brake"
     brake_decels_mps2: tuple[float, ...] = (1.0, 2.0, 4.0)  # constant-deceleration stops sampled too
-    accel_max_mps2: float = 2.0  # Table 2's "accelerate"
+    accel_max_mps2: float = ACCEL_MPS2  # Table 2's "accelerate"
     curvature_max_1pm: float = 0.3
     # A zone counts as entered this far before s_in and as left this far after s_out (station
     # spacing and oblique footprints); stop points sit a little further back still.

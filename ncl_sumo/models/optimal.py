@@ -82,7 +82,7 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import coo_matrix
 
-from ncl_sumo.config import SEPARATION_S
+from ncl_sumo.config import ACCEL_MPS2, DECEL_MPS2, SEPARATION_S
 from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s, free_profile
 
 _TOL = 1e-6
@@ -642,7 +642,7 @@ def _cut(t_sorted: np.ndarray, max_window: int) -> list[tuple[int, int]]:
     return out
 
 
-def run_vehicles(run_dir: FsPath | str, lim_accel_mps2: float = 2.0, lim_decel_mps2: float = 2.0,
+def run_vehicles(run_dir: FsPath | str, lim_accel_mps2: float = ACCEL_MPS2, lim_decel_mps2: float = DECEL_MPS2,
                  completed_only: bool = True) -> tuple[list[Vehicle], float]:
     """The bound's vehicles from a run directory (vehicles.csv, trajectories.csv, scenario.json)
     and the summed unavoidable delay of the counted trips (free run from the first recorded state

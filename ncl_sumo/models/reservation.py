@@ -20,7 +20,7 @@ from typing import Callable, Protocol
 import numpy as np
 import shapely
 
-from ncl_sumo.config import SEPARATION_S
+from ncl_sumo.config import BRAKE_MPS2, SEPARATION_S
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, arrival_profiles, earliest_arrival_s
 from ncl_sumo.world import Junction
@@ -128,7 +128,7 @@ class GrantRule:
     step_s: float = 0.1
     horizon_s: float = 120.0
     min_gap_m: float = 2.5
-    brake_mps2: float = 4.0
+    brake_mps2: float = BRAKE_MPS2
 
     def __post_init__(self) -> None:
         if self.buffer_s < 0 or self.hv_buffer_s < 0:
