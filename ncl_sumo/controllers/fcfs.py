@@ -54,7 +54,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, DECEL_MPS2, STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+from ncl_sumo.controllers.ncl_paths import path_map
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, free_profile, stop_profile
+from ncl_sumo.models.leaders import path_leaders
 from ncl_sumo.models.reservation import (
     HV_RANK,
     FCFSSequencer,
@@ -161,6 +163,7 @@ class ReservationController:
                                 np.array([r[2] for r in rs]))
         self._rec: dict[str, _Rec] = {}
         self._lane_seq: dict[str, list[str]] = {}
+        self._maps: dict = {}  # cache of path_map per (path, path)
         self._lane_of: dict[str, str] = {}
 
     def zones_of(self, stream_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -247,6 +250,10 @@ class ReservationController:
                 not_left = d_j <= s_out + p.hv_margin_m
                 lo_in = np.where(np.isnan(t_out), np.where(not_left, np.inf, -np.inf), t_out)
         s_j = _on_path(world.info[j], float(world.s_m[j]), world.info[i].path)
+        if np.isnan(s_j):  # turned onto its own lane at a diverge: in the way while its rear is near our path
+            f = self._path_map(world.info[i].path, world.info[j].path)
+            rear = f(np.array([float(world.s_m[j]) - world.info[j].length_m]))[0] if f is not None else np.nan
+            s_j = rear + world.info[j].length_m
         if np.isnan(s_j):
             return lo_in, lo_out, None
         t = np.arange(1, int(round(p.leader_track_s / p.leader_step_s)) + 1) * p.leader_step_s
@@ -357,24 +364,35 @@ class ReservationController:
             self._grant(world, index, by_rec[id(r)], r, table, hv)
             table.append(self._table_of(r))
 
+    def _path_map(self, a, b):
+        key = (a, b)  # Paths hash by identity; the key keeps them alive, so ids cannot be reused
+        if key not in self._maps:
+            self._maps[key] = path_map(a, b)
+        return self._maps[key]
+
     def _commands(self, world: World, idx: np.ndarray) -> Commands:
         p, now, dt = self.params, world.time_s, STEP_S
         nxt: dict[int, tuple[float, float]] = {}
         out_s, out_v, out_a = np.empty(idx.size), np.empty(idx.size), np.empty(idx.size)
         fallbacks = 0
-        for k in _leaders_first(world, idx):
+        # Leaders through the path maps, not SUMO's lanes: at a diverge the car ahead that has
+        # turned onto its own internal lane is still in the way (skewed net, ROP 0.6, seed 0: a
+        # CAV–CAV contact when the follower lost it as a leader).
+        lead_idx, lead_gap = path_leaders([inf.path for inf in world.info], world.s_m,
+                                          np.array([inf.length_m for inf in world.info]), self._path_map)
+        for k in _leaders_first(lead_idx, idx):
             i = idx[k]
             rec = self._rec[world.ids[i]]
             s, v = float(world.s_m[i]), rec.v_mps
             s1, v1, _ = self._state(rec, now + dt)
             a_plan = (v1 - v) / dt
-            j = int(world.leader_idx[i]) if world.leader_idx.size else -1
-            if j >= 0 and np.isfinite(world.leader_gap_m[i]):
+            j = int(lead_idx[i])
+            if j >= 0 and np.isfinite(lead_gap[i]):
                 ds_j, v_j = nxt.get(j, (float(world.speed_mps[j]) * dt, float(world.speed_mps[j])))
                 vstar = world.info[i].driver.vstar_mps
                 acc = np.linspace(min(a_plan, p.accel_mps2), -p.brake_mps2, 25)
                 v_try = np.clip(v + acc * dt, 0.0, vstar)
-                gap1 = world.leader_gap_m[i] + ds_j - 0.5 * (v + v_try) * dt
+                gap1 = float(lead_gap[i]) + ds_j - 0.5 * (v + v_try) * dt
                 ok = gap1 >= p.min_gap_m + np.maximum(v_try ** 2 - v_j ** 2, 0.0) / (2 * p.brake_mps2)
                 if not ok[0]:
                     m = int(np.argmax(ok)) if ok.any() else acc.size - 1
@@ -413,13 +431,13 @@ def _on_path(info: VehicleInfo, s_m: float, path) -> float:
     return path.s_from_lane(own.lane_ids[k], pos)
 
 
-def _leaders_first(world: World, idx: np.ndarray) -> list[int]:
-    """Positions in ``idx`` ordered so that each vehicle's same-lane leader comes before it."""
-    depth = np.zeros(world.n, dtype=int)
-    lead = world.leader_idx if world.leader_idx.size else np.full(world.n, -1)
-    for _ in range(world.n):
+def _leaders_first(lead: np.ndarray, idx: np.ndarray) -> list[int]:
+    """Positions in ``idx`` ordered so that each vehicle's leader (``lead``, -1: none) comes before it."""
+    n = lead.size
+    depth = np.zeros(n, dtype=int)
+    for _ in range(n):
         new = np.where(lead >= 0, depth[np.maximum(lead, 0)] + 1, 0)
-        new = np.minimum(new, world.n)
+        new = np.minimum(new, n)
         if np.array_equal(new, depth):
             break
         depth = new

@@ -7,9 +7,13 @@ internal lane stops being a leader, one that merged in becomes one.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ncl_sumo.geometry import Path
+
+PathMap = Callable[[np.ndarray], np.ndarray]
 
 
 def find_leaders(paths: list[Path], s_m: np.ndarray, lane_ids: list[str], lane_pos_m: np.ndarray,
@@ -39,4 +43,30 @@ def find_leaders(paths: list[Path], s_m: np.ndarray, lane_ids: list[str], lane_p
                 if s_j > s_m[i] and g < best:
                     best, leader[i] = g, j
         gap[i] = best
+    return leader, gap
+
+
+def path_leaders(paths: list[Path], s_m: np.ndarray, lengths_m: np.ndarray,
+                 path_map: Callable[[Path, Path], PathMap | None]) -> tuple[np.ndarray, np.ndarray]:
+    """Leader index (-1 if none) and gap [m] (leader's rear to own front, along own path) for
+    each vehicle, through ``path_map(own path, other path)`` (s on the other path → s on own
+    path where the two run together, NaN elsewhere; None if nowhere): unlike SUMO's lane
+    bookkeeping (:func:`find_leaders`), a vehicle that has just turned onto its own internal
+    lane at a diverge still leads the one behind until their paths are apart.
+    """
+    n = len(paths)
+    leader, gap = np.full(n, -1, dtype=int), np.full(n, np.inf)
+    groups: dict[int, list[int]] = {}
+    for j, p in enumerate(paths):
+        groups.setdefault(id(p), []).append(j)
+    rears = {key: np.array([s_m[j] - lengths_m[j] for j in js]) for key, js in groups.items()}
+    for i in range(n):
+        for key, js in groups.items():
+            f = path_map(paths[i], paths[js[0]])
+            if f is None:
+                continue
+            for j, r in zip(js, f(rears[key])):
+                g = r - s_m[i]
+                if j != i and r > s_m[i] - lengths_m[i] and g < gap[i]:  # NaN compares False
+                    gap[i], leader[i] = g, j
     return leader, gap
