@@ -41,8 +41,15 @@ class Case:
     points: tuple[CasePoint, ...]
     roles: tuple[str, ...]
     findings: tuple[str, ...]
-    demand: str = "random"  # "random" (Poisson, demand.py) or "interaction8" (hand-written routes)
+    # "random" (Poisson, demand.py), or hand-written routes (interaction8.py): "interaction8" (all CAVs, Fig. 7),
+    # "interaction8h" (heterogeneous HVs; the point's ROP > 0 turns the normal HVs into CAVs, Fig. 14)
+    demand: str = "random"
 
+
+# Case 3 (Fig. 14): the shares the eight-vehicle routes realise (interaction8.hetero_types); 1 aggressive,
+# 4 normal, 3 conservative HVs, then the 4 normal ones as CAVs. The routes fix each vehicle's type.
+H8_HV = (0.0, (("aggressive", 1 / 8), ("normal", 4 / 8), ("conservative", 3 / 8)))
+H8_CAV = (4 / 8, (("aggressive", 1 / 4), ("conservative", 3 / 4)))
 
 CASES: dict[str, Case] = {c.name: c for c in (
     Case("case1", "Case 1: 100 % CAV, control methods over lane volume (Fig. 6)",
@@ -50,6 +57,10 @@ CASES: dict[str, Case] = {c.name: c for c in (
          ("fcfs", "batch", "cl", "ncl"), ("F1", "F2", "F3", "F4", "F5")),
     Case("interaction8", "Case 1: eight-vehicle interaction, Batch vs NCL (Fig. 7)",
          (CasePoint("8veh", 1.0, 0.0),), ("batch", "ncl"), ("F6",), demand="interaction8"),
+    Case("interaction8h", "Case 3: eight-vehicle interaction with heterogeneous HVs, all HV vs normal HVs replaced "
+         "by CAVs (Fig. 14)",
+         (CasePoint("all-hv", H8_HV[0], 0.0, H8_HV[1]), CasePoint("cav", H8_CAV[0], 0.0, H8_CAV[1])),
+         ("ncl",), ("F18",), demand="interaction8h"),
     Case("case2", "Case 2: 300 veh/h, ROP 100/60/20 % with normal HVs (Figs. 8-10)",
          tuple(CasePoint(f"rop{r:g}", r, 300.0) for r in (1.0, 0.6, 0.2)),
          ("ncl", "batch"), ("F7", "F8", "F9", "F10")),
@@ -64,7 +75,7 @@ CASES: dict[str, Case] = {c.name: c for c in (
           CasePoint("xxjh-cav", 0.41, 300.0, (("aggressive", 0.13 / 0.59), ("conservative", 0.46 / 0.59)))),
          ("ncl",), ("F15", "F16", "F17")),
 )}
-CASE_ORDER = ("case1", "interaction8", "case2", "case3a", "case3b")
+CASE_ORDER = ("case1", "interaction8", "interaction8h", "case2", "case3a", "case3b")
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,8 @@
 Names:
     case1         100 % CAV; FCFS, Batch, CL, NCL; lane volume 100..500 veh/h (Fig. 6; F1-F5)
     interaction8  eight vehicles, one alone in its stream and first to arrive; Batch vs NCL (Fig. 7; F6)
+    interaction8h the same eight as HVs (V1 aggressive, the others normal/conservative) vs the normal HVs
+                  replaced by CAVs; NCL (Fig. 14; F18)
     case2         300 veh/h; NCL, Batch; ROP 1.0, 0.6, 0.2 with normal HVs (Figs. 8-10; F7-F10)
     case3a        ROP 0.6; HVs all normal / half aggressive / half conservative; NCL (Fig. 11; F11-F14)
     case3b        XXJH mix 13/41/46 % all HV vs the normal HVs replaced by CAVs; NCL (Figs. 12-13; F15-F17)
@@ -19,7 +21,7 @@ Options:
                        another method play a role (smoke tests; the report marks substitutes)
     --out DIR          case directory (default experiments/NAME, --quick: experiments/quick/NAME);
                        for 'all' the parent of the case directories (default experiments[/quick])
-    --net FILE         SUMO net (default networks/xxjh.net.xml; interaction8 needs that net)
+    --net FILE         SUMO net (default networks/xxjh.net.xml; interaction8, interaction8h need that net)
     --drivers FILE     driver-types JSON from 'calibrate' (default: paper Tables 1 and 3)
     --set KEY=VALUE    a controller setting for every run (repeatable; 'python -m ncl_sumo settings')
     --dry-run          check everything (net, drivers, settings, methods, --out), run nothing

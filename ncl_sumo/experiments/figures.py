@@ -1,4 +1,4 @@
-"""Figures like the paper's (Figs. 6-13), PNG through matplotlib's Agg canvas (no pyplot state).
+"""Figures like the paper's (Figs. 6-14), PNG through matplotlib's Agg canvas (no pyplot state).
 
 Every function takes a case's results table and its directory (run directories are
 ``case_dir / run_dir``), writes one PNG and returns its path. Means carry 95 % t intervals over
@@ -162,18 +162,28 @@ def _draw_vehicles(ax, frame: pd.DataFrame) -> None:
                 fontsize=8, ha="center", va="center", zorder=3)
 
 
-def interaction8(t: pd.DataFrame, case_dir: FsPath, out: FsPath) -> FsPath:
-    """Fig. 7: positions at three times (numbers = entry order, 1 = v0000; colour = type), speed over time."""
-    rs = roles(t)
-    fig = _new(11.0, 3.3 * len(rs) + 3.0)
-    grid = fig.add_gridspec(len(rs) + 1, 3)
-    speed_ax = fig.add_subplot(grid[len(rs), :])
+def interaction8(t: pd.DataFrame, case_dir: FsPath, out: FsPath, title: str = "Eight-vehicle interaction") -> FsPath:
+    """Figs. 7/14: positions at three times (numbers = entry order, 1 = v0000; colour = type), speed over time.
+
+    One row of snapshots per (point, method); the point is named only when the case has several.
+    """
+    points = list(dict.fromkeys(t["point"].astype(str)))
+    panels = [(p, r) for p in points for r in roles(t[t["point"].astype(str) == p])]
+    fig = _new(11.0, 3.3 * len(panels) + 3.0)
+    grid = fig.add_gridspec(len(panels) + 1, 3)
+    speed_ax = fig.add_subplot(grid[len(panels), :])
     seed = int(t["seed"].min())
-    for i, r in enumerate(rs):
-        run = _run_dirs(t, case_dir, role=r, seed=seed)[0]
+    runs = []
+    for i, (p, r) in enumerate(panels):
+        name = label(t, r) if len(points) == 1 else f"{p}, {label(t, r)}"
+        here = (t["point"].astype(str) == p) & (t["role"] == r) & (t["seed"] == seed)
+        if not here.any():
+            continue
+        run = _run_dirs(t, case_dir, point=p, role=r, seed=seed)[0]
+        runs.append(run)
         traj = pd.read_csv(run / "trajectories.csv")
         veh = pd.read_csv(run / "vehicles.csv").drop_duplicates("veh_id")
-        delay = t.loc[(t["role"] == r) & (t["seed"] == seed), DELAY].iloc[0]
+        delay = t.loc[here, DELAY].iloc[0]
         t0 = float(veh["depart_s"].max()) if len(veh) else 0.0
         frames = np.sort(traj["time_s"].unique()) if len(traj) else np.zeros(1)
         for j, want in enumerate((t0, t0 + 4.0, t0 + 8.0)):
@@ -182,20 +192,21 @@ def interaction8(t: pd.DataFrame, case_dir: FsPath, out: FsPath) -> FsPath:
             _draw_net(ax, run / "net.net.xml")
             at = float(frames[np.argmin(np.abs(frames - want))])
             _draw_vehicles(ax, traj[np.isclose(traj["time_s"], at)])
-            ax.set_title(f"{label(t, r)}, T = {at:.1f} s", fontsize=9)
+            ax.set_title(f"{name}, T = {at:.1f} s", fontsize=9)
             ax.set_xticks([])
             ax.set_yticks([])
         ts = speed_time_series(traj, 1.0)
-        speed_ax.plot(ts["t_s"], ts["mean_speed_mps"], color=_color(r),
-                      label=f"{label(t, r)}: total delay {delay:.1f} s" if pd.notna(delay) else label(t, r))
+        color = _color(r) if len(points) == 1 else f"C{i}"
+        speed_ax.plot(ts["t_s"], ts["mean_speed_mps"], color=color,
+                      label=f"{name}: total delay {delay:.1f} s" if pd.notna(delay) else name)
     speed_ax.set(xlabel="simulation time [s]", ylabel="mean speed [m/s]",
                  title=f"Mean speed of the vehicles present (seed {seed})")
     speed_ax.legend()
     speed_ax.grid(alpha=0.3)
-    present = sorted(set(t_ for r in rs for t_ in _vtypes(_run_dirs(t, case_dir, role=r, seed=seed)[0])))
+    present = sorted(set(t_ for run in runs for t_ in _vtypes(run)))
     fig.legend(handles=[Patch(facecolor=TYPE_COLORS.get(v, (0.5, 0.5, 0.5)), edgecolor="k", label=v) for v in present],
                loc="outside upper right", ncols=len(present) or 1, fontsize=8)
-    fig.suptitle("Eight-vehicle interaction: numbers = entry order (1 = v0000), colour = driver type", fontsize=10,
+    fig.suptitle(f"{title}: numbers = entry order (1 = v0000), colour = driver type", fontsize=10,
                  x=0.02, ha="left")
     return _save(fig, out)
 
@@ -305,6 +316,8 @@ def make_figures(case: str, t: pd.DataFrame, case_dir: FsPath) -> list[FsPath]:
         return [case1_speed(t, fd / "case1_speed_vs_volume.png")]
     if case == "interaction8":
         return [interaction8(t, case_dir, fd / "interaction8.png")]
+    if case == "interaction8h":
+        return [interaction8(t, case_dir, fd / "interaction8h.png", "Case 3 (Fig. 14)")]
     if case == "case2":
         rops = sorted(pd.to_numeric(t["rop"]).unique(), reverse=True)
         return [case2_speed_delay(t, fd / "case2_speed_delay.png"),

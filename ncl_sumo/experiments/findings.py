@@ -1,4 +1,4 @@
-"""The paper's findings F1–F17 (SPEC §8) as rules over the results tables.
+"""The paper's findings F1–F18 (SPEC §8; F18 is Case 3, Fig. 14) as rules over the results tables.
 
 Each rule reads one case's table (rows by ``role``, the method of the case definition) and
 returns what we measured, with 95 % intervals over seeds, and a verdict:
@@ -62,6 +62,7 @@ STATEMENTS = {
     "F15": ("case3b", "Replacing the normal HVs by CAVs raises average speed by about 0.3 m/s."),
     "F16": ("case3b", "... and cuts total delay by about 42.5 %."),
     "F17": ("case3b", "... and makes PET more concentrated, with a higher minimum."),
+    "F18": ("interaction8h", "Replacing the normal HVs with CAVs lowers the total delay (Fig. 14)."),
 }
 
 CRITERIA = {
@@ -87,6 +88,8 @@ CRITERIA = {
     "F15": "xxjh-cav − xxjh-hv speed (paired): CI above 0 and mean within 0.3 ± 0.15 m/s.",
     "F16": "Per-seed relative change of total delay (xxjh-cav vs xxjh-hv): CI below 0 and mean within −42.5 % ± 15 points.",
     "F17": "xxjh-cav − xxjh-hv (paired): PET interquartile range CI below 0 and minimum PET CI above 0.",
+    "F18": "cav − all-hv total delay (paired by seed): CI below 0. The mean travel speed of both points is "
+           "reported, not judged (the paper: slightly lower at first, better later).",
 }
 
 Outcome = tuple[str, Verdict]
@@ -340,9 +343,23 @@ def f17(t):
     return _judge(text, [iqr, low], iqr.below(0) and low.above(0))
 
 
+H8 = ("all-hv", "cav")
+
+
+def f18(t):
+    if (m := _ncl(t, H8)):
+        return m, Verdict.NOT_MEASURED
+    hv_d, cav_d = (by_seed(t, DELAY, role="ncl", point=p) for p in H8)
+    d = paired(cav_d, hv_d)
+    hv_v, cav_v = (mean_ci(by_seed(t, SPEED, role="ncl", point=p)) for p in H8)
+    text = (f"total delay cav − all-hv {d.fmt(1, 's', True)} (all-hv {mean_ci(hv_d).fmt(1, 's')}, "
+            f"cav {mean_ci(cav_d).fmt(1, 's')}); speed all-hv {hv_v.fmt(2, 'm/s')}, cav {cav_v.fmt(2, 'm/s')}")
+    return _judge(text, [d], d.below(0))
+
+
 RULES: dict[str, Callable[[pd.DataFrame | None], Outcome]] = {
     "F1": f1, "F2": f2, "F3": f3, "F4": f4, "F5": f5, "F6": f6, "F7": f7, "F8": f8, "F9": f9, "F10": f10,
-    "F11": f11, "F12": f12, "F13": f13, "F14": f14, "F15": f15, "F16": f16, "F17": f17,
+    "F11": f11, "F12": f12, "F13": f13, "F14": f14, "F15": f15, "F16": f16, "F17": f17, "F18": f18,
 }
 
 

@@ -35,9 +35,9 @@ def run_one(spec: RunSpec) -> dict:
     """Worker: run one simulation into ``spec.run_dir``; returns its metrics."""
     cfg = spec.config()
     with _SUMO_LOCK:
-        if spec.demand == "interaction8":
+        if spec.demand in ("interaction8", "interaction8h"):
             from ncl_sumo.experiments.interaction8 import run_with_routes
-            _, metrics = run_with_routes(cfg)
+            _, metrics = run_with_routes(cfg, spec.demand)
         else:
             from ncl_sumo.run import run
             _, metrics = run(cfg)
