@@ -22,7 +22,7 @@ from ncl_sumo.scenario import load_scenario
 
 CASE = "interaction8h"
 # by departure order at seed 0: V1 (E→W), then N, S, N, S, N, S, N (the approaches interleave)
-SEED0_HV = ["aggressive", "normal", "normal", "normal", "normal", "conservative", "conservative", "conservative"]
+SEED0_HV = ["normal", "normal", "normal", "normal", "aggressive", "conservative", "conservative", "conservative"]
 
 
 def specs(tmp_path, net, seeds=1, duration=80.0):
@@ -62,10 +62,12 @@ def test_route_files_give_each_vehicle_its_type(tmp_path, xxjh_net, seed):
         assert [v.get("id") for v in vehicles] == [f"v{i:04d}" for i in range(8)]
         defined = {t.get("id") for t in root.findall("vType")}
         assert {v.get("type") for v in vehicles} <= defined  # every type the routes use has its vType
-        assert [float(v.get("depart")) for v in vehicles] == [r[0] for r in interaction8.schedule(seed)]
+        rows = interaction8.schedule(seed, interaction8.LONE_DEPART_H_S)
+        assert [float(v.get("depart")) for v in vehicles] == [r[0] for r in rows]
+        lone = next(k for k, r in enumerate(rows) if r[1] == interaction8.LONE[0])
         by_point[spec.point] = [v.get("type") for v in vehicles]
     hv, cav = by_point["all-hv"], by_point["cav"]
-    assert hv[0] == cav[0] == "aggressive"  # V1 = v0000 stays an aggressive HV
+    assert hv[lone] == cav[lone] == "aggressive"  # V1 (the lone vehicle) stays an aggressive HV
     assert "cav" not in hv and hv.count("normal") == 4 and hv.count("conservative") == 3
     assert cav == ["cav" if t == "normal" else t for t in hv]  # exactly the normal HVs became CAVs
     if seed == 0:
@@ -148,7 +150,7 @@ def test_both_points_run_through_the_sweep(tmp_path, xxjh_net):
         assert (spec.run_dir / "metrics.json").is_file()
         veh = pd.read_csv(spec.run_dir / "vehicles.csv").drop_duplicates("veh_id")
         assert len(veh) == 8 and veh["arrived_s"].notna().all()  # every vehicle arrived
-        assert veh.set_index("veh_id").loc["v0000", "vtype"] == "aggressive"
+        assert (veh["vtype"] == "aggressive").sum() == 1  # V1
         assert ("cav" in set(veh["vtype"])) == (spec.point == "cav")
     assert (t["vehicles_arrived"] == 8).all() and (t["collisions"] == 0).all()
     figs = make_figures(CASE, t, tmp_path)

@@ -13,7 +13,8 @@ headways by a seeded random amount (v0000 stays first), so that several seeds gi
 ``RunConfig.route_file``, the only difference to a normal run.
 
 Case 3 of the paper (Fig. 14, case ``interaction8h``, demand ``"interaction8h"``) is the same
-schedule with human drivers: V1 = v0000 is an **aggressive HV** and the seven vehicles of the two
+schedule with human drivers, V1 departing at :data:`LONE_DEPART_H_S` so that it meets the
+platoons: V1 (the lone vehicle) is an **aggressive HV** and the seven vehicles of the two
 approaches are normal and conservative HVs, fixed by :data:`HETERO_TYPES` per approach and
 position in that approach's departure order: north → south normal, normal, conservative,
 conservative; south → north normal, normal, conservative. So 4 of the 7 are normal and 3
@@ -65,12 +66,18 @@ HETERO_TYPES = {
     "S2C_0": ("normal", "normal", "conservative"),
 }
 DEMANDS = ("interaction8", "interaction8h")
+# Case 3: V1 (aggressive, departing at its v0 = 6.29 m/s) leaves 5 s after the others would have
+# let it go first: departing at 0 s like Fig. 7's lone CAV, it cleared the junction at ~8 s, before
+# the platoon leaders (3.31 m/s) reached it at ~12 s, so nobody interacted with it. At 5 s it
+# reaches the junction as the platoon leaders do (it is then not the first to enter the net).
+LONE_DEPART_H_S = 5.0
 
 
-def schedule(seed: int) -> list[tuple[float, str, str]]:
-    """Sorted (depart time [s], from lane, to edge) of the eight vehicles for ``seed``."""
+def schedule(seed: int, lone_depart_s: float | None = None) -> list[tuple[float, str, str]]:
+    """Sorted (depart time [s], from lane, to edge) of the eight vehicles for ``seed``
+    (``lone_depart_s``: the lone vehicle's departure instead of LONE's)."""
     rng = np.random.default_rng(seed)
-    rows = [(LONE[2][0], LONE[0], LONE[1])]
+    rows = [(LONE[2][0] if lone_depart_s is None else lone_depart_s, LONE[0], LONE[1])]
     for lane, to_edge, times in PLATOONS:
         t = np.asarray(times, dtype=float)
         if seed > 0:
@@ -119,7 +126,7 @@ def write_routes(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, out_f
     if demand not in DEMANDS:
         raise UserError(f"unknown eight-vehicle demand {demand!r}; choose from {', '.join(DEMANDS)}")
     choices = {(c.from_lane, c.edges[1]): c for c in route_choices(scenario, net) if len(c.edges) > 1}
-    rows = schedule(cfg.seed)
+    rows = schedule(cfg.seed, LONE_DEPART_H_S if demand == "interaction8h" else None)
     if demand == "interaction8":
         vtypes = [cfg.population.cav] * len(rows)
     else:
