@@ -1,4 +1,4 @@
-"""REPORT.md: one row per finding F1–F17 — the paper's statement, our figure, the verdict.
+"""REPORT.md: one row per finding F1–F18 — the paper's statement, our figure, the verdict.
 
 The report states facts: numbers are means with 95 % t intervals over seeds (differences
 paired by seed), the verdict follows the written criterion, and a method that stood in for
