@@ -34,9 +34,11 @@ def run_parser() -> argparse.ArgumentParser:
         "Simulate an unsignalized intersection in SUMO with CAVs (NCL game, CL game, FCFS, Batch) and human drivers "
         "(non-cooperative game). Sub-commands: calibrate, experiment, metrics, settings (see 'python -m ncl_sumo SUB --help')."))
     p.add_argument("--net", type=_path("--net"), default=None, help="SUMO .net.xml (default networks/xxjh.net.xml)")
-    p.add_argument("--method", choices=[m.value for m in Method], default=DEFAULT_METHOD.value,
-                   help="CAV control: ncl (default), cl, fcfs, batch; sumo = SUMO drives everyone; "
-                        "follower = loop scaffold (IDM path follower for every vehicle)")
+    p.add_argument("--method", default=DEFAULT_METHOD.value, metavar="METHOD",
+                   help="CAV control: ncl (default), cl, fcfs, batch, optimal; sumo = SUMO drives everyone; "
+                        "follower = loop scaffold (IDM path follower for every vehicle); or your own controller "
+                        "class, package.module:ClassName or path/to/file.py:ClassName (protocol: "
+                        "ncl_sumo/controllers/loader.py)")
     p.add_argument("--rop", type=_float("--rop", 0.0, 1.0), default=1.0,
                    help="rate of penetration: share of CAVs in [0, 1] (default 1)")
     p.add_argument("--volume", type=_float("--volume", 0.0, MAX_VOLUME_VEH_H), default=300.0,
@@ -73,11 +75,12 @@ def hv_mix_option(text: str) -> tuple[tuple[tuple[str, float], ...], tuple[tuple
 
 
 def _config(args: argparse.Namespace) -> RunConfig:
+    from ncl_sumo.controllers.loader import parse_method
     from ncl_sumo.settings import parse_settings
 
+    method = parse_method(args.method, "--method")  # a user's class is loaded and checked here
     net = args.net if args.net is not None else default_net()
-    method = Method(args.method)
-    out = args.out or FsPath("runs") / f"{method.value}_rop{args.rop:g}_v{args.volume:g}_s{args.seed}"
+    out = args.out or FsPath("runs") / f"{method.slug}_rop{args.rop:g}_v{args.volume:g}_s{args.seed}"
     population = DriverPopulation.load(args.drivers) if args.drivers else DriverPopulation()
     settings = parse_settings(args.settings)
     mix, given = hv_mix_option(args.hv_mix)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import enum
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
@@ -41,6 +42,41 @@ class Method(str, enum.Enum):
     OPTIMAL = "optimal"  # receding-horizon minimum-delay MILP (controllers/optimal.py)
     SUMO = "sumo"
     FOLLOWER = "follower"  # loop scaffold: target speed + safe gap, not a model of the paper
+
+    @property
+    def slug(self) -> str:
+        """The method's part of a run directory's name."""
+        return self.value
+
+
+@dataclass(frozen=True)
+class UserMethod:
+    """A CAV controller class of the user's: ``--method package.module:Class`` or ``--method path/file.py:Class``.
+
+    Only the names are kept (picklable, so that experiment workers re-import the class in their
+    own process); :mod:`ncl_sumo.controllers.loader` loads and checks the class and documents
+    the protocol it implements.
+
+    Attributes:
+        spec: the text as given, the method's name in metrics.json, results tables and reports.
+        file: the absolute path of a ``FILE.py`` spec (resolved once, when parsed), None for a module spec.
+    """
+
+    spec: str
+    file: str | None = None
+
+    @property
+    def value(self) -> str:
+        """What a run records as its method (as ``Method.value`` does for a built-in one)."""
+        return self.spec
+
+    @property
+    def slug(self) -> str:
+        """The spec as one file-name part: ``docs/examples/rhr.py:RHR`` -> ``docs_examples_rhr.py_RHR``."""
+        return re.sub(r"[^A-Za-z0-9_.-]+", "_", self.spec).strip("._-")[:80] or "user"
+
+
+AnyMethod = Method | UserMethod
 
 
 @dataclass(frozen=True)
@@ -189,7 +225,7 @@ class RunConfig:
 
     net_file: FsPath
     out_dir: FsPath
-    method: Method = Method.NCL
+    method: AnyMethod = Method.NCL  # a built-in method or a user's controller class (UserMethod)
     rop: float = 0.0
     volume_veh_h: float = 300.0
     hv_mix: tuple[tuple[str, float], ...] = (("normal", 1.0),)

@@ -3,11 +3,14 @@
 ``--method`` chooses the CAV controller; HVs always decide by the non-cooperative game, except
 under ``sumo`` (SUMO drives everyone) and ``follower`` (the loop scaffold drives everyone).
 Each controller gets its effective parameters from :mod:`ncl_sumo.settings` (defaults, then
-``separation_s``, then ``--set <controller>.<field>=...``).
+``separation_s``, then ``--set <controller>.<field>=...``). A user's controller class
+(``--method package.module:Class`` or ``path/file.py:Class``, a :class:`UserMethod`) is built as
+``Class(scenario)`` and drives the CAVs like a built-in CAV method; see
+:mod:`ncl_sumo.controllers.loader` for the protocol.
 """
 from __future__ import annotations
 
-from ncl_sumo.config import Method
+from ncl_sumo.config import AnyMethod, Method, UserMethod
 from ncl_sumo.controllers.batch import BatchController
 from ncl_sumo.controllers.fcfs import FCFSController
 from ncl_sumo.controllers.follower import PathFollower
@@ -18,9 +21,12 @@ from ncl_sumo.settings import Settings, params_for
 from ncl_sumo.world import Controller, Scenario
 
 
-def build_controllers(method: Method, scenario: Scenario,
+def build_controllers(method: AnyMethod, scenario: Scenario,
                       settings: Settings | None = None) -> tuple[Controller | None, Controller | None]:
     """(CAV controller, HV controller); None means SUMO drives that class itself."""
+    if isinstance(method, UserMethod):
+        from ncl_sumo.controllers.loader import build
+        return build(method, scenario), HVController(scenario, params_for("hv", settings))
     if method is Method.SUMO:
         return None, None
     if method is Method.FOLLOWER:

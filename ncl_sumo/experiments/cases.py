@@ -4,14 +4,17 @@ A *case* is a list of points (ROP, lane volume, HV mix) crossed with the methods
 A method in a case definition is a *role* (``ncl``, ``batch``, ...); ``--methods`` may let
 another method play a role (``ncl=follower``, a smoke test while NCL is not built) or replace
 the method list outright (``sumo,follower``). The findings always read roles, and the report
-names every substitute, so a follower standing in for NCL is never mistaken for NCL.
+names every substitute, so a follower standing in for NCL is never mistaken for NCL. A method
+may also be a user's controller class, ``package.module:Class`` or ``path/file.py:Class``
+(``ncl=my_ctrl.py:MyCtrl``; see :mod:`ncl_sumo.controllers.loader`): parsing loads and checks the
+class, a :class:`RunSpec` constructs it once on the net, both before any run starts.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
-from ncl_sumo.config import MAX_DURATION_S, STEP_S, DriverPopulation, Method, RunConfig
+from ncl_sumo.config import MAX_DURATION_S, STEP_S, AnyMethod, DriverPopulation, Method, RunConfig, UserMethod
 from ncl_sumo.errors import UserError
 from ncl_sumo.settings import Settings
 
@@ -82,10 +85,10 @@ CASE_ORDER = ("case1", "interaction8", "interaction8h", "case2", "case3a", "case
 class MethodPlan:
     """How ``--methods`` changes a case: a full replacement list or role → method substitutes."""
 
-    replace: tuple[Method, ...] = ()
-    substitute: tuple[tuple[str, Method], ...] = ()
+    replace: tuple[AnyMethod, ...] = ()
+    substitute: tuple[tuple[str, AnyMethod], ...] = ()
 
-    def assign(self, case: Case) -> tuple[tuple[str, Method], ...]:
+    def assign(self, case: Case) -> tuple[tuple[str, AnyMethod], ...]:
         """(role, method actually run) pairs for ``case``."""
         if self.replace:
             return tuple((m.value, m) for m in self.replace)
@@ -98,15 +101,23 @@ class MethodPlan:
         return pairs
 
 
-def _method(text: str) -> Method:
+def _method(text: str) -> AnyMethod:
+    """A built-in method, or a user's controller spec (loaded and checked now: a bad one is a UserError)."""
+    from ncl_sumo.controllers.loader import parse_method
+    return parse_method(text, "--methods")
+
+
+def _role(text: str) -> str:
     try:
-        return Method(text.strip())
+        return Method(text.strip()).value
     except ValueError:
-        raise UserError(f"--methods: unknown method {text.strip()!r}; choose from {', '.join(m.value for m in Method)}") from None
+        raise UserError(f"--methods: unknown method {text.strip()!r} as a role; a role is a built-in method name "
+                        f"({', '.join(m.value for m in Method)})") from None
 
 
 def parse_methods(text: str | None) -> MethodPlan:
-    """``"sumo,follower"`` (replace the case's methods) or ``"ncl=follower,batch=sumo"`` (substitutes)."""
+    """``"sumo,follower"`` (replace the case's methods) or ``"ncl=follower,batch=sumo"`` (substitutes);
+    any method may be a user's class, ``"ncl=docs/examples/right_hand_rule.py:RightHandRule"``."""
     if text is None:
         return MethodPlan()
     parts = [p for p in text.split(",") if p.strip()]
@@ -123,8 +134,7 @@ def parse_methods(text: str | None) -> MethodPlan:
     subs = []
     for p in parts:
         role, _, method = p.partition("=")
-        _method(role)  # a role is a method name of the paper's cases
-        subs.append((role.strip(), _method(method)))
+        subs.append((_role(role), _method(method)))  # a role is a method name of the paper's cases
     if len({r for r, _ in subs}) != len(subs):
         raise UserError("--methods: a role is given twice")
     return MethodPlan(substitute=tuple(subs))
@@ -137,7 +147,7 @@ class RunSpec:
     case: str
     point: str
     role: str
-    method: Method
+    method: AnyMethod
     rop: float
     volume_veh_h: float
     hv_mix: tuple[tuple[str, float], ...]
@@ -152,6 +162,13 @@ class RunSpec:
     @property
     def key(self) -> str:
         return self.run_dir.name
+
+    def __post_init__(self) -> None:
+        # a user's class is constructed once per net where the sweep is planned (cached): a constructor that
+        # raises stops the sweep before any run; unpickling in a worker does not call this again
+        if isinstance(self.method, UserMethod):
+            from ncl_sumo.controllers.loader import check_builds
+            check_builds(self.method, str(self.net_file))
 
     def config(self) -> RunConfig:
         population = DriverPopulation.load(self.drivers_file) if self.drivers_file else DriverPopulation()
@@ -198,7 +215,7 @@ class SweepPlan:
             for point in case.points:
                 for role, method in self.methods.assign(case):
                     for seed in range(self.seeds):
-                        run_dir = FsPath(self.out_dirs[name]).resolve() / "runs" / f"{point.label}__{method.value}__s{seed}"
+                        run_dir = FsPath(self.out_dirs[name]).resolve() / "runs" / f"{point.label}__{method.slug}__s{seed}"
                         out.append(RunSpec(name, point.label, role, method, point.rop, point.volume_veh_h, point.hv_mix,
                                            seed, self.duration_s, FsPath(self.net_file).resolve(), run_dir,
                                            case.demand, FsPath(self.drivers_file).resolve() if self.drivers_file else None,
