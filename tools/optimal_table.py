@@ -7,7 +7,8 @@ For every finished 100 % CAV run under ``DIR/<case>/runs/*`` (or ``DIR/runs/*``)
 :func:`ncl_sumo.models.optimal.bound_from_run`: the optimum of the relaxed minimum-delay programme
 over that run's completed trips (their recorded entry times and speeds), at the separation the
 run's controllers kept (``metrics.json`` ``settings.separation_s``, else ``config.SEPARATION_S``).
-It is cached beside the run as ``optimal_bound.json``. One Markdown row per (case, point, method):
+A run's own ``metrics.json`` ``optimal_delay_s`` (written by runs of this build, the same function) is used when
+present; else it is computed and cached beside the run as ``optimal_bound.json``. One Markdown row per (case, point, method):
 runs, mean total delay, mean bound, and delay / bound with its mean and 95 % interval over seeds
 (Student t). A ratio of 1.25 means the method lost 25 % more time than any schedule must.
 A run with ``separation_relaxed`` events kept less than the separation somewhere, so its bound is
@@ -35,6 +36,8 @@ def bound(run_dir: Path, metrics: dict) -> float:
     from ncl_sumo.models.optimal import bound_from_run
 
     sep = (metrics.get("settings") or {}).get("separation_s") or SEPARATION_S
+    if metrics.get("optimal_delay_s") is not None:  # the run computed it itself (run.py, same function, rounded)
+        return float(metrics["optimal_delay_s"])
     cache = run_dir / CACHE
     if cache.is_file():
         data = json.loads(cache.read_text())
