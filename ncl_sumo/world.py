@@ -214,7 +214,8 @@ class Commands:
 
 
 class Controller(Protocol):
-    """Decides, every frame, the next state of the vehicles it controls."""
+    """Decides, every frame, the next state of the vehicles it controls. How to write one and run
+    it (``--method path/to/file.py:ClassName``): :mod:`ncl_sumo.controllers.loader`."""
 
     def decide(self, world: World, mask: np.ndarray) -> Commands:
         """``mask`` (n,) marks the vehicles of ``world`` this controller must command."""
