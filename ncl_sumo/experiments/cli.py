@@ -272,8 +272,9 @@ def main(argv: list[str]) -> int:
     # the header describes the tables as they are (with --report-only they may differ from the options)
     done = [t for t in tables.values() if not t.empty]
     seeds = max((int(t["seed"].nunique()) for t in done), default=plan.seeds)
+    seeds_min = min((int(t["seed"].nunique()) for t in done), default=seeds)
     duration = float(pd.concat([t["duration_s"] for t in done]).max()) if done else plan.duration_s
-    ctx = dict(command=command, seeds=seeds, duration_s=duration, net_name=net.name,
+    ctx = dict(command=command, seeds=seeds, seeds_min=seeds_min, duration_s=duration, net_name=net.name,
                unavailable=tuple(sorted(m.value for m in missing)), failed=tuple(failed),
                settings=settings_line(dirs, None if args.report_only else settings))
     for c in names:
