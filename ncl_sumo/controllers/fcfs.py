@@ -54,7 +54,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, DECEL_MPS2, STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
-from ncl_sumo.controllers.ncl_paths import path_map
+from ncl_sumo.controllers.ncl_paths import PathMaps
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, free_profile, stop_profile
 from ncl_sumo.models.leaders import path_leaders
 from ncl_sumo.models.reservation import (
@@ -163,7 +163,7 @@ class ReservationController:
                                 np.array([r[2] for r in rs]))
         self._rec: dict[str, _Rec] = {}
         self._lane_seq: dict[str, list[str]] = {}
-        self._maps: dict = {}  # cache of path_map per (path, path)
+        self._path_map = PathMaps()  # path_map, cached
         self._lane_of: dict[str, str] = {}
 
     def zones_of(self, stream_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -363,12 +363,6 @@ class ReservationController:
         for r in sorted(redo, key=lambda r: (not r.committed, r.key)):
             self._grant(world, index, by_rec[id(r)], r, table, hv)
             table.append(self._table_of(r))
-
-    def _path_map(self, a, b):
-        key = (a, b)  # Paths hash by identity; the key keeps them alive, so ids cannot be reused
-        if key not in self._maps:
-            self._maps[key] = path_map(a, b)
-        return self._maps[key]
 
     def _commands(self, world: World, idx: np.ndarray) -> Commands:
         p, now, dt = self.params, world.time_s, STEP_S

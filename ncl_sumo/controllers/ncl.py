@@ -76,8 +76,7 @@ import numpy as np
 from ncl_sumo.config import STEP_S
 from ncl_sumo.controllers.ncl_frame import Frame, Memory
 from ncl_sumo.controllers.ncl_game import GameConfig, GameVehicle, allocations, objective, straight_equivalent_m
-from ncl_sumo.controllers.ncl_paths import earliest_s, path_map, stream_zones
-from ncl_sumo.geometry import Path
+from ncl_sumo.controllers.ncl_paths import PathMaps, earliest_s, stream_zones
 from ncl_sumo.models.lattice import LeaderTrack, Reservations, Zone
 from ncl_sumo.world import Commands, Scenario, World
 
@@ -104,7 +103,7 @@ class NCLController:
         self.memory = Memory()
         self.zones = {sid: sorted(rows, key=lambda r: r[1]) for sid, rows in stream_zones(scenario).items()}
         self.conflicting = {sid: {r[3] for r in rows} for sid, rows in self.zones.items()}  # stream → foes
-        self._maps: dict[tuple[Path, Path], object] = {}  # cache of path_map
+        self.path_map = PathMaps()  # path_map, cached
         self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}  # cache: zones on each vehicle's path
 
     # --- per-frame context -----------------------------------------------------------------
@@ -215,12 +214,6 @@ class NCLController:
         v0, a0 = max(float(world.speed_mps[j]), 0.0), min(float(world.accel_mps2[j]), 0.0)
         tt = np.minimum(t, v0 / -a0) if a0 < 0 else t
         return float(world.s_m[j]) + v0 * tt + 0.5 * a0 * tt**2, np.maximum(v0 + a0 * tt, 0.0)
-
-    def path_map(self, a: Path, b: Path):
-        key = (a, b)  # Paths hash by identity; the key keeps them alive, so ids cannot be reused
-        if key not in self._maps:
-            self._maps[key] = path_map(a, b)
-        return self._maps[key]
 
     def track(self, world: World, i: int, j: int, front_s: np.ndarray, speed: np.ndarray) -> LeaderTrack | None:
         f = self.path_map(world.info[i].path, world.info[j].path)

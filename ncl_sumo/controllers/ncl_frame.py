@@ -16,9 +16,10 @@ import numpy as np
 
 from ncl_sumo.config import STEP_S
 from ncl_sumo.controllers.ncl_game import allocations, objective
-from ncl_sumo.geometry import Path, wrap_angle
+from ncl_sumo.geometry import wrap_angle
 from ncl_sumo.models.lattice import Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations, make_planners
 from ncl_sumo.models.lattice_types import time_mean
+from ncl_sumo.models.leaders import path_leaders
 from ncl_sumo.world import Commands, Junction, World
 
 if TYPE_CHECKING:
@@ -139,24 +140,9 @@ class Frame:
         """The vehicle whose rear is nearest ahead on each planned vehicle's path (-1: none),
         found through the path maps, so that vehicles on a diverging connection still count
         until they are clear (SUMO's same-lane leader loses them as soon as the front turns)."""
-        w = self.w
-        lead = np.full(w.n, -1, dtype=int)
-        groups: dict[Path, list[int]] = {}
-        for j, inf in enumerate(w.info):
-            groups.setdefault(inf.path, []).append(j)
-        rears = {p: np.array([w.s_m[j] - w.info[j].length_m for j in js]) for p, js in groups.items()}
-        for i in range(w.n):  # planned CAVs follow their leaders; HVs' leaders tell who is queued
-            pa, s_i, rear_i = w.info[i].path, float(w.s_m[i]), float(w.s_m[i]) - w.info[i].length_m
-            best = np.inf
-            for pb, js in groups.items():
-                f = self.c.path_map(pa, pb)
-                if f is None:
-                    continue
-                r = f(rears[pb])
-                for j, rj in zip(js, r):
-                    if j != i and rj > rear_i and rj - s_i < best:  # NaN compares False
-                        best, lead[i] = rj - s_i, j
-        return lead
+        w = self.w  # planned CAVs follow their leaders; HVs' leaders tell who is queued
+        return path_leaders([inf.path for inf in w.info], w.s_m, np.array([inf.length_m for inf in w.info]),
+                            self.c.path_map)[0]
 
     def _ego(self, i: int) -> Ego:
         w, vh, info = self.w, self.vehs[i], self.w.info[i]

@@ -67,6 +67,20 @@ def earliest_s(dist_m: float, v_mps: float, vmax_mps: float, accel_mps2: float) 
     return t_acc + (dist_m - d_acc) / vmax_mps
 
 
+class PathMaps:
+    """:func:`path_map` cached per (path, path): ``maps(a, b)``. Paths hash by identity; the
+    key keeps them alive, so ids cannot be reused."""
+
+    def __init__(self) -> None:
+        self._maps: dict[tuple[Path, Path], Callable[[np.ndarray], np.ndarray] | None] = {}
+
+    def __call__(self, a: Path, b: Path) -> Callable[[np.ndarray], np.ndarray] | None:
+        key = (a, b)
+        if key not in self._maps:
+            self._maps[key] = path_map(a, b)
+        return self._maps[key]
+
+
 def stream_zones(scenario: Scenario) -> dict[str, list[tuple[Hashable, float, float, str]]]:
     """Per stream: (key, s_in, s_out, other stream) of every stream it must keep the gap to.
 
