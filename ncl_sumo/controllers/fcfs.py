@@ -298,12 +298,34 @@ class ReservationController:
 
     # --- the frame --------------------------------------------------------------------------
     def decide(self, world: World, mask: np.ndarray) -> Commands:
+        """One frame: bookkeeping, triage of every controlled CAV's request, re-grant, commands."""
         idx = np.flatnonzero(mask)
         if idx.size == 0:
             self._rec.clear()
             return Commands.empty()
-        p, now = self.params, world.time_s
         index = world.index()
+        cur, hv = self._sync(world, idx)
+        need: list[_Rec] = []
+        pushed = False
+        for i in idx:
+            rec = self._triage(world, int(i), cur[i], hv)
+            if rec.stale or rec.windows is None and not rec.committed:
+                need.append(rec)
+                # a committed vehicle pushed off its profile before clearing its zones may now
+                # clash with anyone not committed: they are all re-planned around it
+                pushed = pushed or (rec.committed and rec.area.size > 0 and float(world.s_m[i]) < rec.s_clear_m.max())
+        if need:
+            self._replan(world, index, idx, need, pushed, hv)
+        for i in idx:
+            rec = self._rec[world.ids[i]]
+            if rec.plan is None:
+                rec.plan = free_profile(rec.v_mps, self._limits(world.info[i]))
+                rec.t0_s, rec.s0_m, rec.stale = world.time_s, float(world.s_m[i]), False
+        return self._commands(world, idx)
+
+    def _sync(self, world: World, idx: np.ndarray) -> tuple[list, WindowTable]:
+        """Drop requests of vehicles no longer controlled; each vehicle's current stream, the lane
+        queues and the predicted HV windows."""
         ctl = {world.ids[i] for i in idx}
         for vid in [v for v in self._rec if v not in ctl]:
             del self._rec[vid]
@@ -312,42 +334,31 @@ class ReservationController:
         cav = np.zeros(world.n, dtype=bool)
         cav[idx] = True
         hv = self._hv_table(world, cur, np.array([inf.is_cav for inf in world.info]) | cav)
+        return cur, hv
 
-        need: list[_Rec] = []
-        pushed = False
-        for i in idx:
-            vid, info, s = world.ids[i], world.info[i], float(world.s_m[i])
-            rec = self._rec.get(vid)
-            if cur[i] is not None and (rec is None or rec.stream_id != cur[i][0]):
-                v = rec.v_mps if rec is not None else min(float(world.speed_mps[i]), info.driver.vstar_mps)
-                rec = self._rec[vid] = self._new_request(vid, cur[i][0], cur[i][1], cur[i][2], info, now)
-                rec.v_mps = v
-            elif rec is None:  # past its last junction without a request: drive on freely
-                rec = self._rec[vid] = _Rec((-1, 0), "", "", np.zeros(0, int), np.zeros(0), np.zeros(0), -np.inf, -1,
-                                            committed=True, v_mps=min(float(world.speed_mps[i]), info.driver.vstar_mps))
-            if rec.plan is not None and abs(self._state(rec, now)[0] - s) > p.deviation_m:
-                rec.stale = True
-            d_gate = rec.gate_m - s
-            if not rec.committed and (d_gate <= 0.0 or (rec.windows is not None and
-                                                          d_gate < rec.v_mps ** 2 / (2 * p.decel_mps2) + 1e-3)):
-                rec.committed = True
-                rec.stale = rec.stale or rec.windows is None  # forced in without a window: plan it through
-            if rec.windows is not None and not rec.committed and rec.area.size:
-                if _clash(rec, hv, p.hv_check_buffer_s):
-                    rec.stale = True
-            if rec.stale or rec.windows is None and not rec.committed:
-                need.append(rec)
-                # a committed vehicle pushed off its profile before clearing its zones may now
-                # clash with anyone not committed: they are all re-planned around it
-                pushed = pushed or (rec.committed and rec.area.size > 0 and s < rec.s_clear_m.max())
-        if need:
-            self._replan(world, index, idx, need, pushed, hv)
-        for i in idx:
-            rec = self._rec[world.ids[i]]
-            if rec.plan is None:
-                rec.plan, rec.t0_s, rec.s0_m = free_profile(rec.v_mps, self._limits(world.info[i])), now, float(world.s_m[i])
-                rec.stale = False
-        return self._commands(world, idx)
+    def _triage(self, world: World, i: int, cur_i, hv: WindowTable) -> _Rec:
+        """Vehicle i's request this frame: new on a new stream, marked stale (off its profile,
+        clashing with an HV prediction) and committed once it cannot stop before its gate."""
+        p, now = self.params, world.time_s
+        vid, info, s = world.ids[i], world.info[i], float(world.s_m[i])
+        rec = self._rec.get(vid)
+        if cur_i is not None and (rec is None or rec.stream_id != cur_i[0]):
+            v = rec.v_mps if rec is not None else min(float(world.speed_mps[i]), info.driver.vstar_mps)
+            rec = self._rec[vid] = self._new_request(vid, cur_i[0], cur_i[1], cur_i[2], info, now)
+            rec.v_mps = v
+        elif rec is None:  # past its last junction without a request: drive on freely
+            rec = self._rec[vid] = _Rec((-1, 0), "", "", np.zeros(0, int), np.zeros(0), np.zeros(0), -np.inf, -1,
+                                        committed=True, v_mps=min(float(world.speed_mps[i]), info.driver.vstar_mps))
+        if rec.plan is not None and abs(self._state(rec, now)[0] - s) > p.deviation_m:
+            rec.stale = True
+        d_gate = rec.gate_m - s
+        if not rec.committed and (d_gate <= 0.0 or (rec.windows is not None and
+                                                      d_gate < rec.v_mps ** 2 / (2 * p.decel_mps2) + 1e-3)):
+            rec.committed = True
+            rec.stale = rec.stale or rec.windows is None  # forced in without a window: plan it through
+        if rec.windows is not None and not rec.committed and rec.area.size and _clash(rec, hv, p.hv_check_buffer_s):
+            rec.stale = True
+        return rec
 
     def _replan(self, world: World, index: dict[str, int], idx: np.ndarray, need: list[_Rec], pushed: bool,
                 hv: WindowTable) -> None:
