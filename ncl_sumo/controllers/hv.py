@@ -121,6 +121,15 @@ class HVParams:
             until they block each other for good (gridlock in dense traffic).
         right_of_way: the norm's margins and commitment deceleration.
         assumed_theta: the θ an HV assumes for everybody else [D6].
+        choice_temperature: how an HV picks its own action. 0 (default, the paper): its best
+            response in the equilibrium (pure Nash). T > 0: a logit (quantal) response, action a
+            with probability ∝ exp(R(a) / T) over the same six actions and payoffs R = θ·f − rules,
+            the others at their equilibrium actions. That is the max-entropy choice model IRL
+            assumes, with θ/T in place of θ: IRL on such drivers measures θ/T. The hard rules stay
+            hard (their penalties are far above T). The paper's θ ≈ 2–8 against per-action
+            differences of f_eff ≈ 0.01 make T = 1 almost a uniform choice; T ≈ 0.05–0.2 is noisy
+            but still purposeful driving.
+        choice_seed: seed of the logit draws (with the frame number: reproducible runs).
     """
 
     horizon_s: float = 1.0
@@ -140,6 +149,8 @@ class HVParams:
     keep_clear: bool = True
     right_of_way: RightOfWayParams = field(default_factory=RightOfWayParams)
     assumed_theta: tuple[float, float, float] = NORMAL.theta
+    choice_temperature: float = 0.0
+    choice_seed: int = 0
     features: FeatureParams = field(default_factory=FeatureParams)
     tracking: TrackingParams = field(default_factory=TrackingParams)
 
@@ -155,6 +166,10 @@ class HVParams:
             raise ValueError(f"HVParams.ttc_stride must be >= 1, got {self.ttc_stride}")
         if self.max_sweeps < 1:
             raise ValueError(f"HVParams.max_sweeps must be >= 1, got {self.max_sweeps}")
+        if not (self.choice_temperature >= 0.0 and np.isfinite(self.choice_temperature)):
+            raise ValueError(f"HVParams.choice_temperature must be >= 0 and finite, got {self.choice_temperature}")
+        if self.choice_seed < 0:
+            raise ValueError(f"HVParams.choice_seed must be >= 0, got {self.choice_seed}")
 
 
 def leader_penalty(follower: Rollout, leader: Rollout, leader_s0_m: np.ndarray, leader_front_on_follower_m: np.ndarray,
@@ -356,7 +371,11 @@ class HVController:
                     th = np.asarray(th, dtype=float)
                     variants[int(k)] = (own(th)[k], float(th[SAFETY]))
             dist = np.array([self.conflict_distance(world, int(k)) for k in pl])
-            not_converged = self._equilibria(game, und, deciders[pl], done[pl], dist, variants, choice)
+            uniform = None
+            if p.choice_temperature > 0.0:  # one draw per vehicle and frame (reproducible)
+                frame = int(round(world.time_s / p.tracking.dt_s))
+                uniform = np.random.default_rng([p.choice_seed, frame]).random(world.n)[pl]
+            not_converged = self._equilibria(game, und, deciders[pl], done[pl], dist, variants, choice, uniform)
 
         # 5. Commands: the first frame of each HV's chosen action; used-up paths go straight.
         idx = np.flatnonzero(mask)
@@ -438,9 +457,12 @@ class HVController:
         return edges, risk_dir, penalty
 
     def _equilibria(self, game: PairwiseGame, und: np.ndarray, deciding: np.ndarray, fixed: np.ndarray,
-                    dist: np.ndarray, variants: dict[int, tuple[np.ndarray, float]], choice: np.ndarray) -> int:
-        """Solve each connected group of players; write the HVs' actions into ``choice``.
-        Returns how many HVs fell back to maximin (``nash_not_converged``)."""
+                    dist: np.ndarray, variants: dict[int, tuple[np.ndarray, float]], choice: np.ndarray,
+                    uniform: np.ndarray | None = None) -> int:
+        """Solve each connected group of players; write the HVs' actions into ``choice``: their
+        equilibrium actions, or with ``uniform`` (one draw per player) their logit responses to
+        the others' equilibrium actions. Returns how many HVs fell back to maximin
+        (``nash_not_converged``)."""
         n = game.n_players
         graph = coo_matrix((np.ones(len(und)), (und[:, 0], und[:, 1])), shape=(n, n))
         n_comp, comp = connected_components(graph, directed=False)
@@ -456,9 +478,20 @@ class HVController:
                                       variants=own)
             for k in hv:
                 r = own_res.get(int(k), res)
-                choice[k] = r.actions[k]
+                choice[k] = r.actions[k] if uniform is None else \
+                    self._logit_choice(game, int(k), r.actions, variants.get(int(k)), float(uniform[k]))
                 not_converged += 0 if r.converged else 1
         return not_converged
+
+    def _logit_choice(self, game: PairwiseGame, k: int, profile: np.ndarray,
+                      variant: tuple[np.ndarray, float] | None, u: float) -> int:
+        """Player k's logit response (``choice_temperature`` > 0): P(a) ∝ exp(R(a) / T), R its
+        payoffs (its own θ, [D6]) with the others at their equilibrium actions ``profile``;
+        ``u`` the uniform draw."""
+        base, weight = variant if variant is not None else (None, None)
+        r = np.asarray(game.payoffs(k, profile, base, weight), dtype=float) / self.params.choice_temperature
+        cdf = np.cumsum(np.exp(r - r.max()))
+        return min(int(np.searchsorted(cdf / cdf[-1], u, side="right")), len(cdf) - 1)
 
     def _pair_risk(self, ro: Rollout, u: np.ndarray, v: np.ndarray, length: np.ndarray,
                    width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
