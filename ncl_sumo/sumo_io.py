@@ -15,12 +15,13 @@ import os
 import re
 import sys
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
 import numpy as np
 
 from ncl_sumo.geometry import heading_from_sumo_deg, sumo_angle_deg
+from ncl_sumo.world import PER_VEHICLE, Kinematics
 
 # libsumo picks up its SUMO data (xsd, osm typemaps) from SUMO_HOME; the eclipse-sumo wheel
 # knows where it lives, so users never have to set it.
@@ -43,18 +44,13 @@ SPEED_MODE_NO_CHECKS = 32  # the controller is responsible for safety, SUMO must
 
 
 @dataclass
-class Snapshot:
-    """All vehicles after the last step; arrays of shape (n,). Positions: front bumper [m]."""
+class Snapshot(Kinematics):
+    """All vehicles after the last step (:class:`~ncl_sumo.world.Kinematics`, arrays of shape (n,)),
+    with SUMO's lane under each and the position on it, and who departed / arrived in that step."""
 
     time_s: float
-    ids: list[str]
-    x_m: np.ndarray
-    y_m: np.ndarray
-    yaw_rad: np.ndarray
-    speed_mps: np.ndarray
-    accel_mps2: np.ndarray
-    lane_ids: list[str]
-    lane_pos_m: np.ndarray
+    lane_ids: list[str] = field(metadata={PER_VEHICLE: True})
+    lane_pos_m: np.ndarray = field(metadata={PER_VEHICLE: True})
     departed: list[str]
     arrived: list[str]
 
@@ -166,7 +162,8 @@ class SumoSession:
             a[i] = r[tc.VAR_ACCELERATION]
             lanes.append(r[tc.VAR_LANE_ID])
             pos[i] = r[tc.VAR_LANEPOSITION]
-        return Snapshot(self.time_s, ids, x, y, heading_from_sumo_deg(ang), v, a, lanes, pos, departed, arrived)
+        return Snapshot(ids=ids, x_m=x, y_m=y, yaw_rad=heading_from_sumo_deg(ang), speed_mps=v, accel_mps2=a,
+                        time_s=self.time_s, lane_ids=lanes, lane_pos_m=pos, departed=departed, arrived=arrived)
 
     def take_control(self, ids: list[str]) -> None:
         """Switch SUMO's own speed and lane-change logic off for these vehicles."""

@@ -7,7 +7,7 @@ touches SUMO.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import Protocol
 
@@ -141,30 +141,36 @@ class VehicleInfo:
         return None
 
 
-@dataclass
-class World:
-    """All vehicles in the simulation at one frame; arrays have shape (n,).
+# --- per-vehicle state: declared once ----------------------------------------------------------
+# What SUMO reports (:class:`Kinematics`), what controllers see (:class:`World`) and what they
+# command (:class:`Commands`) are the same per-vehicle arrays; they are declared here once and
+# inherited, and code that handles them generically (``Commands.concat``) asks
+# :func:`per_vehicle_fields` rather than naming them.
+PER_VEHICLE = "per_vehicle"  # dataclass field metadata key: the field holds one entry per vehicle
 
-    Positions are front-bumper centres [m]; ``s_m``/``d_m`` are Frenet coordinates along each
-    vehicle's own path; ``yaw_rad`` math radians; ``controlled`` marks vehicles whose state
-    the loop owns (moved by moveToXY) as opposed to ones SUMO drives itself.
+
+def _per_vehicle():
+    return field(metadata={PER_VEHICLE: True})
+
+
+def per_vehicle_fields(cls_or_obj) -> tuple[str, ...]:
+    """Names of the per-vehicle fields (lists or arrays of shape (n,)), in declaration order."""
+    return tuple(f.name for f in fields(cls_or_obj) if f.metadata.get(PER_VEHICLE))
+
+
+@dataclass
+class Kinematics:
+    """Each vehicle's pose and motion, as SUMO reports them; arrays of shape (n,).
+
+    Positions are front-bumper centres [m]; ``yaw_rad`` math radians (counter-clockwise from +x).
     """
 
-    time_s: float
-    ids: list[str]
-    info: list[VehicleInfo]
-    x_m: np.ndarray
-    y_m: np.ndarray
-    yaw_rad: np.ndarray
-    speed_mps: np.ndarray
-    accel_mps2: np.ndarray
-    s_m: np.ndarray
-    d_m: np.ndarray
-    # SUMO's lane under each vehicle and the position on it [m]; with them the loop finds
-    # each vehicle's same-lane leader: index into ``ids`` (-1: none) and the bumper-to-bumper gap.
-    lane_ids: list[str] = field(default_factory=list)
-    leader_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
-    leader_gap_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ids: list[str] = _per_vehicle()
+    x_m: np.ndarray = _per_vehicle()
+    y_m: np.ndarray = _per_vehicle()
+    yaw_rad: np.ndarray = _per_vehicle()
+    speed_mps: np.ndarray = _per_vehicle()
+    accel_mps2: np.ndarray = _per_vehicle()
 
     @property
     def n(self) -> int:
@@ -175,28 +181,57 @@ class World:
 
 
 @dataclass
-class Commands:
-    """Each controlled vehicle's state one step (Δt) later; arrays of shape (m,).
+class VehicleState(Kinematics):
+    """:class:`Kinematics` plus the Frenet coordinates along each vehicle's own path [m]."""
+
+    s_m: np.ndarray = _per_vehicle()
+    d_m: np.ndarray = _per_vehicle()
+
+
+@dataclass
+class _FrameHead:
+    """The leading fields of a :class:`World`. A base listed after :class:`VehicleState` so that
+    dataclass field order (bases in reverse MRO, a field declared twice keeps its first place)
+    stays ``World(time_s, ids, info, x_m, ..., d_m, lane_ids, ...)`` for positional callers."""
+
+    time_s: float
+    ids: list[str] = _per_vehicle()
+    info: list[VehicleInfo] = _per_vehicle()
+
+
+@dataclass
+class World(VehicleState, _FrameHead):
+    """All vehicles in the simulation at one frame: ``time_s`` [s], their :class:`VehicleInfo`
+    and :class:`VehicleState`; arrays have shape (n,).
+
+    ``s_m``/``d_m`` are Frenet coordinates along each vehicle's own path. Fields in positional
+    order: ``time_s, ids, info, x_m, y_m, yaw_rad, speed_mps, accel_mps2, s_m, d_m, lane_ids,
+    leader_idx, leader_gap_m``.
+    """
+
+    # SUMO's lane under each vehicle and the position on it [m]; with them the loop finds
+    # each vehicle's same-lane leader: index into ``ids`` (-1: none) and the bumper-to-bumper gap.
+    lane_ids: list[str] = field(default_factory=list, metadata={PER_VEHICLE: True})
+    leader_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int), metadata={PER_VEHICLE: True})
+    leader_gap_m: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={PER_VEHICLE: True})
+
+
+@dataclass
+class Commands(VehicleState):
+    """Each controlled vehicle's :class:`VehicleState` one step (Δt) later; arrays of shape (m,).
 
     ``level_k`` is the CAV's level in the chosen allocation (-1 where it does not apply).
     ``events`` collects counted model events (``fallback``, ``nash_not_converged``, ...).
+    Positional order: ``ids, x_m, y_m, yaw_rad, speed_mps, accel_mps2, s_m, d_m, level_k, events``.
     """
 
-    ids: list[str]
-    x_m: np.ndarray
-    y_m: np.ndarray
-    yaw_rad: np.ndarray
-    speed_mps: np.ndarray
-    accel_mps2: np.ndarray
-    s_m: np.ndarray
-    d_m: np.ndarray
-    level_k: np.ndarray
+    level_k: np.ndarray = _per_vehicle()
     events: dict[str, int] = field(default_factory=dict)
 
     @staticmethod
     def empty() -> "Commands":
-        z = np.zeros(0)
-        return Commands([], z, z, z, z, z, z, z, np.zeros(0, dtype=int))
+        arrays = {name: np.zeros(0) for name in per_vehicle_fields(Commands)}
+        return Commands(**{**arrays, "ids": [], "level_k": np.zeros(0, dtype=int)})
 
     @staticmethod
     def concat(parts: list["Commands"]) -> "Commands":
@@ -207,10 +242,15 @@ class Commands:
         for p in parts:
             for k, v in p.events.items():
                 events[k] = events.get(k, 0) + v
-        cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
-        return Commands(
-            [i for p in parts for i in p.ids], cat("x_m"), cat("y_m"), cat("yaw_rad"), cat("speed_mps"),
-            cat("accel_mps2"), cat("s_m"), cat("d_m"), cat("level_k"), events)
+        joined = {name: _join([getattr(p, name) for p in parts]) for name in per_vehicle_fields(Commands)}
+        return Commands(**joined, events=events)
+
+
+def _join(values: list) -> list | np.ndarray:
+    """Per-vehicle values of several parts, end to end (lists stay lists)."""
+    if isinstance(values[0], list):
+        return [v for part in values for v in part]
+    return np.concatenate(values)
 
 
 class Controller(Protocol):
