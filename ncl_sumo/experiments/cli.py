@@ -219,10 +219,8 @@ def _executor_factory(args: argparse.Namespace):
     return None, partial(sweep.local_executor, args.workers or os.cpu_count() or 1)
 
 
-def main(argv: list[str]) -> int:
-    args = parser().parse_args(argv)
-    names = CASE_ORDER if args.name == "all" else (args.name,)
-    dirs, top = case_dirs(args.name, args.out, args.quick)
+def _check_inputs(args: argparse.Namespace, dirs: dict[str, FsPath], top: FsPath) -> FsPath:
+    """The options a sweep and a report both need (--report-only's own rules first); the net, resolved."""
     if args.report_only:
         if args.settings:
             raise UserError("--report-only takes the settings from the experiment directory; drop --set")
@@ -236,36 +234,39 @@ def main(argv: list[str]) -> int:
     if args.drivers is not None and not args.drivers.is_file():
         raise UserError(f"--drivers: no such file {args.drivers}" if not args.drivers.exists()
                         else f"--drivers: {args.drivers} is not a file")
-    settings = parse_settings(args.settings)
-    plan = SweepPlan(cases=tuple(names), seeds=args.seeds or (QUICK_SEEDS if args.quick else DEFAULT_SEEDS),
-                     duration_s=args.duration or (QUICK_DURATION_S if args.quick else DEFAULT_DURATION_S),
-                     net_file=net, out_dirs=dirs, methods=parse_methods(args.methods), drivers_file=args.drivers,
-                     settings=settings)
-    specs = plan.specs()
-    missing: set[Method] = set()
-    failed: list[tuple[str, str]] = []
-    if not args.report_only:
-        check_out_dirs(dirs, top, settings)
-        missing = validate(specs, net, args.drivers, settings)
-        todo = [s for s in specs if s.method not in missing]
-        sweep.pending(todo)  # a finished run of other parameters or settings: refused before anything starts
-        if args.dry_run:
-            print(f"ok: {len(todo)} run(s) in {', '.join(names)} would go to {top} (dry run: nothing run)")
-            return 0
-        for c, d in dirs.items():
-            write_experiment(d, c, settings)
-        for m in sorted(missing, key=lambda m: m.value):
-            print(f"ncl_sumo: method {m.value} is not implemented in this build: its runs are skipped and the "
-                  "findings that need it are 'not measured'", file=sys.stderr)
-        client, factory = _executor_factory(args)
-        try:
-            res = sweep.run_sweep(todo, dirs, factory, progress=not args.quiet)
-        finally:
-            if client is not None:
-                client.close()
-        failed = [(f"{k}", e) for k, e in res.failed]
-        print(f"ncl_sumo: {res.ran} run(s) done, {res.skipped} already finished, {len(res.failed)} failed",
-              file=sys.stderr)
+    return net
+
+
+def _run(args: argparse.Namespace, plan: SweepPlan, top: FsPath) -> tuple[set[Method], list[tuple[str, str]]] | None:
+    """Check everything, then run the sweep: (methods this build lacks, failed runs); None after a dry run."""
+    dirs, specs = plan.out_dirs, plan.specs()
+    check_out_dirs(dirs, top, plan.settings)
+    missing = validate(specs, plan.net_file, args.drivers, plan.settings)
+    todo = [s for s in specs if s.method not in missing]
+    sweep.pending(todo)  # a finished run of other parameters or settings: refused before anything starts
+    if args.dry_run:
+        print(f"ok: {len(todo)} run(s) in {', '.join(plan.cases)} would go to {top} (dry run: nothing run)")
+        return None
+    for c, d in dirs.items():
+        write_experiment(d, c, plan.settings)
+    for m in sorted(missing, key=lambda m: m.value):
+        print(f"ncl_sumo: method {m.value} is not implemented in this build: its runs are skipped and the "
+              "findings that need it are 'not measured'", file=sys.stderr)
+    client, factory = _executor_factory(args)
+    try:
+        res = sweep.run_sweep(todo, dirs, factory, progress=not args.quiet)
+    finally:
+        if client is not None:
+            client.close()
+    print(f"ncl_sumo: {res.ran} run(s) done, {res.skipped} already finished, {len(res.failed)} failed",
+          file=sys.stderr)
+    return missing, [(f"{k}", e) for k, e in res.failed]
+
+
+def _report(argv: list[str], args: argparse.Namespace, plan: SweepPlan, top: FsPath, missing: set[Method],
+            failed: list[tuple[str, str]]) -> None:
+    """Figures and REPORT.md per case (and over all cases), from the tables as they are."""
+    names, dirs = plan.cases, plan.out_dirs
     tables = {c: _load(FsPath(d) / results.TABLE_NAME) for c, d in dirs.items()}
     figs = {c: figures.make_figures(c, tables[c], dirs[c]) for c in names}
     command = "python -m ncl_sumo experiment " + " ".join(argv)
@@ -274,9 +275,9 @@ def main(argv: list[str]) -> int:
     seeds = max((int(t["seed"].nunique()) for t in done), default=plan.seeds)
     seeds_min = min((int(t["seed"].nunique()) for t in done), default=seeds)
     duration = float(pd.concat([t["duration_s"] for t in done]).max()) if done else plan.duration_s
-    ctx = dict(command=command, seeds=seeds, seeds_min=seeds_min, duration_s=duration, net_name=net.name,
+    ctx = dict(command=command, seeds=seeds, seeds_min=seeds_min, duration_s=duration, net_name=plan.net_file.name,
                unavailable=tuple(sorted(m.value for m in missing)), failed=tuple(failed),
-               settings=settings_line(dirs, None if args.report_only else settings))
+               settings=settings_line(dirs, None if args.report_only else plan.settings))
     for c in names:
         fs = findings.evaluate({c: tables[c]}, CASES[c].findings)
         report.write(FsPath(dirs[c]) / "REPORT.md", fs, {c: tables[c]}, report.ReportContext(**ctx, figures=tuple(figs[c])))
@@ -287,4 +288,25 @@ def main(argv: list[str]) -> int:
     for f in all_findings:
         print(f"  {f.fid:>4}  {f.verdict.value:<14} {f.ours}")
     print(f"report: {top / 'REPORT.md'}")
+
+
+def main(argv: list[str]) -> int:
+    """Options → checks → the sweep (unless --report-only; a dry run stops after the checks) → reports."""
+    args = parser().parse_args(argv)
+    names = CASE_ORDER if args.name == "all" else (args.name,)
+    dirs, top = case_dirs(args.name, args.out, args.quick)
+    net = _check_inputs(args, dirs, top)
+    settings = parse_settings(args.settings)
+    plan = SweepPlan(cases=tuple(names), seeds=args.seeds or (QUICK_SEEDS if args.quick else DEFAULT_SEEDS),
+                     duration_s=args.duration or (QUICK_DURATION_S if args.quick else DEFAULT_DURATION_S),
+                     net_file=net, out_dirs=dirs, methods=parse_methods(args.methods), drivers_file=args.drivers,
+                     settings=settings)
+    missing: set[Method] = set()
+    failed: list[tuple[str, str]] = []
+    if not args.report_only:
+        ran = _run(args, plan, top)
+        if ran is None:
+            return 0
+        missing, failed = ran
+    _report(argv, args, plan, top, missing, failed)
     return 1 if failed else 0
