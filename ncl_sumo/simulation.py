@@ -23,7 +23,7 @@ from ncl_sumo.metrics.stream import TrajectoryMetrics
 from ncl_sumo.models.leaders import find_leaders
 from ncl_sumo.scenario import _via_chain, lanes_path
 from ncl_sumo.sumo_io import Snapshot, SumoSession
-from ncl_sumo.world import Commands, Controller, Scenario, VehicleInfo, World
+from ncl_sumo.world import Commands, Controller, Kinematics, Scenario, VehicleInfo, World, per_vehicle_fields
 
 RELEASE_MARGIN_M = 0.05  # release a vehicle this close to its path's end
 
@@ -52,10 +52,12 @@ class Recorder:
     events: dict[str, int] = field(default_factory=dict)
     event_rows: list[tuple[float, str, int]] = field(default_factory=list)
     rows_written: int = 0
+    keep_frames: bool = True  # False: count events and decision times only, keep no trajectories
+    level_k: dict[str, int] = field(default_factory=dict)  # each CAV's last commanded level
     _header_written: bool = False
 
     def frame(self, world: World, vtypes: list[str], streams: list[str], level_k: np.ndarray) -> None:
-        if world.n == 0:
+        if world.n == 0 or not self.keep_frames:
             return
         self.chunks.append({
             "time_s": np.full(world.n, round(world.time_s, 3)), "veh_id": np.array(world.ids), "vtype": np.array(vtypes),
@@ -71,6 +73,14 @@ class Recorder:
             if v:
                 self.events[k] = self.events.get(k, 0) + v
                 self.event_rows.append((time_s, k, v))
+
+    def levels(self, cmd: Commands) -> None:
+        for vid, k in zip(cmd.ids, cmd.level_k):
+            self.level_k[vid] = int(k)
+
+    def level_of(self, ids: list[str]) -> np.ndarray:
+        """(n,) each vehicle's last commanded level, -1 if none."""
+        return np.array([self.level_k.get(v, -1) for v in ids], dtype=int)
 
     def table(self) -> pd.DataFrame:
         """The frames held, as one table (all frames when not streaming)."""
@@ -125,7 +135,13 @@ def route_lanes(net: sumolib.net.Net, edges: tuple[str, ...], first_lane: int) -
 
 
 class VehicleRegistry:
-    """Builds and caches each departing vehicle's :class:`VehicleInfo`."""
+    """Which vehicles the loop knows: each departed vehicle's :class:`VehicleInfo` (built once per
+    route), when it departed and arrived, where its front was inserted, and whether it is still
+    controlled or was released to SUMO at its path's end.
+
+    ``commanded`` holds each controlled vehicle's own (s, d) after its last command: SUMO's lane
+    position of a vehicle placed by moveToXY is SUMO's projection, not the controller's state.
+    """
 
     def __init__(self, scenario: Scenario, net: sumolib.net.Net, route_file: FsPath, types: dict[str, DriverType]):
         self.scenario, self.net, self.types = scenario, net, types
@@ -133,6 +149,12 @@ class VehicleRegistry:
         self._paths: dict[tuple[str, int], tuple[Path, tuple[tuple[str, float], ...]]] = {}
         self.info: dict[str, VehicleInfo] = {}
         self._by_pair = {(st.from_lane, st.to_lane): st for j in scenario.junctions for st in j.streams}
+        self.departed_s: dict[str, float] = {}
+        self.arrived_s: dict[str, float] = {}
+        self.depart_front_s: dict[str, float] = {}
+        self.released: set[str] = set()
+        self.commanded: dict[str, tuple[float, float]] = {}
+        self.last_seen: dict[str, tuple[float, float, float]] = {}  # (time, s, v) in the last recorded frame
 
     def _path(self, route_id: str, lane_index: int) -> tuple[Path, tuple[tuple[str, float], ...]]:
         key = (route_id, lane_index)
@@ -155,6 +177,49 @@ class VehicleRegistry:
         self.info[veh_id] = info
         return info
 
+    def depart(self, veh_id: str, time_s: float) -> None:
+        self.register(veh_id, time_s)
+        self.departed_s[veh_id] = time_s
+
+    def arrive(self, veh_id: str, stamp_s: float) -> None:
+        self.arrived_s[veh_id] = _arrival_time(self.last_seen.get(veh_id), self.info[veh_id], stamp_s)
+        self.commanded.pop(veh_id, None)
+        self.last_seen.pop(veh_id, None)
+
+    def seen(self, world: World) -> None:
+        """Remember each vehicle's last recorded (time, s, v), to interpolate its arrival."""
+        for i, vid in enumerate(world.ids):
+            self.last_seen[vid] = (world.time_s, float(world.s_m[i]), float(world.speed_mps[i]))
+
+    def placed(self, veh_id: str, s_m: float, d_m: float) -> None:
+        self.commanded[veh_id] = (s_m, d_m)
+
+    def release(self, veh_id: str) -> None:
+        self.released.add(veh_id)
+        self.commanded.pop(veh_id, None)
+
+    def controlled(self, world: World, is_cav: bool) -> np.ndarray:
+        """(n,) mask: the vehicles of this class that the loop (not SUMO) still drives."""
+        return np.array([info.is_cav == is_cav and vid not in self.released for vid, info in zip(world.ids, world.info)],
+                        dtype=bool)
+
+    def vehicle_rows(self) -> list[dict]:
+        """One row per vehicle and stream, for vehicles.csv."""
+        rows = []
+        for vid, info in self.info.items():
+            for stream_id, offset in (info.streams or (("", 0.0),)):
+                rows.append({
+                    "veh_id": vid, "vtype": info.driver.name, "is_cav": info.is_cav, "stream": stream_id,
+                    "s_offset_m": offset, "length_m": info.length_m, "width_m": info.width_m,
+                    # distance driven in the study area: the route's length in SUMO's lane lengths (what
+                    # SUMO's timeLoss counts; the path rounds SUMO's corners and is ~0.2 m shorter on
+                    # a turn) minus where the front bumper was inserted
+                    "path_length_m": info.path.sumo_length_m - self.depart_front_s.get(vid, 0.0),
+                    "vstar_mps": info.driver.vstar_mps, "depart_s": self.departed_s.get(vid, np.nan),
+                    "arrived_s": self.arrived_s.get(vid, np.nan),
+                })
+        return rows
+
 
 @dataclass
 class LoopResult:
@@ -176,6 +241,160 @@ def _stream_label(info: VehicleInfo, s_m: float, scenario: Scenario) -> str:
     return info.streams[-1][0] if info.streams else ""
 
 
+class _MetricsSink:
+    """Feeds each flushed chunk of trajectories, and the vehicles that arrived since the last
+    chunk, to a :class:`TrajectoryMetrics`, so metrics need not read the whole table back."""
+
+    def __init__(self, scenario: Scenario, registry: VehicleRegistry):
+        conflicts = [c for j in scenario.junctions for c in j.conflicts]
+        self.metrics = TrajectoryMetrics(conflicts, blocking_spans(conflicts, junction_spans_of(scenario)))
+        self.registry = registry
+        self.done_since_flush: list[str] = []
+
+    def __call__(self, df: pd.DataFrame) -> None:
+        info = self.registry.info
+        self.metrics.frames(df, _vehicle_table([info[v] for v in pd.unique(df["veh_id"])]))
+        if self.done_since_flush:
+            self.metrics.vehicles_done(self.done_since_flush, _vehicle_table([info[v] for v in self.done_since_flush]))
+            self.done_since_flush.clear()
+
+
+class Simulation:
+    """The co-simulation, one frame at a time, in its phases.
+
+    A frame is ``world = observe()`` (SUMO's snapshot, arrivals and departures booked, the
+    World built), ``cmd = decide(world)`` (the CAV and HV controllers over their vehicles,
+    timed) and ``apply(world, cmd)`` (record, actuate, step SUMO); :meth:`step_frame` does all
+    three. :meth:`reset` starts SUMO on ``run_dir/run.sumocfg`` with a fresh registry and
+    recorder (again after :meth:`close`, e.g. for a learning environment's episodes);
+    :meth:`close` books the last step's arrivals, stops SUMO and closes the recorder;
+    :meth:`result` is the run's :class:`LoopResult`. A controller of None leaves that vehicle
+    class to SUMO.
+
+    ``stream`` sends the trajectories to ``run_dir/trajectories.csv`` every ``flush_frames``
+    frames and into a :class:`TrajectoryMetrics`; ``record=False`` keeps no trajectories at
+    all (the events and decision times are still counted).
+    """
+
+    def __init__(self, scenario: Scenario, net: sumolib.net.Net, run_dir: FsPath, types: dict[str, DriverType],
+                 cav_controller: Controller | None, hv_controller: Controller | None,
+                 stream: bool = True, flush_frames: int = FLUSH_FRAMES, record: bool = True):
+        self.scenario, self.net, self.run_dir, self.types = scenario, net, FsPath(run_dir), types
+        self.cav_controller, self.hv_controller = cav_controller, hv_controller
+        self.stream, self.flush_frames, self.keep_frames = stream, flush_frames, record
+        self.sumo: SumoSession | None = None
+        self.registry: VehicleRegistry | None = None
+        self.recorder = Recorder()
+        self.sink: _MetricsSink | None = None
+        self._new: list[str] = []  # departed in the frame last observed
+        self._t0 = self._wall_s = 0.0
+
+    # --- episode ------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Start SUMO (closing a running session first) with fresh books."""
+        if self.sumo is not None:
+            self.close()
+        self.registry = VehicleRegistry(self.scenario, self.net, self.run_dir / "routes.rou.xml", self.types)
+        if self.stream and self.keep_frames:
+            self.sink = _MetricsSink(self.scenario, self.registry)
+            self.recorder = Recorder(self.run_dir / "trajectories.csv", self.flush_frames, self.sink)
+        else:
+            self.sink = None
+            self.recorder = Recorder(keep_frames=self.keep_frames)
+        self._t0 = time.perf_counter()
+        self.sumo = SumoSession(["-c", str(self.run_dir / "run.sumocfg")], STEP_S, log_file=self.run_dir / "sumo.log")
+
+    def close(self) -> None:
+        """Book the vehicles arriving in the very last step, stop SUMO, close the recorder."""
+        if self.sumo is None:
+            return
+        try:
+            for vid in self.sumo.snapshot().arrived:  # booked only: the metrics sink reduces them at close
+                self.registry.arrive(vid, self.sumo.time_s)
+        finally:
+            self.sumo.close()
+            self.sumo = None
+        self.recorder.close()
+        self._wall_s = time.perf_counter() - self._t0
+
+    # --- the phases of a frame ----------------------------------------------------------
+    def observe(self) -> World:
+        """SUMO's state now as a World; books arrivals and departures, takes control of new vehicles."""
+        reg = self.registry
+        snap = self.sumo.snapshot()
+        self._arrivals(snap)
+        self._new = snap.departed
+        for vid in self._new:
+            reg.depart(vid, snap.time_s)
+        world = _world(snap, reg)
+        new = set(self._new)
+        for i, vid in enumerate(world.ids):
+            if vid in new:
+                reg.depart_front_s[vid] = float(world.s_m[i])
+        if self._new:
+            self.sumo.take_control([v for v in self._new if self._controller_of(reg.info[v]) is not None])
+        return world
+
+    def decide(self, world: World) -> Commands:
+        """The controllers' commands for the vehicles each drives; the decision time is recorded."""
+        tic = time.perf_counter()
+        parts = []
+        for is_cav, ctrl in ((True, self.cav_controller), (False, self.hv_controller)):
+            if ctrl is None:
+                continue
+            mask = self.registry.controlled(world, is_cav)
+            if mask.any():
+                parts.append(ctrl.decide(world, mask))
+        cmd = Commands.concat(parts)
+        if world.n:
+            self.recorder.decision_ms.append((time.perf_counter() - tic) * 1e3)
+        return cmd
+
+    def apply(self, world: World, cmd: Commands) -> None:
+        """Record the frame, place the commanded vehicles, and advance SUMO by one step."""
+        rec = self.recorder
+        rec.count(world.time_s, cmd.events)
+        rec.levels(cmd)
+        rec.frame(world, [info.driver.name for info in world.info],
+                  [_stream_label(info, s, self.scenario) for info, s in zip(world.info, world.s_m)],
+                  rec.level_of(world.ids))
+        self.registry.seen(world)
+        _actuate(self.sumo, cmd, self.registry)
+        self.sumo.step()
+
+    def step_frame(self) -> World:
+        """One whole frame; returns the World it decided on."""
+        world = self.observe()
+        self.apply(world, self.decide(world))
+        return world
+
+    # --- helpers ------------------------------------------------------------------------
+    def _controller_of(self, info: VehicleInfo) -> Controller | None:
+        return self.cav_controller if info.is_cav else self.hv_controller
+
+    def _arrivals(self, snap: Snapshot) -> None:
+        for vid in snap.arrived:
+            self.registry.arrive(vid, snap.time_s)
+            if self.sink is not None:
+                self.sink.done_since_flush.append(vid)
+
+    def result(self) -> LoopResult:
+        """What the run produced (after :meth:`close`)."""
+        rec, reg = self.recorder, self.registry
+        vehicles = pd.DataFrame(reg.vehicle_rows())
+        allocations = list(getattr(self.cav_controller, "allocation_log", []) or [])
+        decision_ms = np.array(rec.decision_ms)
+        if self.sink is not None:
+            return LoopResult(None, vehicles, decision_ms, rec.events, rec.event_rows, self._wall_s, allocations,
+                              rec.csv_path, self.sink.metrics)
+        return LoopResult(rec.table(), vehicles, decision_ms, rec.events, rec.event_rows, self._wall_s, allocations)
+
+
+def driver_types(cfg: RunConfig) -> dict[str, DriverType]:
+    """The run's driver types by vType name."""
+    return {cfg.population.cav.name: cfg.population.cav, **{t.name: t for t in cfg.population.hv_types}}
+
+
 def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: FsPath,
              cav_controller: Controller | None, hv_controller: Controller | None,
              progress=None, stream: bool = True, flush_frames: int = FLUSH_FRAMES) -> LoopResult:
@@ -189,100 +408,20 @@ def run_loop(cfg: RunConfig, scenario: Scenario, net: sumolib.net.Net, run_dir: 
     ``progress(done, total)`` is called after every step with the process's stderr on the
     terminal again (SUMO's own messages go to ``run_dir/sumo.log``).
     """
-    types = {cfg.population.cav.name: cfg.population.cav, **{t.name: t for t in cfg.population.hv_types}}
-    registry = VehicleRegistry(scenario, net, run_dir / "routes.rou.xml", types)
-    acc = None
-    done_since_flush: list[str] = []
-    if stream:
-        conflicts = [c for j in scenario.junctions for c in j.conflicts]
-        acc = TrajectoryMetrics(conflicts, blocking_spans(conflicts, junction_spans_of(scenario)))
-
-        def sink(df: pd.DataFrame) -> None:
-            ids = pd.unique(df["veh_id"])
-            acc.frames(df, _vehicle_table([registry.info[v] for v in ids]))
-            if done_since_flush:
-                acc.vehicles_done(done_since_flush, _vehicle_table([registry.info[v] for v in done_since_flush]))
-                done_since_flush.clear()
-        rec = Recorder(run_dir / "trajectories.csv", flush_frames, sink)
-    else:
-        rec = Recorder()
-    state: dict[str, tuple[float, float]] = {}  # controlled vehicles: own (s, d) after the last command
-    released: set[str] = set()
-    level: dict[str, int] = {}
-    departed_s: dict[str, float] = {}
-    arrived_s: dict[str, float] = {}
-    depart_front_s: dict[str, float] = {}
-    last_seen: dict[str, tuple[float, float, float]] = {}  # (time, s, v) in the last recorded frame
-    t0 = time.perf_counter()
-    with SumoSession(["-c", str(run_dir / "run.sumocfg")], STEP_S, log_file=run_dir / "sumo.log") as sumo:
+    sim = Simulation(scenario, net, run_dir, driver_types(cfg), cav_controller, hv_controller, stream, flush_frames)
+    sim.reset()
+    try:
         for step in range(cfg.steps):
-            snap = sumo.snapshot()
-            for vid in snap.arrived:
-                arrived_s[vid] = _arrival_time(last_seen.get(vid), registry.info[vid], snap.time_s)
-                state.pop(vid, None)
-                last_seen.pop(vid, None)
-                done_since_flush.append(vid)
-            new = snap.departed
-            for vid in new:
-                registry.register(vid, snap.time_s)
-                departed_s[vid] = snap.time_s
-            world = _world(snap, registry, state, released)
-            for i, vid in enumerate(world.ids):
-                if vid in new:
-                    depart_front_s[vid] = float(world.s_m[i])
-            controlled_cav = np.array([(info.is_cav and cav_controller is not None and vid not in released)
-                                       for vid, info in zip(world.ids, world.info)], dtype=bool)
-            controlled_hv = np.array([(not info.is_cav and hv_controller is not None and vid not in released)
-                                      for vid, info in zip(world.ids, world.info)], dtype=bool)
-            if new:
-                sumo.take_control([v for v in new if (registry.info[v].is_cav and cav_controller is not None)
-                                   or (not registry.info[v].is_cav and hv_controller is not None)])
-            tic = time.perf_counter()
-            parts = []
-            if cav_controller is not None and controlled_cav.any():
-                parts.append(cav_controller.decide(world, controlled_cav))
-            if hv_controller is not None and controlled_hv.any():
-                parts.append(hv_controller.decide(world, controlled_hv))
-            cmd = Commands.concat(parts)
-            if world.n:
-                rec.decision_ms.append((time.perf_counter() - tic) * 1e3)
-            rec.count(snap.time_s, cmd.events)
-            for vid, k in zip(cmd.ids, cmd.level_k):
-                level[vid] = int(k)
-            rec.frame(world, [info.driver.name for info in world.info],
-                      [_stream_label(info, s, scenario) for info, s in zip(world.info, world.s_m)],
-                      np.array([level.get(v, -1) for v in world.ids], dtype=int))
-            for i, vid in enumerate(world.ids):
-                last_seen[vid] = (world.time_s, float(world.s_m[i]), float(world.speed_mps[i]))
-            _actuate(sumo, cmd, registry, state, released)
-            sumo.step()
+            sim.step_frame()
             if progress is not None:
-                with sumo.terminal():
+                with sim.sumo.terminal():
                     progress(step + 1, cfg.steps)
-        # vehicles arriving in the very last step
-        end = sumo.snapshot()
-        for vid in end.arrived:
-            arrived_s[vid] = _arrival_time(last_seen.get(vid), registry.info[vid], end.time_s)
-    rec.close()
-    wall = time.perf_counter() - t0
-    rows = []
-    for vid, info in registry.info.items():
-        for stream_id, offset in (info.streams or (("", 0.0),)):
-            rows.append({
-                "veh_id": vid, "vtype": info.driver.name, "is_cav": info.is_cav, "stream": stream_id, "s_offset_m": offset,
-                "length_m": info.length_m, "width_m": info.width_m,
-                # distance driven in the study area: the route's length in SUMO's lane lengths (what
-                # SUMO's timeLoss counts; the path rounds SUMO's corners and is ~0.2 m shorter on
-                # a turn) minus where the front bumper was inserted
-                "path_length_m": info.path.sumo_length_m - depart_front_s.get(vid, 0.0),
-                "vstar_mps": info.driver.vstar_mps, "depart_s": departed_s.get(vid, np.nan),
-                "arrived_s": arrived_s.get(vid, np.nan),
-            })
-    allocations = list(getattr(cav_controller, "allocation_log", []) or [])
-    if stream:
-        return LoopResult(None, pd.DataFrame(rows), np.array(rec.decision_ms), rec.events, rec.event_rows, wall,
-                          allocations, rec.csv_path, acc)
-    return LoopResult(rec.table(), pd.DataFrame(rows), np.array(rec.decision_ms), rec.events, rec.event_rows, wall, allocations)
+    except BaseException:
+        if sim.sumo is not None:
+            sim.sumo.close()  # as the SumoSession context did: SUMO stopped, stderr back
+        raise
+    sim.close()
+    return sim.result()
 
 
 def _vehicle_table(infos: list[VehicleInfo]) -> pd.DataFrame:
@@ -305,14 +444,16 @@ def _arrival_time(last: tuple[float, float, float] | None, info: VehicleInfo, st
     return float(min(stamp_s, t + max(info.path.length_m - s, 0.0) / max(v, 1e-3)))
 
 
-def _world(snap: Snapshot, registry: VehicleRegistry, state: dict[str, tuple[float, float]], released: set[str]) -> World:
+def _world(snap: Snapshot, registry: VehicleRegistry) -> World:
+    """The World of a snapshot: SUMO's kinematics, each vehicle's (s, d) (its own commanded one
+    while controlled, else from SUMO's lane position) and its same-lane leader."""
     n = len(snap.ids)
     infos = [registry.info[v] for v in snap.ids]
     s = np.empty(n)
     d = np.zeros(n)
     for i, (vid, info) in enumerate(zip(snap.ids, infos)):
-        if vid in state and vid not in released:
-            s[i], d[i] = state[vid]
+        if vid in registry.commanded and vid not in registry.released:
+            s[i], d[i] = registry.commanded[vid]
         else:
             s_lane = info.path.s_from_lane(snap.lane_ids[i], snap.lane_pos_m[i])
             if np.isnan(s_lane):  # off the expected path's lanes (rare): project the position
@@ -321,22 +462,22 @@ def _world(snap: Snapshot, registry: VehicleRegistry, state: dict[str, tuple[flo
             s[i] = s_lane
     lengths = np.array([info.length_m for info in infos])
     leader, gap = find_leaders([info.path for info in infos], s, snap.lane_ids, snap.lane_pos_m, lengths)
-    return World(snap.time_s, snap.ids, infos, snap.x_m, snap.y_m, snap.yaw_rad, snap.speed_mps, snap.accel_mps2,
-                 s, d, snap.lane_ids, leader, gap)
+    kinematics = {name: getattr(snap, name) for name in per_vehicle_fields(Kinematics)}
+    return World(time_s=snap.time_s, info=infos, **kinematics, s_m=s, d_m=d, lane_ids=snap.lane_ids, leader_idx=leader,
+                 leader_gap_m=gap)
 
 
-def _actuate(sumo: SumoSession, cmd: Commands, registry: VehicleRegistry, state: dict[str, tuple[float, float]],
-             released: set[str]) -> None:
+def _actuate(sumo: SumoSession, cmd: Commands, registry: VehicleRegistry) -> None:
+    """moveToXY for the commanded vehicles; those at their path's end are released to SUMO."""
     if not cmd.ids:
         return
     done = np.array([cmd.s_m[k] >= registry.info[v].path.length_m - RELEASE_MARGIN_M for k, v in enumerate(cmd.ids)])
     go = np.flatnonzero(~done)
     sumo.move([cmd.ids[k] for k in go], cmd.x_m[go], cmd.y_m[go], cmd.yaw_rad[go], cmd.speed_mps[go])
     for k in go:
-        state[cmd.ids[k]] = (float(cmd.s_m[k]), float(cmd.d_m[k]))
+        registry.placed(cmd.ids[k], float(cmd.s_m[k]), float(cmd.d_m[k]))
     fin = np.flatnonzero(done)
     if fin.size:
         sumo.release([cmd.ids[k] for k in fin], cmd.speed_mps[fin])
         for k in fin:
-            released.add(cmd.ids[k])
-            state.pop(cmd.ids[k], None)
+            registry.release(cmd.ids[k])
