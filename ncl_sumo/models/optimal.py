@@ -276,82 +276,117 @@ class Programme:
         return int(self.lb.size)
 
 
+@dataclass
+class _Builder:
+    """The programme's lists while it is compiled: nodes, edges and area uses."""
+
+    settings: ProgrammeSettings
+    lb: list[float] = field(default_factory=list)
+    ub: list[float] = field(default_factory=list)
+    obj: list[float] = field(default_factory=list)
+    obj_lb: list[float] = field(default_factory=list)
+    edges: list[tuple[int, int, float]] = field(default_factory=list)
+    un: list[int] = field(default_factory=list)  # per use: node, entry / exit offsets, area, stream, vehicle
+    ua: list[float] = field(default_factory=list)
+    ub_: list[float] = field(default_factory=list)
+    uz: list[int] = field(default_factory=list)
+    us: list[int] = field(default_factory=list)
+    uv: list[int] = field(default_factory=list)
+    veh_nodes: list[np.ndarray] = field(default_factory=list)
+    veh_obj: list[int] = field(default_factory=list)
+    gate_node: list[int] = field(default_factory=list)
+
+    def node(self, lo: float, hi: float, weight: float, ref: float) -> int:
+        self.lb.append(lo), self.ub.append(hi), self.obj.append(weight), self.obj_lb.append(ref)
+        return len(self.lb) - 1
+
+    def use(self, node: int, a: float, b: float, area: int, stream: int, k: int) -> None:
+        self.un.append(node), self.ua.append(a), self.ub_.append(b)
+        self.uz.append(area), self.us.append(stream), self.uv.append(k)
+
+    def add_relaxed(self, k: int, veh: Vehicle) -> None:
+        """One node per (vehicle, area): entry no earlier than the earliest arrival there, chained at v*."""
+        vs, order = veh.limits.vstar_mps, np.argsort(veh.d_in_m, kind="stable")
+        nodes = []
+        for m, z in enumerate(order):
+            d = float(veh.d_in_m[z])
+            t_e = veh.t0_s + (earliest_arrival_s(d, veh.v0_mps, veh.limits) if d > 0 else 0.0)
+            lo = max(t_e, veh.not_before_s) if m == 0 else t_e
+            nodes.append(self.node(lo, lo + self.settings.horizon_s, 0.0, t_e))
+            if m > 0:
+                self.edges.append((nodes[m - 1], nodes[m], float(d - veh.d_in_m[order[m - 1]]) / vs))
+            self.use(nodes[m], 0.0, max(float(veh.d_out_m[z]) - d, 0.0) / vs, int(veh.area[z]), veh.stream, k)
+        self.obj[nodes[-1]] = veh.weight
+        # upper bounds: each node at most the horizon before its last one
+        for m in range(len(nodes) - 1):
+            self.ub[nodes[m]] = self.ub[nodes[-1]] - float(veh.d_in_m[order[-1]] - veh.d_in_m[order[m]]) / vs
+        self.veh_nodes.append(np.array(nodes)), self.veh_obj.append(nodes[-1]), self.gate_node.append(nodes[0])
+
+    def add_fixed(self, k: int, veh: Vehicle) -> None:
+        """One node per vehicle (its gate time); its windows are constant offsets from it."""
+        cr = crossing(veh)
+        t_e = veh.t0_s + cr.t_min_s
+        lo = max(t_e, veh.not_before_s)
+        hi = min(veh.t0_s + cr.t_max_s, lo + self.settings.horizon_s)
+        if hi < lo - _TOL:
+            raise InfeasibleSchedule(f"{veh.veh_id}: cannot wait until {veh.not_before_s:.2f} s "
+                                     f"(latest gate time {veh.t0_s + cr.t_max_s:.2f} s)")
+        n = self.node(lo, max(hi, lo), veh.weight, t_e)
+        for z in range(veh.area.size):
+            self.use(n, float(cr.a_s[z]), float(cr.b_s[z]), int(veh.area[z]), veh.stream, k)
+        self.veh_nodes.append(np.array([n])), self.veh_obj.append(n), self.gate_node.append(n)
+
+    def add_lanes(self, vehicles: Sequence[Vehicle]) -> None:
+        """Same lane: listed order, headway at the gate (relaxed: also at every shared area)."""
+        relaxed, gap = self.settings.crossing == "relaxed", self.settings.lane_gap_m
+        last_of_lane: dict[int, int] = {}
+        use_of: dict[int, dict[int, int]] = {}
+        for u in range(len(self.un)):
+            use_of.setdefault(self.uv[u], {})[self.uz[u]] = u
+        for k, veh in enumerate(vehicles):
+            if veh.lane < 0:
+                continue
+            if veh.lane in last_of_lane:
+                j = last_of_lane[veh.lane]
+                lead = vehicles[j]
+                vs = lead.limits.vstar_mps
+                h = (veh.lane_pos_m - lead.lane_pos_m + lead.length_m + gap) / vs
+                self.edges.append((self.gate_node[j], self.gate_node[k], h))
+                if relaxed:
+                    for z, u in use_of[k].items():
+                        if z in use_of[j] and self.un[u] != self.gate_node[k]:
+                            self.edges.append((self.un[use_of[j][z]], self.un[u], (lead.length_m + gap) / vs))
+            last_of_lane[veh.lane] = k
+
+    def build(self, occupied: Sequence[Occupied]) -> Programme:
+        """The programme: conflicting use pairs (same area, other stream, other vehicle) and the
+        uses each fixed window constrains."""
+        un_a, uz_a, us_a, uv_a = (np.array(x, dtype=int) for x in (self.un, self.uz, self.us, self.uv))
+        pairs = [(p, q) for p in range(len(self.un)) for q in range(p + 1, len(self.un))
+                 if uz_a[p] == uz_a[q] and us_a[p] != us_a[q] and uv_a[p] != uv_a[q]]
+        fx, fi, fo, fs = [], [], [], []
+        for occ in occupied:
+            for r in range(occ.area.size):
+                for u in np.flatnonzero((uz_a == occ.area[r]) & (us_a != occ.stream[r])):
+                    fx.append(int(u)), fi.append(float(occ.t_in_s[r])), fo.append(float(occ.t_out_s[r]))
+                    fs.append(occ.separation_s)
+        return Programme(np.array(self.lb, float), np.array(self.ub, float), np.array(self.obj, float),
+                         np.array(self.obj_lb, float), np.array(self.edges, float).reshape(-1, 3), un_a,
+                         np.array(self.ua, float), np.array(self.ub_, float), uz_a, us_a, uv_a,
+                         np.array(pairs, dtype=int).reshape(-1, 2), np.array(fx, dtype=int), np.array(fi, float),
+                         np.array(fo, float), np.array(fs, float), self.settings.separation_s, self.veh_nodes,
+                         np.array(self.veh_obj, dtype=int))
+
+
 def compile_programme(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] = (),
                       settings: ProgrammeSettings = ProgrammeSettings(), tighten: bool = True) -> Programme:
     """Nodes, bounds, edges and disjunctions of the problem; ``tighten`` narrows the upper bounds
     with a greedy schedule (valid: no vehicle of an optimum is later than the greedy total delay)."""
-    relaxed = settings.crossing == "relaxed"
-    lb, ub, obj, obj_lb = [], [], [], []
-    edges: list[tuple[int, int, float]] = []
-    un, ua, ub_, uz, us, uv = [], [], [], [], [], []
-    veh_nodes, veh_obj, gate_node = [], [], []
+    b = _Builder(settings)
     for k, veh in enumerate(vehicles):
-        vs = veh.limits.vstar_mps
-        order = np.argsort(veh.d_in_m, kind="stable")
-        if relaxed:
-            nodes = []
-            for m, z in enumerate(order):
-                d = float(veh.d_in_m[z])
-                t_e = veh.t0_s + (earliest_arrival_s(d, veh.v0_mps, veh.limits) if d > 0 else 0.0)
-                lo = max(t_e, veh.not_before_s) if m == 0 else t_e
-                nodes.append(len(lb))
-                lb.append(lo), ub.append(lo + settings.horizon_s), obj.append(0.0), obj_lb.append(t_e)
-                if m > 0:
-                    edges.append((nodes[m - 1], nodes[m], float(d - veh.d_in_m[order[m - 1]]) / vs))
-                un.append(nodes[m]), ua.append(0.0), ub_.append(max(float(veh.d_out_m[z]) - d, 0.0) / vs)
-                uz.append(int(veh.area[z])), us.append(veh.stream), uv.append(k)
-            obj[nodes[-1]] = veh.weight
-            # upper bounds: each node at most the horizon before its last one
-            for m in range(len(nodes) - 1):
-                ub[nodes[m]] = ub[nodes[-1]] - float(veh.d_in_m[order[-1]] - veh.d_in_m[order[m]]) / vs
-            veh_nodes.append(np.array(nodes)), veh_obj.append(nodes[-1]), gate_node.append(nodes[0])
-        else:
-            cr = crossing(veh)
-            t_e = veh.t0_s + cr.t_min_s
-            lo = max(t_e, veh.not_before_s)
-            hi = min(veh.t0_s + cr.t_max_s, lo + settings.horizon_s)
-            if hi < lo - _TOL:
-                raise InfeasibleSchedule(f"{veh.veh_id}: cannot wait until {veh.not_before_s:.2f} s "
-                                         f"(latest gate time {veh.t0_s + cr.t_max_s:.2f} s)")
-            n = len(lb)
-            lb.append(lo), ub.append(max(hi, lo)), obj.append(veh.weight), obj_lb.append(t_e)
-            for z in range(veh.area.size):
-                un.append(n), ua.append(float(cr.a_s[z])), ub_.append(float(cr.b_s[z]))
-                uz.append(int(veh.area[z])), us.append(veh.stream), uv.append(k)
-            veh_nodes.append(np.array([n])), veh_obj.append(n), gate_node.append(n)
-    # same lane: listed order, headway at the gate (relaxed: also at every shared area)
-    last_of_lane: dict[int, int] = {}
-    use_of = {}
-    for u in range(len(un)):
-        use_of.setdefault(uv[u], {})[uz[u]] = u
-    for k, veh in enumerate(vehicles):
-        if veh.lane < 0:
-            continue
-        if veh.lane in last_of_lane:
-            j = last_of_lane[veh.lane]
-            lead = vehicles[j]
-            vs = lead.limits.vstar_mps
-            h = (veh.lane_pos_m - lead.lane_pos_m + lead.length_m + settings.lane_gap_m) / vs
-            edges.append((gate_node[j], gate_node[k], h))
-            if relaxed:
-                for z, u in use_of[k].items():
-                    if z in use_of[j] and un[u] != gate_node[k]:
-                        edges.append((un[use_of[j][z]], un[u], (lead.length_m + settings.lane_gap_m) / vs))
-        last_of_lane[veh.lane] = k
-    un_a, uz_a, us_a, uv_a = (np.array(x, dtype=int) for x in (un, uz, us, uv))
-    pairs = [(p, q) for p in range(len(un)) for q in range(p + 1, len(un))
-             if uz_a[p] == uz_a[q] and us_a[p] != us_a[q] and uv_a[p] != uv_a[q]]
-    fx, fi, fo, fs = [], [], [], []
-    for occ in occupied:
-        for r in range(occ.area.size):
-            for u in np.flatnonzero((uz_a == occ.area[r]) & (us_a != occ.stream[r])):
-                fx.append(int(u)), fi.append(float(occ.t_in_s[r])), fo.append(float(occ.t_out_s[r]))
-                fs.append(occ.separation_s)
-    prog = Programme(np.array(lb, float), np.array(ub, float), np.array(obj, float), np.array(obj_lb, float),
-                     np.array(edges, float).reshape(-1, 3), un_a, np.array(ua, float), np.array(ub_, float), uz_a, us_a,
-                     uv_a, np.array(pairs, dtype=int).reshape(-1, 2), np.array(fx, dtype=int), np.array(fi, float),
-                     np.array(fo, float), np.array(fs, float), settings.separation_s, veh_nodes,
-                     np.array(veh_obj, dtype=int))
+        (b.add_relaxed if settings.crossing == "relaxed" else b.add_fixed)(k, veh)
+    b.add_lanes(vehicles)
+    prog = b.build(occupied)
     _propagate(prog)
     if tighten:
         g = greedy(prog)
@@ -459,18 +494,24 @@ class Schedule:
     solve_ms: float
 
 
-def solve_programme(prog: Programme, settings: ProgrammeSettings = ProgrammeSettings()
-                    ) -> tuple[str, np.ndarray, float, float, int]:
-    """(status, node times, objective, dual bound, binaries) of the MILP; raises InfeasibleSchedule."""
-    N = prog.n_nodes
-    lb, ub = prog.lb.copy(), prog.ub.copy()
-    rows: list[tuple[dict[int, float], float]] = []  # (coefficients, rhs) of a·x ≤ rhs
-    for u, v, d in prog.edges:
-        rows.append(({int(u): 1.0, int(v): -1.0}, -float(d)))
-    sep = prog.separation_s
-    n_bin = 0
-    bin_rows: list[tuple[dict[int, float], float]] = []
-    node, a, b = prog.use_node, prog.use_a, prog.use_b
+@dataclass
+class _Rows:
+    """Constraint rows ``a·x ≤ rhs`` of the MILP: difference rows and the order binaries' big-M rows."""
+
+    n_nodes: int
+    rows: list[tuple[dict[int, float], float]] = field(default_factory=list)
+    bin_rows: list[tuple[dict[int, float], float]] = field(default_factory=list)
+    n_bin: int = 0
+
+    def binary(self) -> int:
+        self.n_bin += 1
+        return self.n_nodes + self.n_bin - 1
+
+
+def _pair_rows(prog: Programme, lb: np.ndarray, ub: np.ndarray, out: _Rows) -> None:
+    """Each conflicting pair: nothing if one order holds whatever the times, a plain row if only
+    one order is possible, else an order binary."""
+    sep, node, a, b = prog.separation_s, prog.use_node, prog.use_a, prog.use_b
     for p, q in prog.pairs:
         i, j = int(node[p]), int(node[q])
         lo_pq = lb[i] + b[p] + sep - a[q]  # x_j ≥ x_i + this when p goes first
@@ -484,16 +525,21 @@ def solve_programme(prog: Programme, settings: ProgrammeSettings = ProgrammeSett
             raise InfeasibleSchedule(f"vehicles #{prog.use_veh[p]} and #{prog.use_veh[q]} cannot both use area "
                                      f"{prog.use_area[p]} within their time ranges")
         if not can_qp:
-            rows.append(({i: 1.0, j: -1.0}, -c_pq))
+            out.rows.append(({i: 1.0, j: -1.0}, -c_pq))
             continue
         if not can_pq:
-            rows.append(({j: 1.0, i: -1.0}, -c_qp))
+            out.rows.append(({j: 1.0, i: -1.0}, -c_qp))
             continue
-        y = N + n_bin
-        n_bin += 1
+        y = out.binary()
         M = max(ub[i] - lb[j] + c_pq, ub[j] - lb[i] + c_qp, 0.0)
-        bin_rows.append(({i: 1.0, j: -1.0, y: M}, M - c_pq))  # y = 1: p first
-        bin_rows.append(({j: 1.0, i: -1.0, y: -M}, -c_qp))  # y = 0: q first
+        out.bin_rows.append(({i: 1.0, j: -1.0, y: M}, M - c_pq))  # y = 1: p first
+        out.bin_rows.append(({j: 1.0, i: -1.0, y: -M}, -c_qp))  # y = 0: q first
+
+
+def _fixed_rows(prog: Programme, lb: np.ndarray, ub: np.ndarray, out: _Rows) -> None:
+    """Each (use, fixed window): before or after it — a bound if only one side is possible
+    (``lb``/``ub`` narrowed in place), else an order binary."""
+    node, a, b = prog.use_node, prog.use_a, prog.use_b
     for f, p in enumerate(prog.fixed):
         i, s = int(node[p]), float(prog.fixed_sep[f])
         t_in, t_out = float(prog.fixed_in[f]), float(prog.fixed_out[f])
@@ -512,32 +558,44 @@ def solve_programme(prog: Programme, settings: ProgrammeSettings = ProgrammeSett
         if not can_before:
             lb[i] = max(lb[i], after_lo)
             continue
-        y = N + n_bin
-        n_bin += 1
+        y = out.binary()
         M = max(ub[i] - before_hi, after_lo - lb[i], 0.0)
-        bin_rows.append(({i: 1.0, y: M}, before_hi + M))  # y = 1: before
-        bin_rows.append(({i: -1.0, y: -M}, -after_lo))  # y = 0: after
+        out.bin_rows.append(({i: 1.0, y: M}, before_hi + M))  # y = 1: before
+        out.bin_rows.append(({i: -1.0, y: -M}, -after_lo))  # y = 0: after
+
+
+def _matrix(all_rows: list[tuple[dict[int, float], float]], n_var: int) -> list[LinearConstraint]:
+    if not all_rows:
+        return []
+    r_idx, c_idx, val = [], [], []
+    for r, (coef, _) in enumerate(all_rows):
+        for col, v in coef.items():
+            r_idx.append(r), c_idx.append(col), val.append(v)
+    A = coo_matrix((val, (r_idx, c_idx)), shape=(len(all_rows), n_var)).tocsr()
+    return [LinearConstraint(A, -np.inf, np.array([rhs for _, rhs in all_rows]))]
+
+
+def solve_programme(prog: Programme, settings: ProgrammeSettings = ProgrammeSettings()
+                    ) -> tuple[str, np.ndarray, float, float, int]:
+    """(status, node times, objective, dual bound, binaries) of the MILP; raises InfeasibleSchedule."""
+    N = prog.n_nodes
+    lb, ub = prog.lb.copy(), prog.ub.copy()
+    out = _Rows(N, [({int(u): 1.0, int(v): -1.0}, -float(d)) for u, v, d in prog.edges])
+    _pair_rows(prog, lb, ub, out)
+    _fixed_rows(prog, lb, ub, out)
     if np.any(lb > ub + _TOL):
         raise InfeasibleSchedule("a fixed window leaves a vehicle no admissible time")
     ub = np.maximum(ub, lb)
-    all_rows = rows + bin_rows
-    n_var = N + n_bin
+    n_bin = out.n_bin
     c = np.concatenate([prog.obj, np.zeros(n_bin)])
     const = float(np.sum(prog.obj * prog.obj_lb))
     integrality = np.concatenate([np.zeros(N), np.ones(n_bin)])
     bounds = Bounds(np.concatenate([lb, np.zeros(n_bin)]), np.concatenate([ub, np.ones(n_bin)]))
-    cons = []
-    if all_rows:
-        r_idx, c_idx, val = [], [], []
-        for r, (coef, _) in enumerate(all_rows):
-            for col, v in coef.items():
-                r_idx.append(r), c_idx.append(col), val.append(v)
-        A = coo_matrix((val, (r_idx, c_idx)), shape=(len(all_rows), n_var)).tocsr()
-        cons = [LinearConstraint(A, -np.inf, np.array([rhs for _, rhs in all_rows]))]
     opts = {"mip_rel_gap": settings.mip_rel_gap, "presolve": True}
     if settings.time_limit_s is not None:
         opts["time_limit"] = settings.time_limit_s
-    res = milp(c, integrality=integrality, bounds=bounds, constraints=cons, options=opts)
+    res = milp(c, integrality=integrality, bounds=bounds, constraints=_matrix(out.rows + out.bin_rows, N + n_bin),
+               options=opts)
     if res.status == 2:
         raise InfeasibleSchedule(f"no schedule meets the constraints ({res.message})")
     if res.x is None:
