@@ -26,7 +26,7 @@ from ncl_sumo.config import (
 from ncl_sumo.errors import Terminated, UserError
 
 DEFAULT_METHOD = Method.NCL
-SUBCOMMANDS = ("run", "calibrate", "experiment", "metrics", "settings")
+SUBCOMMANDS = ("run", "calibrate", "experiment", "metrics", "settings", "import-map", "validate")
 
 
 def run_parser() -> argparse.ArgumentParser:
@@ -59,6 +59,10 @@ def run_parser() -> argparse.ArgumentParser:
     p.add_argument("--dry-run", action="store_true", help="check the options, net, drivers and settings; run nothing")
     p.add_argument("--gui", action="store_true", help="open sumo-gui on the finished run's replay")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--demand", type=_path("--demand"), default=None, metavar="TRACKS.csv",
+                   help="the recorded demand instead of Poisson arrivals: each car of an INTERACTION-layout "
+                        "recording at its recorded time, position, speed and route (on a net from 'import-map'); "
+                        "CAVs if --rop 1, else HVs of the type --drivers' calibration gave them")
     return p
 
 
@@ -124,6 +128,9 @@ def _summary(run_dir: FsPath, m: dict) -> str:
 def cmd_run(argv: list[str]) -> int:
     args = run_parser().parse_args(argv)
     cfg = _config(args)
+    if args.demand is not None:  # the route file lives beside the run until run() adopts it
+        from ncl_sumo.maps.recorded import recorded_demand_config
+        cfg = recorded_demand_config(cfg, args.demand, args.drivers)
     if args.dry_run:
         print(dry_run(cfg))
         return 0
@@ -226,6 +233,12 @@ def _main(argv: list[str]) -> int:
         if argv and argv[0] == "export-tracks":
             from ncl_sumo.calibration.export import main as export_main
             return export_main(argv[1:])
+        if argv and argv[0] == "import-map":
+            from ncl_sumo.maps.net_import import main as import_main
+            return import_main(argv[1:])
+        if argv and argv[0] == "validate":
+            from ncl_sumo.maps.validate import main as validate_main
+            return validate_main(argv[1:])
         if argv and argv[0] == "experiment":
             from ncl_sumo.experiments.cli import main as experiment_main
             return experiment_main(argv[1:])

@@ -160,3 +160,29 @@ def adopt_routes(cfg: RunConfig, route_file: FsPath, out_file: FsPath) -> int:
     ET.indent(root)
     ET.ElementTree(root).write(out_file, encoding="unicode", xml_declaration=True)
     return sum(1 for _ in root.iter("vehicle"))
+
+
+def write_recorded_routes(cfg: RunConfig, cars: list[tuple[str, str, RouteChoice, float, float, float]],
+                          out_file: FsPath) -> int:
+    """The recorded demand as a route file: each car at its recorded time, position and speed on its route.
+
+    ``cars``: (vehicle id, vType name, route, depart time [s], depart position of the front
+    bumper on the route's first lane [m], depart speed [m/s]). The speed is capped at the type's
+    v* (SUMO refuses a departure above the vType's maxSpeed); times are rounded to the step.
+    """
+    types = {t.name: t for t in (cfg.population.cav, *cfg.population.hv_types)}
+    used = sorted({c[2].route_id for c in cars})
+    by_id = {c[2].route_id: c[2] for c in cars}
+    root = ET.Element("routes")
+    root.extend(vtype_elements(cfg))
+    for rid in used:
+        ET.SubElement(root, "route", {"id": rid, "edges": " ".join(by_id[rid].edges)})
+    for vid, vtype, choice, t, pos, v in sorted(cars, key=lambda c: (round(c[3] / STEP_S), c[0])):
+        ET.SubElement(root, "vehicle", {
+            "id": vid, "type": vtype, "route": choice.route_id, "depart": f"{round(t / STEP_S) * STEP_S:.1f}",
+            "departLane": choice.from_lane.rsplit("_", 1)[1], "departPos": f"{max(pos, 0.0):.2f}",
+            "departSpeed": f"{min(max(v, 0.0), types[vtype].vstar_mps):.2f}",
+        })
+    ET.indent(root)
+    ET.ElementTree(root).write(out_file, encoding="unicode", xml_declaration=True)
+    return len(cars)

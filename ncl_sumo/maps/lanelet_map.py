@@ -136,7 +136,10 @@ def read_lanelet_map(map_file: FsPath | str, origin_latlon: tuple[float, float] 
         ET.parse(path)  # a precise message for broken XML; lanelet2's parser only says "error parsing"
     except ET.ParseError as exc:
         raise UserError(f"map {path}: not OSM XML ({exc})") from None
-    import lanelet2
+    try:
+        import lanelet2
+    except ImportError:
+        raise UserError("reading a Lanelet2 map needs the lanelet2 package: pip install 'ncl_sumo[maps]'") from None
     from lanelet2.io import Origin
     from lanelet2.projection import UtmProjector
     try:
