@@ -6,7 +6,8 @@
    non-cooperative game; ``sumo`` — SUMO's own drivers (``--method sumo``), same cars, same types.
    ``--runs DIR ...`` compares finished runs instead.
 3. Recording and runs go through the same measurement: each track (a run's via ``export-tracks``)
-   is matched to its route on the net and measured along the route's path:
+   is matched to its route on the net and measured along the route's path (a simulated run only
+   up to the recording's last time stamp: what the recording could have seen):
 
    - **travel time** [s]: from ``SEGMENT_M`` before the junction entry to ``SEGMENT_M`` past its
      exit, for tracks that cover both;
@@ -234,11 +235,12 @@ def _simulate(label: str, net: FsPath, tracks: FsPath, out: FsPath, method: str,
     return out
 
 
-def _run_matched(run_dir: FsPath, scenario, routes, recorded_ids: set[str]):
+def _run_matched(run_dir: FsPath, scenario, routes, recorded_ids: set[str], until_s: float):
     from ncl_sumo.calibration.export import run_tracks
     from ncl_sumo.calibration.loader import tracks_from_table
     from ncl_sumo.maps.recorded import match_tracks, vehicle_id
     table, truth = run_tracks(run_dir)
+    table = table[table["timestamp_ms"] <= round(until_s * 1000.0) + 1]  # only what the recording could have seen
     buf = io.StringIO()  # as export-tracks writes it (4 decimals), so a run and its own export measure alike
     table.to_csv(buf, index=False, float_format="%.4f")
     buf.seek(0)
@@ -269,17 +271,19 @@ def validate(tracks_file: FsPath, map_file: FsPath, out_dir: FsPath, drivers: Fs
                         "(and --origin)?")
     rec = measure(matched, scenario)
     ids = {m.track.track_id for m in matched}
+    t0 = min(float(t.t_s[0]) for t in tracks)
+    span_s = max(float(t.t_s[-1]) for t in tracks) - t0
+    until_s = span_s if not runs else np.inf  # a run made from the recording's demand starts at its t0
     if runs:
         run_dirs = {FsPath(r).name: FsPath(r) for r in runs}
     else:
-        t0 = min(float(t.t_s[0]) for t in tracks)
-        duration = max(float(t.t_s[-1]) for t in tracks) - t0 + extra_s
+        duration = span_s + extra_s
         run_dirs = {lab: _simulate(lab, imported.net_file, FsPath(tracks_file), out_dir / "runs" / lab, method, drivers,
                                    duration, seed)
                     for lab, method in (("hv_game", "ncl"), ("sumo", "sumo"))}
     sims, tables = {}, {}
     for lab, rd in run_dirs.items():
-        m, id_of = _run_matched(rd, scenario, routes, ids)
+        m, id_of = _run_matched(rd, scenario, routes, ids, until_s)
         sims[lab] = measure(m, scenario, id_of)
         tables[lab] = compare(rec, sims[lab])
     figs = figures(rec, sims, out_dir)
