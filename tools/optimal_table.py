@@ -3,30 +3,33 @@
     python tools/optimal_table.py docs/results                # every case directory found there
     python tools/optimal_table.py /tmp/exp --cases case1 interaction8
 
-For every finished 100 % CAV run under ``DIR/<case>/runs/*`` (or ``DIR/runs/*``) the bound is
+For every 100 % CAV run of ``DIR/<case>/results.csv`` (or, without one, every finished run under
+``DIR/<case>/runs/*``; ``DIR`` itself may be a case directory) the bound is
 :func:`ncl_sumo.models.optimal.bound_from_run`: the optimum of the relaxed minimum-delay programme
 over that run's completed trips (their recorded entry times and speeds), at the separation the
 run's controllers kept (``metrics.json`` ``settings.separation_s``, else ``config.SEPARATION_S``).
 A run's own ``metrics.json`` ``optimal_delay_s`` (written by runs of this build, the same function) is used when
 present; else it is computed and cached beside the run as ``optimal_bound.json``. One Markdown row per (case, point, method):
 runs, mean total delay, mean bound, and delay / bound with its mean and 95 % interval over seeds
-(Student t). A ratio of 1.25 means the method lost 25 % more time than any schedule must.
-A run with ``separation_relaxed`` events kept less than the separation somewhere, so its bound is
-not a strict bound (the column counts such runs).
+(Student t) — the table of REPORT.md's "Distance to the optimum" section, by the same function
+(:func:`ncl_sumo.experiments.report.optimum_table`); this tool adds the bound for runs made before
+metrics.json carried it. A ratio of 1.25 means the method lost 25 % more time than any schedule must.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import sys
-from collections import defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import pandas as pd  # noqa: E402
+
 from ncl_sumo.config import SEPARATION_S  # noqa: E402
-from ncl_sumo.experiments.stats import mean_ci  # noqa: E402
+from ncl_sumo.experiments import results  # noqa: E402
+from ncl_sumo.experiments.report import optimum_table  # noqa: E402
 
 CACHE = "optimal_bound.json"
 
@@ -48,19 +51,46 @@ def bound(run_dir: Path, metrics: dict) -> float:
     return value
 
 
-def runs_of(root: Path, cases: list[str] | None) -> dict[tuple[str, str, str], list[tuple[dict, Path]]]:
-    """(case, point label, method) -> [(metrics, run directory)] of the finished 100 % CAV runs."""
-    out: dict[tuple[str, str, str], list[tuple[dict, Path]]] = defaultdict(list)
-    case_dirs = [root] if (root / "runs").is_dir() else [p for p in sorted(root.iterdir()) if (p / "runs").is_dir()]
+def _from_runs(d: Path) -> pd.DataFrame:
+    """A results-like table of the finished 100 % CAV runs under ``d/runs`` (no results.csv)."""
+    rows = []
+    for mfile in sorted((d / "runs").glob("*/metrics.json")):
+        m = json.loads(mfile.read_text())
+        if m.get("rop") != 1:
+            continue
+        rows.append({"point": mfile.parent.name.split("__")[0], "role": m["method"], "method": m["method"],
+                     "rop": 1.0, "seed": m.get("seed"), "total_delay_s": m["total_delay_s"],
+                     "optimal_delay_s": bound(mfile.parent, m),
+                     "event_separation_relaxed": (m.get("events") or {}).get("separation_relaxed", 0)})
+    return pd.DataFrame(rows)
+
+
+def _from_results(d: Path) -> pd.DataFrame:
+    """The case's results.csv; a missing ``optimal_delay_s`` computed from the run directory if it is there."""
+    t = results.load(d / results.TABLE_NAME)
+    if "optimal_delay_s" not in t.columns:
+        t["optimal_delay_s"] = float("nan")
+    for k in t.index[t["optimal_delay_s"].isna() & (pd.to_numeric(t["rop"], errors="coerce") == 1.0)]:
+        run_dir = d / str(t.at[k, "run_dir"])
+        if (run_dir / "metrics.json").is_file():
+            t.at[k, "optimal_delay_s"] = bound(run_dir, json.loads((run_dir / "metrics.json").read_text()))
+    return t
+
+
+def table_of(root: Path, cases: list[str] | None) -> dict[str, pd.DataFrame]:
+    """case -> its runs in the columns of results.csv that :func:`ncl_sumo.experiments.report.optimum_table`
+    reads, from results.csv where there is one, else from the run directories."""
+    def is_case(p: Path) -> bool:
+        return (p / results.TABLE_NAME).is_file() or (p / "runs").is_dir()
+
+    case_dirs = [root] if is_case(root) else [p for p in sorted(root.iterdir()) if p.is_dir() and is_case(p)]
+    out = {}
     for d in case_dirs:
         if cases and d.name not in cases:
             continue
-        for mfile in sorted((d / "runs").glob("*/metrics.json")):
-            m = json.loads(mfile.read_text())
-            if m.get("rop") != 1:
-                continue
-            point = mfile.parent.name.split("__")[0]
-            out[(d.name, point, m["method"])].append((m, mfile.parent))
+        t = _from_results(d) if (d / results.TABLE_NAME).is_file() else _from_runs(d)
+        if not t.empty:  # sorted by point and method, as this tool always printed them
+            out[d.name] = t.sort_values(["point", "method"], kind="stable")
     return out
 
 
@@ -74,29 +104,14 @@ def main() -> int:
               file=sys.stderr)
         return 2
     try:
-        groups = runs_of(args.experiment_dir, args.cases)
-        rows = []
-        for key in sorted(groups):
-            delays, bounds, ratios, relaxed = [], [], [], 0
-            for m, d in groups[key]:
-                b = bound(d, m)
-                delays.append(m["total_delay_s"])
-                bounds.append(b)
-                ratios.append(m["total_delay_s"] / b if b > 0 else float("nan"))
-                relaxed += bool(m.get("events", {}).get("separation_relaxed"))
-            est = mean_ci([r for r in ratios if r == r])
-            rows.append(f"| {' | '.join(key)} | {len(delays)} | {sum(delays) / len(delays):.1f} | "
-                        f"{sum(bounds) / len(bounds):.1f} | {est.mean:.2f} [{est.lo:.2f}, {est.hi:.2f}] | {relaxed} |")
+        lines = optimum_table(table_of(args.experiment_dir, args.cases))
     except (OSError, ValueError, KeyError) as e:
         print(f"error: a run under {args.experiment_dir} is unreadable ({type(e).__name__}: {e})", file=sys.stderr)
         return 2
-    if not rows:
+    if not lines:
         print(f"error: no finished 100 % CAV runs under {args.experiment_dir}", file=sys.stderr)
         return 2
-    print("| case | point | method | runs | total delay [s] | bound [s] | delay / bound (95 % CI) | "
-          "runs with separation_relaxed |")
-    print("|---|---|---|---|---|---|---|---|")
-    print("\n".join(rows))
+    print("\n".join(lines))
     return 0
 
 

@@ -1,4 +1,6 @@
-"""REPORT.md: one row per finding F1–F18 — the paper's statement, our figure, the verdict.
+"""REPORT.md: one row per finding F1–F18 — the paper's statement, our figure, the verdict; the
+means per point; and, for the 100 % CAV runs, each method's distance to the optimum (its total
+delay over its run's minimum-delay bound, :func:`optimum_table`).
 
 The report states facts: numbers are means with 95 % t intervals over seeds (differences
 paired by seed), the verdict follows the written criterion, and a method that stood in for
@@ -83,6 +85,44 @@ def _means_table(case: str, t: pd.DataFrame) -> list[str]:
     return lines + [""]
 
 
+OPTIMUM_HEADER = ["| case | point | method | runs | total delay [s] | bound [s] | delay / bound (95 % CI) | "
+                  "runs with separation_relaxed |",
+                  "|---|---|---|---|---|---|---|---|"]
+
+
+def optimum_table(tables: dict[str, pd.DataFrame]) -> list[str]:
+    """Distance to the optimum: per (case, point, method) of the 100 % CAV runs, total delay over
+    the run's own minimum-delay bound (``optimal_delay_s``, :func:`ncl_sumo.models.optimal.bound_from_run`),
+    mean and 95 % interval over seeds. A ratio of 1.25: 25 % more time lost than any schedule must.
+    A run with ``separation_relaxed`` events kept less than the separation somewhere, so its bound
+    is not a strict bound (counted in the last column). No rows (an empty list) without such runs."""
+    rows = []
+    for case, t in tables.items():
+        if t.empty or "optimal_delay_s" not in t.columns:
+            continue
+        t = t[(pd.to_numeric(t["rop"], errors="coerce") == 1.0) & t["optimal_delay_s"].notna()]
+        for (point, role), g in t.groupby(["point", "role"], sort=False):
+            ran = ", ".join(sorted(set(g["method"].astype(str))))
+            delay = pd.to_numeric(g["total_delay_s"], errors="coerce")
+            bound = pd.to_numeric(g["optimal_delay_s"], errors="coerce")
+            ratio = (delay / bound).where(bound > 0)
+            relaxed = (pd.to_numeric(g["event_separation_relaxed"], errors="coerce").fillna(0) > 0).sum() \
+                if "event_separation_relaxed" in g.columns else 0
+            rows.append(f"| {case} | {point} | {role if ran == role else f'{role} ({ran})'} | {len(g)} | "
+                        f"{delay.mean():.1f} | {bound.mean():.1f} | {mean_ci(ratio).fmt(2)} | {int(relaxed)} |")
+    return OPTIMUM_HEADER + rows if rows else []
+
+
+def _optimum_section(tables: dict[str, pd.DataFrame]) -> list[str]:
+    rows = optimum_table(tables)
+    if not rows:
+        return []
+    return ["## Distance to the optimum", "",
+            "Each 100 % CAV run's total delay over the minimum-delay bound of its own demand (`optimal_delay_s` in "
+            "metrics.json: the relaxed programme of `ncl_sumo/models/optimal.py` over the run's completed trips), "
+            "mean and 95 % interval over seeds. 1.25 = 25 % more time lost than any schedule must.", "", *rows, ""]
+
+
 def render(findings: list[Finding], tables: dict[str, pd.DataFrame], ctx: ReportContext, report_dir: FsPath) -> str:
     subs = {case: substitutes(t) for case, t in tables.items()}
     counts = {v: sum(f.verdict is v for f in findings) for v in Verdict}
@@ -129,6 +169,7 @@ def render(findings: list[Finding], tables: dict[str, pd.DataFrame], ctx: Report
     for case, t in tables.items():
         if not t.empty:
             lines += _means_table(case, t)
+    lines += _optimum_section(tables)
     if ctx.figures:
         lines += ["## Figures", ""]
         for p in ctx.figures:
