@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
+import weakref
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
@@ -112,6 +113,8 @@ class Episode:
         self._tmp = config.work_dir is None
         self.dir = FsPath(tempfile.mkdtemp(prefix="ncl_sumo_env_")) if self._tmp else FsPath(config.work_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
+        if self._tmp:  # removed with the environment even if it is never closed
+            weakref.finalize(self, shutil.rmtree, self.dir, True)
         self.sim: Simulation | None = None
         self.world: World | None = None
         self.frames = 0
