@@ -11,6 +11,14 @@ Features are :func:`ncl_sumo.models.features.trajectory_features` (SPEC §2, [D4
   distance of the samples); the candidates are the six rollouts, rollouts with identical
   features (accelerate and maintain at v*) count once. All candidates then come from one
   motion model.
+  With ``match_s`` set, "closest" is judged on the first ``match_s`` only, by speed and
+  heading (each in units of Table 2's action spacing, 2 m/s² and π/4 rad/s, times the
+  elapsed time): a driver who re-decides every frame (the HV model does, every 0.1 s) holds
+  its chosen action only until the next frame, so the recorded horizon mixes several
+  choices and the whole-horizon match would pick their average.
+  Actions with the same outcome (at v* "accelerate" is "maintain"; at a standstill the
+  brakes and turns are too) are one candidate with a count (:attr:`.irl.Demonstrations.count`):
+  the driver chose among actions, and several lead there.
 - ``"recorded"`` (SPEC §4 as first written): the recorded trajectory is a seventh candidate.
   It is not comparable with the rollouts: it follows its path exactly while a rollout's path
   tracking leaves a few centimetres of lateral error, and it reacts to the others within the
@@ -42,9 +50,9 @@ import numpy as np
 
 from ncl_sumo.calibration.irl import Demonstrations
 from ncl_sumo.calibration.loader import Track
-from ncl_sumo.geometry import Path
+from ncl_sumo.geometry import Path, wrap_angle
 from ncl_sumo.models.features import FeatureParams, trajectory_features
-from ncl_sumo.models.kinematics import N_ACTIONS, PathTable, TrackingParams, horizon_steps, rollout
+from ncl_sumo.models.kinematics import N_ACTIONS, PathTable, Rollout, TrackingParams, horizon_steps, rollout
 
 EXPERT_INDEX = N_ACTIONS  # candidates 0..5 are the actions of Table 2, 6 the expert's own
 NEIGHBOUR_RADIUS_M = 60.0
@@ -60,6 +68,12 @@ class DemoSettings:
     expert: str = "nearest"  # or "recorded" (module docstring)
     neighbour_radius_m: float = NEIGHBOUR_RADIUS_M
     duplicate_tol_m: float = DUPLICATE_TOL_M
+    match_s: float | None = None  # "nearest": match the expert's action over this first part of the horizon
+    min_speed_mps: float = 0.0  # no decision point while the vehicle is slower than this
+    lane_keeping: bool = False  # "nearest": turns that leave the lane are no option (module docstring)
+    max_offset_m: float = 0.7  # the HV model's detour bound (HVParams.max_offset_m)
+    max_skew_rad: float = 0.15  # and skew bound (HVParams.max_skew_rad)
+    others: str = "recorded"  # or "constant": the others keep their speed and heading over the horizon
     features: FeatureParams = FeatureParams()
     tracking: TrackingParams = TrackingParams()
 
@@ -67,6 +81,12 @@ class DemoSettings:
         horizon_steps(self.horizon_s, self.tracking.dt_s)  # raises if not a multiple of Δt
         if self.decision_every_s is not None and not self.decision_every_s > 0.0:
             raise ValueError(f"decision_every_s must be > 0, got {self.decision_every_s}")
+        if self.match_s is not None and not 0.0 < self.match_s <= self.horizon_s:
+            raise ValueError(f"match_s must be in (0, horizon_s], got {self.match_s}")
+        if not self.min_speed_mps >= 0.0:
+            raise ValueError(f"min_speed_mps must be >= 0, got {self.min_speed_mps}")
+        if self.others not in ("recorded", "constant"):
+            raise ValueError(f"others must be 'recorded' or 'constant', got {self.others!r}")
         if self.expert not in ("nearest", "recorded"):
             raise ValueError(f"expert must be 'nearest' or 'recorded', got {self.expert!r}")
 
@@ -149,11 +169,16 @@ def build_demonstrations(
         return Demonstrations.make(np.zeros((0, EXPERT_INDEX + 1, 3)), np.zeros(0, int)), np.zeros(0, str), np.zeros(0)
 
     bank = TrackBank(tracks)
-    n = len(rows)
     ego_idx = np.array([bank.index[e.track_id] for e, _ in rows])
     t0 = np.array([t for _, t in rows])
-    times = t0[:, None] + offsets  # (P, T)
     start = bank.sample(ego_idx, t0[:, None])[:, 0]  # (P, 4)
+    if settings.min_speed_mps > 0.0:
+        moving = np.flatnonzero(start[:, 3] >= settings.min_speed_mps)
+        rows, ego_idx, t0, start = [rows[i] for i in moving], ego_idx[moving], t0[moving], start[moving]
+        if not rows:
+            return Demonstrations.make(np.zeros((0, N_ACTIONS, 3)), np.zeros(0, int)), np.zeros(0, str), np.zeros(0)
+    n = len(rows)
+    times = t0[:, None] + offsets  # (P, T)
     own = bank.sample(ego_idx, times)  # (P, T, 4) the expert's recorded horizon
     s0, d0 = np.empty(n), np.empty(n)
     own_s, own_d = np.empty((n, steps)), np.empty((n, steps))
@@ -178,7 +203,7 @@ def build_demonstrations(
     valid[rows_dup, closest[rows_dup]] = False
     for i, (_e, _) in enumerate(rows):
         cat = lambda rolled, mine: np.concatenate([rolled, mine[None]], axis=0)  # noqa: E731  (6 actions + expert)
-        oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], times[i], settings.neighbour_radius_m)
+        oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], t0[i], times[i], settings)
         features[i] = trajectory_features(
             cat(roll_xy[i], own[i, :, :2]), cat(roll.yaw_rad[i], own[i, :, 2]), cat(roll.speed_mps[i], own[i, :, 3]),
             cat(roll.s_m[i], own_s[i]), cat(roll.d_m[i], own_d[i]), path_of_row[i].length_m, oxy, oyaw, ov,
@@ -186,10 +211,14 @@ def build_demonstrations(
     if settings.expert == "recorded":
         demos = Demonstrations.make(features, np.full(len(rows), EXPERT_INDEX), valid)
         return demos, np.array([e.track_id for e, _ in rows]), t0
-    mean_gap = np.hypot(*(roll_xy - own[:, None, :, :2]).transpose(3, 0, 1, 2)).mean(axis=2)  # (P, 6)
-    expert = np.argmin(mean_gap, axis=1)
+    expert = np.argmin(_match_gap(roll, own, settings), axis=1)
     f6 = features[:, :EXPERT_INDEX]
     valid6 = np.ones((n, EXPERT_INDEX), bool)
+    if settings.lane_keeping:
+        from ncl_sumo.controllers.hv import off_path_penalty, skew_penalty
+        valid6 &= (off_path_penalty(roll.d_m, d0, settings.max_offset_m)
+                   + skew_penalty(table, pidx, roll, settings.max_skew_rad)) <= 0.0
+    feasible = valid6.copy()
     same = np.all(np.abs(f6[:, :, None, :] - f6[:, None, :, :]) <= 1e-9, axis=3)  # (P, 6, 6)
     for m in range(EXPERT_INDEX):
         # drop m if it equals an earlier kept candidate, or equals the expert's (the expert's copy stays)
@@ -197,17 +226,49 @@ def build_demonstrations(
         dup = earlier.any(axis=1) | (same[np.arange(n), m, expert] & (expert != m))
         valid6[:, m] &= ~dup
     valid6[np.arange(n), expert] = True
-    demos = Demonstrations.make(f6, expert, valid6)
+    count = np.where(valid6, np.maximum((same & feasible[:, None, :]).sum(axis=2), 1), 1)  # actions leading there
+    demos = Demonstrations.make(f6, expert, valid6, count)
     return demos, np.array([e.track_id for e, _ in rows]), t0
 
 
-def _others(bank: TrackBank, ego: int, ego_xy: np.ndarray, times: np.ndarray,
-            radius_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Other vehicles of the ego's file near it over the horizon: xy (N, T, 2), yaw, speed (N, T), size (N, 2)."""
-    cand = np.flatnonzero((bank.source == bank.source[ego]) & (bank.first_s <= times[-1]) & (bank.last_s >= times[0]))
-    cand = cand[cand != ego]
-    st = bank.sample(cand, times)  # (J, T, 4)
+ACTION_ACCEL_STEP_MPS2 = 2.0  # Table 2's spacing of accelerations
+ACTION_YAW_STEP_RAD_S = np.pi / 4  # and of yaw rates
+
+
+def _match_gap(roll: Rollout, own: np.ndarray, settings: DemoSettings) -> np.ndarray:
+    """(P, 6) how far each action's rollout is from the recorded horizon ``own`` (P, T, 4).
+
+    Default: the mean distance of the positions over the horizon. With ``match_s``: over its
+    first samples, the speed and heading differences in units of the action spacing times the
+    elapsed time (module docstring)."""
+    if settings.match_s is None:
+        return np.hypot(*(roll.xy_m - own[:, None, :, :2]).transpose(3, 0, 1, 2)).mean(axis=2)
+    k = max(1, int(round(settings.match_s / settings.tracking.dt_s)))
+    elapsed = settings.tracking.dt_s * np.arange(1, k + 1)
+    dv = np.abs(roll.speed_mps[:, :, :k] - own[:, None, :k, 3]) / (ACTION_ACCEL_STEP_MPS2 * elapsed)
+    dpsi = np.abs(wrap_angle(roll.yaw_rad[:, :, :k] - own[:, None, :k, 2])) / (ACTION_YAW_STEP_RAD_S * elapsed)
+    return (dv + dpsi).sum(axis=2)
+
+
+def _others(bank: TrackBank, ego: int, ego_xy: np.ndarray, t0_s: float, times: np.ndarray,
+            settings: DemoSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Other vehicles of the ego's file near it over the horizon: xy (N, T, 2), yaw, speed (N, T), size (N, 2).
+
+    ``others="constant"``: each keeps its speed and heading of ``t0_s`` (as the HV model's
+    players are predicted holding "maintain"), instead of moving as recorded."""
+    if settings.others == "constant":
+        cand = np.flatnonzero((bank.source == bank.source[ego]) & (bank.first_s <= t0_s + 1e-9)
+                              & (bank.last_s >= t0_s - 1e-9))
+        cand = cand[cand != ego]
+        s0 = bank.sample(cand, np.array([t0_s]))  # (J, 1, 4)
+        dt = (times - t0_s)[None, :]
+        st = np.stack([s0[..., 0] + s0[..., 3] * np.cos(s0[..., 2]) * dt, s0[..., 1] + s0[..., 3] * np.sin(s0[..., 2]) * dt,
+                       s0[..., 2] + 0.0 * dt, s0[..., 3] + 0.0 * dt], axis=-1)
+    else:
+        cand = np.flatnonzero((bank.source == bank.source[ego]) & (bank.first_s <= times[-1]) & (bank.last_s >= times[0]))
+        cand = cand[cand != ego]
+        st = bank.sample(cand, times)  # (J, T, 4)
     dist = np.hypot(st[..., 0] - ego_xy[0], st[..., 1] - ego_xy[1])
-    near = np.where(np.isfinite(dist), dist, np.inf).min(axis=1) <= radius_m
+    near = np.where(np.isfinite(dist), dist, np.inf).min(axis=1) <= settings.neighbour_radius_m
     st = st[near]
     return st[..., :2], st[..., 2], st[..., 3], bank.size_m[cand[near]]

@@ -51,14 +51,21 @@ class Demonstrations:
         features: (P, M, 3) features of each candidate.
         expert: (P,) index of the expert's trajectory among the candidates.
         valid: (P, M) candidates that exist (a duplicate of the expert's own, say, does not).
+        count: (P, M) how many of the driver's actions lead to each candidate (≥ 1; None = 1
+            each). Actions with the same outcome (at a standstill "maintain", "decelerate",
+            "brake" and both turns) are one candidate but several options: a driver choosing
+            actions by exp(θ·f) lands on it with count × exp(θ·f), so its logit gets + log count.
     """
 
     features: np.ndarray
     expert: np.ndarray
     valid: np.ndarray
+    count: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         f, e, v = self.features, self.expert, self.valid
+        if self.count is not None and (self.count.shape != v.shape or (self.count[v] < 1).any()):
+            raise ValueError("count must be (P, M) and >= 1 on valid candidates")
         if f.ndim != 3 or f.shape[2] != N_FEATURES:
             raise ValueError(f"features must be (P, M, {N_FEATURES}), got {f.shape}")
         if e.shape != (f.shape[0],) or v.shape != f.shape[:2]:
@@ -69,17 +76,28 @@ class Demonstrations:
             raise ValueError("valid candidates must have finite features")
 
     @staticmethod
-    def make(features: np.ndarray, expert: np.ndarray, valid: np.ndarray | None = None) -> "Demonstrations":
+    def make(features: np.ndarray, expert: np.ndarray, valid: np.ndarray | None = None,
+             count: np.ndarray | None = None) -> "Demonstrations":
         features = np.asarray(features, float)
         valid = np.ones(features.shape[:2], bool) if valid is None else np.asarray(valid, bool)
-        return Demonstrations(features, np.asarray(expert, int), valid)
+        return Demonstrations(features, np.asarray(expert, int), valid, None if count is None else np.asarray(count, float))
+
+    @property
+    def log_count(self) -> np.ndarray | float:
+        """(P, M) log of :attr:`count` (0 where there is none)."""
+        return 0.0 if self.count is None else np.log(np.where(self.valid, np.maximum(self.count, 1.0), 1.0))
+
+    def logits(self, theta: np.ndarray) -> np.ndarray:
+        """(P, M) θ·f + log count, −inf for invalid candidates."""
+        return np.where(self.valid, self.features @ np.asarray(theta, float) + self.log_count, -np.inf)
 
     @property
     def n_points(self) -> int:
         return len(self.expert)
 
     def subset(self, rows: np.ndarray) -> "Demonstrations":
-        return Demonstrations(self.features[rows], self.expert[rows], self.valid[rows])
+        return Demonstrations(self.features[rows], self.expert[rows], self.valid[rows],
+                              None if self.count is None else self.count[rows])
 
     @staticmethod
     def concat(parts: Sequence["Demonstrations"]) -> "Demonstrations":
@@ -87,15 +105,18 @@ class Demonstrations:
         m = max((p.features.shape[1] for p in parts), default=1)
         pad = lambda a, fill: np.concatenate(  # noqa: E731
             [a, np.full((a.shape[0], m - a.shape[1]) + a.shape[2:], fill, a.dtype)], axis=1)
+        counted = any(p.count is not None for p in parts)
+        ones = lambda p: p.count if p.count is not None else np.ones(p.valid.shape)  # noqa: E731
         return Demonstrations(
             np.concatenate([pad(p.features, 0.0) for p in parts]) if parts else np.zeros((0, m, N_FEATURES)),
             np.concatenate([p.expert for p in parts]) if parts else np.zeros(0, int),
-            np.concatenate([pad(p.valid, False) for p in parts]) if parts else np.zeros((0, m), bool))
+            np.concatenate([pad(p.valid, False) for p in parts]) if parts else np.zeros((0, m), bool),
+            np.concatenate([pad(ones(p), 1.0) for p in parts]) if counted else None)
 
 
 def choice_probabilities(theta: np.ndarray, demos: Demonstrations) -> np.ndarray:
     """(P, M) P(ζ_m | θ) of Eq. 6 (zero for invalid candidates)."""
-    logits = np.where(demos.valid, demos.features @ np.asarray(theta, float), -np.inf)
+    logits = demos.logits(theta)
     return np.exp(logits - logsumexp(logits, axis=1, keepdims=True))
 
 
@@ -103,7 +124,7 @@ def objective(theta: np.ndarray, demos: Demonstrations, l2: float = DEFAULT_L2) 
     """(L(θ), ∇L(θ)) of Eqs. 9–10 with [D8]: mean log-likelihood per decision point − λ‖θ‖²."""
     theta = np.asarray(theta, float)
     n = max(demos.n_points, 1)
-    logits = np.where(demos.valid, demos.features @ theta, -np.inf)
+    logits = demos.logits(theta)
     log_z = logsumexp(logits, axis=1)
     rows = np.arange(demos.n_points)
     value = float(np.sum(logits[rows, demos.expert] - log_z) / n - l2 * theta @ theta)
@@ -115,7 +136,7 @@ def objective(theta: np.ndarray, demos: Demonstrations, l2: float = DEFAULT_L2) 
 
 def point_log_likelihood(theta: np.ndarray, demos: Demonstrations) -> np.ndarray:
     """(P,) log P(ζ_{e_p} | θ) at every decision point (no penalty)."""
-    logits = np.where(demos.valid, demos.features @ np.asarray(theta, float), -np.inf)
+    logits = demos.logits(theta)
     return logits[np.arange(demos.n_points), demos.expert] - logsumexp(logits, axis=1)
 
 
@@ -259,7 +280,8 @@ def top1_rate(theta: np.ndarray, demos: Demonstrations) -> float:
 
 
 def _uniform(demos: Demonstrations) -> np.ndarray:
-    return -np.log(demos.valid.sum(axis=1))
+    """(P,) log-likelihood of a uniform choice among the driver's actions (θ = 0)."""
+    return point_log_likelihood(np.zeros(N_FEATURES), demos)
 
 
 def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: float = DEFAULT_L2,

@@ -50,10 +50,11 @@ from ncl_sumo.calibration import clustering
 from ncl_sumo.calibration.demonstrations import DemoSettings, build_demonstrations
 from ncl_sumo.calibration.events import PET_THRESHOLD_S, InteractionEvent, event_vehicles, find_events
 from ncl_sumo.calibration.irl import BOOTSTRAP_SAMPLES, DEFAULT_L2, Demonstrations, IrlQuality, IrlResult, assess, fit_theta
-from ncl_sumo.calibration.loader import DEFAULT_AGENT_TYPES, MAX_GAP_S, Gap, load_tracks
+from ncl_sumo.calibration.loader import DEFAULT_AGENT_TYPES, MAX_GAP_S, Gap, Track, load_tracks
 from ncl_sumo.calibration.paths import Movements, best_candidates, expected_paths, find_movements, map_movements
 from ncl_sumo.config import AGGRESSIVE, CAV, CONSERVATIVE, NORMAL, DriverPopulation, DriverType
 from ncl_sumo.errors import UserError
+from ncl_sumo.geometry import Path
 
 NAMED_COLORS = {t.name: t.color for t in (AGGRESSIVE, NORMAL, CONSERVATIVE)}
 PALETTE = ((220, 40, 40), (240, 140, 30), (240, 200, 30), (120, 190, 60), (40, 170, 170), (60, 120, 230),
@@ -164,15 +165,7 @@ def calibrate(files: Sequence[FsPath | str] | FsPath | str, out_dir: FsPath | st
             f"{max(g.to_s - g.from_s for g in gaps):.1f} s, track {max(gaps, key=lambda g: g.to_s - g.from_s).track_id}); "
             "listed in summary.json")
     lap("load_s")
-    if map_file is not None:
-        from ncl_sumo.calibration.osm_map import lane_paths
-        candidates = lane_paths(map_file)
-        fitted = best_candidates(tracks, candidates)
-        paths = {tid: candidates[i] for tid, i in fitted.items()}
-        movements = map_movements(tracks, candidates, fitted)
-    else:
-        movements = find_movements(tracks)
-        paths = expected_paths(tracks)
+    paths, movements = _paths_and_movements(tracks, map_file)
     known = sum(mv is not None for mv in movements.movement_of.values())
     say(f"calibrate: expected paths for {len(paths)} of {len(tracks)} tracks, movements for {known} "
         f"({'map lanes' if map_file is not None else 'movement median paths'})")
@@ -181,19 +174,9 @@ def calibrate(files: Sequence[FsPath | str] | FsPath | str, out_dir: FsPath | st
     if not events:
         raise UserError(f"no interaction events (crossing or merging vehicles with PET < {settings.pet_threshold_s:g} s) "
                         f"among {len(tracks)} tracks; calibration needs recordings of a junction with conflicting traffic")
-    by_id = {t.track_id: t for t in tracks}
-    ids = event_vehicles(events)
-    say(f"calibrate: {len(events)} interaction events, {len(ids)} vehicles")
+    say(f"calibrate: {len(events)} interaction events, {len(event_vehicles(events))} vehicles")
     lap("events_s")
-    zones: dict[str, list[tuple[float, float]]] = {}
-    for e in events:
-        for v in (e.first, e.second):
-            zones.setdefault(v, []).append((e.zone_x_m, e.zone_y_m))
-    chosen = [by_id[i] for i in ids]
-    style = clustering.style_matrix(chosen, movements.centre_xy_m, {k: np.array(v) for k, v in zones.items()})
-    result = clustering.cluster_drivers(clustering.feature_matrix(chosen), ids, settings.k_max, settings.k,
-                                        settings.seed, style=style)
-    ari = clustering.bootstrap_ari(result, seed=settings.seed)
+    result, ari = _cluster(tracks, events, movements, settings)
     say(f"calibrate: k = {result.k} clusters" + (f", bootstrap ARI {np.mean(ari):.2f} (min {np.min(ari):.2f})"
                                                  if len(ari) else ""))
     lap("clustering_s")
@@ -211,12 +194,7 @@ def calibrate(files: Sequence[FsPath | str] | FsPath | str, out_dir: FsPath | st
     lap("demonstrations_s")
     fits, sources, quality = _fit_clusters(result, demos, demo_ids, settings)
     lap("irl_s")
-    names, naming = clustering.style_names(vstar, result.style_centres[:, 1],
-                                           [fits[n].theta[SAFETY] for n in result.names])
-    if names is not None:
-        rename = dict(zip(result.names, names))
-        fits, sources, quality = ({rename[k]: v for k, v in d.items()} for d in (fits, sources, quality))
-        result = result.renamed(names)
+    result, naming, (fits, sources, quality) = _name_types(result, vstar, fits, sources, quality)
     say(f"calibrate: names: {naming}")
     say("calibrate: θ " + "; ".join(f"{n} {np.round(fits[n].theta, 2).tolist()}" for n in result.names))
 
@@ -229,6 +207,45 @@ def calibrate(files: Sequence[FsPath | str] | FsPath | str, out_dir: FsPath | st
     _publish(out_dir, lambda tmp: _write_outputs(tmp, out, demos, demo_ids, events, settings, map_file, movements))
     say(f"calibrate: wrote {out_dir}")
     return out
+
+
+
+def _paths_and_movements(tracks: Sequence[Track], map_file: FsPath | str | None) -> tuple[dict[str, Path], Movements]:
+    """Expected paths and movements: from the map's lanes when there is a map, else from the tracks."""
+    if map_file is None:
+        return expected_paths(tracks), find_movements(tracks)
+    from ncl_sumo.calibration.osm_map import lane_paths
+    candidates = lane_paths(map_file)
+    fitted = best_candidates(tracks, candidates)
+    return {tid: candidates[i] for tid, i in fitted.items()}, map_movements(tracks, candidates, fitted)
+
+
+def _cluster(tracks: Sequence[Track], events: Sequence[InteractionEvent], movements: Movements,
+             settings: CalibrationSettings) -> tuple[clustering.ClusterResult, np.ndarray]:
+    """K-means of the vehicles in events on their style features, and its bootstrap ARI."""
+    by_id = {t.track_id: t for t in tracks}
+    ids = event_vehicles(events)
+    zones: dict[str, list[tuple[float, float]]] = {}
+    for e in events:
+        for v in (e.first, e.second):
+            zones.setdefault(v, []).append((e.zone_x_m, e.zone_y_m))
+    chosen = [by_id[i] for i in ids]
+    style = clustering.style_matrix(chosen, movements.centre_xy_m, {k: np.array(v) for k, v in zones.items()})
+    result = clustering.cluster_drivers(clustering.feature_matrix(chosen), ids, settings.k_max, settings.k,
+                                        settings.seed, style=style)
+    return result, clustering.bootstrap_ari(result, seed=settings.seed)
+
+
+def _name_types(result: clustering.ClusterResult, vstar: np.ndarray, fits: dict[str, IrlResult],
+                sources: dict[str, str], quality: dict[str, IrlQuality]) -> tuple[clustering.ClusterResult, str, tuple]:
+    """Style names when the orderings agree (:func:`.clustering.style_names`), applied to every per-type dict."""
+    names, naming = clustering.style_names(vstar, result.style_centres[:, 1],
+                                           [fits[n].theta[SAFETY] for n in result.names])
+    if names is None:
+        return result, naming, (fits, sources, quality)
+    rename = dict(zip(result.names, names))
+    dicts = tuple({rename[k]: v for k, v in d.items()} for d in (fits, sources, quality))
+    return result.renamed(names), naming, dicts
 
 
 def _fit_clusters(result: clustering.ClusterResult, demos: Demonstrations, demo_ids: np.ndarray,

@@ -31,15 +31,21 @@ from ncl_sumo.config import DEFAULT_HV_TYPES
 TRUE_ORDER = tuple(t.name for t in DEFAULT_HV_TYPES)  # aggressive, normal, conservative
 TRUE_THETA = {t.name: t.theta for t in DEFAULT_HV_TYPES}
 EQUAL_MIX = tuple((name, 1.0 / 3.0) for name in TRUE_ORDER)
+CHOICE_TEMPERATURE = 0.1  # hv.choice_temperature of the simulated drivers; IRL then measures θ / T
 
 
 def simulate(net_file: FsPath, out_dir: FsPath, seed: int = 0, duration_s: float = 120.0,
-             volume_veh_h: float = 400.0, hv_mix: tuple[tuple[str, float], ...] = EQUAL_MIX) -> FsPath:
-    """One all-HV run of the HV game; returns its run directory."""
+             volume_veh_h: float = 400.0, hv_mix: tuple[tuple[str, float], ...] = EQUAL_MIX,
+             temperature: float = CHOICE_TEMPERATURE) -> FsPath:
+    """One all-HV run of the HV game, HVs choosing by logit response at ``temperature``
+    (``hv.choice_temperature``; 0 = the paper's pure best response); returns its run directory."""
     from ncl_sumo.config import Method, RunConfig
     from ncl_sumo.run import run
+    from ncl_sumo.settings import parse_settings
+    settings = parse_settings([f"hv.choice_temperature={temperature!r}", f"hv.choice_seed={seed}"])
     run_dir, _ = run(RunConfig(net_file=FsPath(net_file), out_dir=FsPath(out_dir), method=Method.NCL, rop=0.0,
-                               volume_veh_h=volume_veh_h, hv_mix=hv_mix, duration_s=duration_s, seed=seed))
+                               volume_veh_h=volume_veh_h, hv_mix=hv_mix, duration_s=duration_s, seed=seed,
+                               settings=settings))
     return run_dir
 
 
@@ -87,8 +93,13 @@ class Recovery:
         return "\n".join(lines)
 
 
-def compare(result: CalibrationResult, truth: dict[str, str]) -> Recovery:
-    """Score a calibration against the simulated types (module docstring)."""
+def true_theta(temperature: float = CHOICE_TEMPERATURE) -> dict[str, tuple[float, ...]]:
+    """What max-entropy IRL should measure on drivers of ``hv.choice_temperature`` T: θ / T."""
+    return {n: tuple(x / temperature for x in th) for n, th in TRUE_THETA.items()}
+
+
+def compare(result: CalibrationResult, truth: dict[str, str], temperature: float = CHOICE_TEMPERATURE) -> Recovery:
+    """Score a calibration against the simulated types (module docstring); θ against θ / T."""
     cl = result.clusters
     ids = [t for t in cl.track_ids if t in truth]
     labels = [cl.names[lab] for t, lab in zip(cl.track_ids, cl.labels) if t in truth]
@@ -104,7 +115,7 @@ def compare(result: CalibrationResult, truth: dict[str, str]) -> Recovery:
         q, th = result.quality[n], result.irl[n].theta
         true_type = match.get(n, "")
         for i, w in enumerate(WEIGHTS):
-            t = TRUE_THETA.get(true_type, (np.nan,) * 3)[i]
+            t = true_theta(temperature).get(true_type, (np.nan,) * 3)[i]
             rows.append({"cluster": n, "true_type": true_type, "weight": w, "truth": t, "estimate": th[i],
                          "lo": q.interval_lo[i], "hi": q.interval_hi[i], "identified": bool(q.identified[i]),
                          "why": q.why[i], "inside": bool(q.interval_lo[i] <= t <= q.interval_hi[i])})

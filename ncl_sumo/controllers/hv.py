@@ -200,6 +200,18 @@ def off_path_penalty(d_m: np.ndarray, d_now_m: np.ndarray, max_offset_m: float) 
     return np.where((excess > 1e-9) & turning[None], LEADER_PENALTY * (1.0 + excess), 0.0)
 
 
+def skew_penalty(table: PathTable, pidx: np.ndarray, ro: Rollout, max_skew_rad: float) -> np.ndarray:
+    """(P, A) penalty for turn actions that end heading away from the path (same side as
+    the offset) by more than ``max_skew_rad``. A car left skewed away from its path, once
+    stopped, cannot turn back on the spot, and every start first widens the offset: the
+    comfort term then outweighs the efficiency gain and it never moves again."""
+    _, _, h, _ = table.frame(pidx[:, None], ro.s_m[:, :, -1])
+    psi = np.remainder(ro.yaw_rad[:, :, -1] - h + np.pi, 2.0 * np.pi) - np.pi
+    away = np.where(psi * ro.d_m[:, :, -1] > 0.0, np.abs(psi), 0.0) - max_skew_rad
+    turning = ACTIONS[:, 1] != 0.0
+    return np.where((away > 0.0) & turning[None], LEADER_PENALTY * (1.0 + away), 0.0)
+
+
 def _take(r: Rollout, idx: np.ndarray) -> Rollout:
     return Rollout(r.x_m[idx], r.y_m[idx], r.speed_mps[idx], r.yaw_rad[idx], r.s_m[idx], r.d_m[idx],
                    r.accel_mps2[idx], r.dt_s)
@@ -259,28 +271,14 @@ class HVController:
         ahead = iv[iv[:, 1] > s - world.info[i].length_m]
         return float(max(ahead[:, 0].min() - s, 0.0)) if len(ahead) else float("inf")
 
-    def _right_of_way(self, world: World, local: np.ndarray, ro: Rollout, length: np.ndarray,
-                      speed: np.ndarray, leader: np.ndarray, lead_s: np.ndarray) -> np.ndarray:
-        """(P, A) penalty for passing, within the horizon or while braking (``brake_mps2``) after
-        it, the stop position the junction norm gives each player (:mod:`ncl_sumo.models.hv_rules`)."""
-        penalty = np.zeros(ro.s_m.shape[:2])
-        iv = [self._conflict_intervals(world, i) for i in range(world.n)]
-        if not any(len(x) for x in iv):
-            self._commit_s.clear()
-            self._claim_at_commit.clear()
-            return penalty
-        owner = np.repeat(np.arange(world.n), [len(x) for x in iv])
-        rows = np.concatenate(iv)
-        committed = committed_rows(world.s_m, speed, rows, owner, self.params.right_of_way)
-        keys = [(world.ids[o], int(st)) for o, st in zip(owner, rows[:, STREAM])]
-        # A commitment lasts (a vehicle pushed back before the entry stays committed).
+    def _commitments(self, time_s: float, keys: list[tuple[str, int]], committed: np.ndarray,
+                     patience: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """When each (vehicle, stream) row committed, and how overdue its claim was then (NaN: not committed).
+        A commitment lasts (a vehicle pushed back before the entry stays committed)."""
         since = self._commit_s
-        rw = self.params.right_of_way
-        safety_normal = self.params.assumed_theta[SAFETY]
-        patience = np.array([rw.patience_s * world.info[o].driver.theta[SAFETY] / safety_normal for o in owner])
         for key, c, pat in zip(keys, committed, patience):
             if c and key not in since:
-                since[key] = world.time_s
+                since[key] = time_s
                 # the claim it committed with (its wait is reset below, once committed)
                 self._claim_at_commit[key] = self._waited_s.get(key, 0.0) - pat
         commit_time = np.array([since.get(key, np.nan) for key in keys])
@@ -290,6 +288,13 @@ class HVController:
             for key in [k for k in since if k not in live]:
                 del since[key]
                 self._claim_at_commit.pop(key, None)
+        return commit_time, claim_at_commit
+
+    def _overdue(self, world: World, keys: list[tuple[str, int]], rows: np.ndarray, owner: np.ndarray,
+                 committed: np.ndarray, patience: np.ndarray, speed: np.ndarray, length: np.ndarray,
+                 leader: np.ndarray, lead_s: np.ndarray) -> np.ndarray:
+        """How long past its patience each row has waited at its entry [s] (< 0: not yet)."""
+        rw = self.params.right_of_way
         # Waiting time at each entry; kept while the vehicle creeps, reset once it has committed.
         waiting = waiting_rows(world.s_m, speed, rows, owner, rw) & ~committed
         near = (rows[:, ENTRY] - world.s_m[owner] <= rw.waiting_zone_m) & ~committed
@@ -308,6 +313,27 @@ class HVController:
             live = set(keys)
             for key in [k for k in waited if k not in live]:
                 del waited[key]
+        return overdue
+
+    def _right_of_way(self, world: World, local: np.ndarray, ro: Rollout, length: np.ndarray,
+                      speed: np.ndarray, leader: np.ndarray, lead_s: np.ndarray) -> np.ndarray:
+        """(P, A) penalty for passing, within the horizon or while braking (``brake_mps2``) after
+        it, the stop position the junction norm gives each player (:mod:`ncl_sumo.models.hv_rules`)."""
+        penalty = np.zeros(ro.s_m.shape[:2])
+        iv = [self._conflict_intervals(world, i) for i in range(world.n)]
+        if not any(len(x) for x in iv):
+            self._commit_s.clear()
+            self._claim_at_commit.clear()
+            return penalty
+        owner = np.repeat(np.arange(world.n), [len(x) for x in iv])
+        rows = np.concatenate(iv)
+        committed = committed_rows(world.s_m, speed, rows, owner, self.params.right_of_way)
+        keys = [(world.ids[o], int(st)) for o, st in zip(owner, rows[:, STREAM])]
+        rw = self.params.right_of_way
+        safety_normal = self.params.assumed_theta[SAFETY]
+        patience = np.array([rw.patience_s * world.info[o].driver.theta[SAFETY] / safety_normal for o in owner])
+        commit_time, claim_at_commit = self._commitments(world.time_s, keys, committed, patience)
+        overdue = self._overdue(world, keys, rows, owner, committed, patience, speed, length, leader, lead_s)
         vstar = np.array([inf.driver.vstar_mps for inf in world.info])
         is_cav = np.array([inf.is_cav for inf in world.info])
         aside = is_cav & (speed < rw.waiting_speed_mps)
@@ -393,15 +419,7 @@ class HVController:
         return Commands([world.ids[i] for i in idx], *cmd, np.full(len(idx), -1, dtype=int), events)
 
     def _skew_penalty(self, table: PathTable, pidx: np.ndarray, ro: Rollout) -> np.ndarray:
-        """(P, A) penalty for turn actions that end heading away from the path (same side as
-        the offset) by more than ``max_skew_rad``. A car left skewed away from its path, once
-        stopped, cannot turn back on the spot, and every start first widens the offset: the
-        comfort term then outweighs the efficiency gain and it never moves again."""
-        _, _, h, _ = table.frame(pidx[:, None], ro.s_m[:, :, -1])
-        psi = np.remainder(ro.yaw_rad[:, :, -1] - h + np.pi, 2.0 * np.pi) - np.pi
-        away = np.where(psi * ro.d_m[:, :, -1] > 0.0, np.abs(psi), 0.0) - self.params.max_skew_rad
-        turning = ACTIONS[:, 1] != 0.0
-        return np.where((away > 0.0) & turning[None], LEADER_PENALTY * (1.0 + away), 0.0)
+        return skew_penalty(table, pidx, ro, self.params.max_skew_rad)
 
     def _players(self, world: World, table: PathTable, pidx: np.ndarray, speed: np.ndarray, length: np.ndarray,
                  width: np.ndarray, deciders: np.ndarray) -> tuple[np.ndarray, ...]:
