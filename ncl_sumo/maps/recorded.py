@@ -2,7 +2,8 @@
 
 A track takes the route (:func:`ncl_sumo.demand.route_choices`: one per fringe lane and movement)
 whose path it follows most closely (smallest mean lateral offset of its front-bumper positions
-over the part of the path it covers); a track farther than ``max_offset_m`` on average from
+over the part of the path it covers; a track that never reached the junction fits every route of
+its lane equally and takes the first, marked ``ambiguous``); a track farther than ``max_offset_m`` on average from
 every route, or covering less than ``min_cover_m`` of it, is left out with the reason. Times
 are shifted so that the recording starts at 0 (``t0_s``).
 """
@@ -22,6 +23,7 @@ from ncl_sumo.world import Scenario
 
 MAX_OFFSET_M = 1.5  # a mean lateral offset beyond this: the track did not drive that route
 MIN_COVER_M = 5.0
+AMBIGUOUS_M = 0.05  # routes that fit within this of the best are indistinguishable
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,6 +35,7 @@ class MatchedTrack:
     s_m: np.ndarray
     d_m: np.ndarray
     first_lane_length_m: float
+    ambiguous: bool = False  # another route fits as well (a track that never reached the junction)
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,12 +66,14 @@ def match_tracks(tracks: list[Track], routes: list[RouteGeometry], max_offset_m:
     matched, skipped = [], {}
     for tr in tracks:
         best = None
+        errs = []
         for rg in routes:
             s, d = rg.path.to_frenet(tr.xy_m)
             on = (s > 0.5) & (s < rg.path.length_m - 0.5)
             if on.sum() < 2 or s[on].max() - s[on].min() < min_cover_m:
                 continue
             err = float(np.mean(np.abs(d[on])))
+            errs.append(err)
             if best is None or err < best[0]:
                 best = (err, rg, s, d)
         if best is None or best[0] > max_offset_m:
@@ -76,7 +81,8 @@ def match_tracks(tracks: list[Track], routes: list[RouteGeometry], max_offset_m:
                                     f"{best[0]:.1f} m off the nearest route on average")
             continue
         _, rg, s, d = best
-        matched.append(MatchedTrack(tr, rg.choice, rg.path, rg.streams, s, d, rg.first_lane_length_m))
+        ambiguous = sum(e <= best[0] + AMBIGUOUS_M for e in errs) > 1
+        matched.append(MatchedTrack(tr, rg.choice, rg.path, rg.streams, s, d, rg.first_lane_length_m, ambiguous))
     return matched, skipped
 
 

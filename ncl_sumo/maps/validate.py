@@ -240,7 +240,7 @@ def _run_matched(run_dir: FsPath, scenario, routes, recorded_ids: set[str], unti
     from ncl_sumo.calibration.loader import tracks_from_table
     from ncl_sumo.maps.recorded import match_tracks, vehicle_id
     table, truth = run_tracks(run_dir)
-    table = table[table["timestamp_ms"] <= round(until_s * 1000.0) + 1]  # only what the recording could have seen
+    table = table[table["timestamp_ms"] <= until_s * 1000.0 + 1.0]  # only what the recording could have seen
     buf = io.StringIO()  # as export-tracks writes it (4 decimals), so a run and its own export measure alike
     table.to_csv(buf, index=False, float_format="%.4f")
     buf.seek(0)
