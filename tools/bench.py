@@ -8,6 +8,10 @@ plain ``sumo -c run.sumocfg`` on the same run directory — SUMO driving the sam
 Python in the loop — and reports both wall times and their ratio, plus the controllers'
 decision time per frame (p50, p99 over all frames with vehicles). Timings on a shared 2-core
 machine are noisy: compare the ratios, which come from the same run.
+
+For ``optimal`` it also prints how the solve time grows with the number of vehicles in the
+programme (the uncommitted CAVs in the control zone): solves, p50 and p99 of the wall time per
+solve (compile + HiGHS), the share stopped by the time limit and their median gap, per bucket.
 """
 from __future__ import annotations
 
@@ -26,16 +30,49 @@ import sumolib
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import ncl_sumo.run as run_module  # noqa: E402
 from ncl_sumo.config import Method, RunConfig, parse_hv_mix  # noqa: E402
 from ncl_sumo.run import run  # noqa: E402
 
+_built: list = []  # the CAV controllers of the runs, for their solve logs
+
+
+def _keep_controllers(build):
+    def wrapped(*a, **k):
+        ctrl = build(*a, **k)
+        _built.append(ctrl[0])
+        return ctrl
+    return wrapped
+
+
+run_module.build_controllers = _keep_controllers(run_module.build_controllers)
+
+
+def solve_table(logs: list[tuple[float, float, int, float, float]]) -> list[str]:
+    """Solve time per bucket of vehicles in the programme, from OptimalController.solve_log rows
+    (time, vehicles, binaries, ms, gap), pooled over runs."""
+    a = np.array(logs, dtype=float).reshape(-1, 5)
+    lines = ["| vehicles in the programme | solves | binaries (median) | solve p50 [ms] | solve p99 [ms] | "
+             "stopped by the time limit | their median gap |", "|---|---|---|---|---|---|---|"]
+    for lo, hi in BUCKETS:
+        b = a[(a[:, 1] >= lo) & (a[:, 1] <= hi)]
+        if not b.size:
+            continue
+        cut = b[b[:, 4] > 0]
+        lines.append(f"| {lo}–{hi if hi < 10_000 else ''} | {len(b)} | {np.median(b[:, 2]):.0f} | "
+                     f"{np.percentile(b[:, 3], 50):.1f} | {np.percentile(b[:, 3], 99):.1f} | {len(cut) / len(b):.0%} | "
+                     f"{f'{np.median(cut[:, 4]):.0%}' if cut.size else '—'} |")
+    return lines
+
 # HV game, NCL/CL, FCFS and Batch appear here as their controllers land.
-CANDIDATES = ["follower", "hv", "ncl", "cl", "fcfs", "batch"]
+CANDIDATES = ["follower", "hv", "ncl", "cl", "fcfs", "batch", "optimal"]
+BUCKETS = ((1, 4), (5, 8), (9, 12), (13, 16), (17, 24), (25, 10_000))  # vehicles per solve
 
 
 def available(name: str) -> bool:
     mods = {"follower": "ncl_sumo.controllers.follower", "hv": "ncl_sumo.controllers.hv", "ncl": "ncl_sumo.controllers.ncl",
-            "cl": "ncl_sumo.controllers.ncl", "fcfs": "ncl_sumo.controllers.fcfs", "batch": "ncl_sumo.controllers.batch"}
+            "cl": "ncl_sumo.controllers.ncl", "fcfs": "ncl_sumo.controllers.fcfs", "batch": "ncl_sumo.controllers.batch",
+            "optimal": "ncl_sumo.controllers.optimal"}
     try:
         __import__(mods[name])
         return True
@@ -77,6 +114,7 @@ def main() -> None:
     print(f"scenario: {args.net.name}, {args.duration:g} s, seeds {args.seeds}\n")
     print("| method | veh/h/lane | vehicles | co-sim wall [s] | SUMO alone [s] | ratio | decision p50 [ms] | decision p99 [ms] |")
     print("|---|---|---|---|---|---|---|---|")
+    solves: dict[float, list] = {}
     for method in args.methods:
         for vol in args.volumes:
             walls, alone, p50, p99, nveh = [], [], [], [], []
@@ -93,6 +131,8 @@ def main() -> None:
                     cfg = RunConfig(args.net, Path(tmp) / "run", m, rop=0.0 if method == "hv" else 1.0,
                                     volume_veh_h=vol, duration_s=args.duration, seed=seed, hv_mix=parse_hv_mix("normal=1"))
                     run_dir, metrics = run(cfg)
+                    if method == "optimal":
+                        solves.setdefault(vol, []).extend(getattr(_built[-1], "solve_log", []))
                     walls.append(metrics["loop_wall_time_s"])
                     alone.append(sumo_alone_s(run_dir))
                     p50.append(metrics["decision_ms_p50"] or 0.0)
@@ -103,6 +143,9 @@ def main() -> None:
             w, a = float(np.mean(walls)), float(np.mean(alone))
             print(f"| {method} | {vol:g} | {np.mean(nveh):.0f} | {w:.2f} | {a:.2f} | {w / a:.1f} | "
                   f"{np.mean(p50):.2f} | {np.max(p99):.2f} |", flush=True)
+    for vol, logs in solves.items():
+        print(f"\noptimal, {vol:g} veh/h/lane, seeds {args.seeds}: solve time by vehicles in the programme\n")
+        print("\n".join(solve_table(logs)), flush=True)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,15 @@ import numpy as np
 
 from ncl_sumo.controllers.fcfs import ReservationController, ReservationParams, _Rec
 from ncl_sumo.models.arrival import Profiles, arrival_profiles, earliest_arrival_s, free_profile
-from ncl_sumo.models.optimal import InfeasibleSchedule, Occupied, ProgrammeSettings, Vehicle, crossing, solve
+from ncl_sumo.models.optimal import (
+    InfeasibleSchedule,
+    Occupied,
+    ProgrammeSettings,
+    Schedule,
+    Vehicle,
+    crossing,
+    solve,
+)
 from ncl_sumo.models.reservation import FCFSSequencer, WindowTable
 from ncl_sumo.world import Commands, Scenario, World
 
@@ -41,13 +49,14 @@ class OptimalParams:
 
     Attributes:
         reservation: the shared reservation settings (buffer_s is the programme's separation, SPEC [D13]).
-        time_limit_s: HiGHS time limit per solve [s]; a solve stopped with a schedule uses it.
+        time_limit_s: HiGHS time limit per solve [s]; a solve stopped early keeps the better of
+            HiGHS's incumbent and the warm start (the last schedule's order), gap reported.
         resolve_every_s: also re-solve this often [s] (0: only when the set changes).
         horizon_s: largest lateness a vehicle may be given [s].
     """
 
     reservation: ReservationParams = field(default_factory=ReservationParams)
-    time_limit_s: float = 0.5
+    time_limit_s: float = 0.1
     resolve_every_s: float = 0.0
     horizon_s: float = 120.0
 
@@ -64,10 +73,16 @@ class OptimalController(ReservationController):
         self._lane_code: dict[str, int] = {}
         self._last_solve_s = -np.inf
         self._events: dict[str, int] = {}
+        self._gate: dict[int, tuple[_Rec, float]] = {}  # id(request) -> (it, its gate time in the last schedule [s])
+        self._force = False
         self.solve_ms: list[float] = []
+        # per solve: (time [s], vehicles in the programme, binaries, wall [ms], relative gap)
+        self.solve_log: list[tuple[float, int, int, float, float]] = []
 
     def decide(self, world: World, mask: np.ndarray) -> Commands:
-        if self.opt.resolve_every_s > 0 and world.time_s - self._last_solve_s >= self.opt.resolve_every_s - 1e-9:
+        self._force = self.opt.resolve_every_s > 0 and \
+            world.time_s - self._last_solve_s >= self.opt.resolve_every_s - 1e-9
+        if self._force:
             for r in self._rec.values():
                 if not r.committed and r.windows is not None:
                     r.stale = True
@@ -84,30 +99,50 @@ class OptimalController(ReservationController):
     def _replan(self, world: World, index: dict[str, int], idx: np.ndarray, need: list[_Rec], pushed: bool,
                 hv: WindowTable) -> None:
         now = world.time_s
-        self._last_solve_s = now
         by_rec = {id(self._rec[world.ids[i]]): i for i in idx}
-        for r in self._rec.values():  # committed and pushed off its profile: fastest profile, as FCFS
-            if r.committed and r.stale:
-                self._grant(world, index, by_rec[id(r)], r, [], hv)
-        loose = [r for r in self._rec.values() if not r.committed]
-        for r in [r for r in loose if not r.area.size]:  # no zone on this stream: free
-            i = by_rec[id(r)]
-            r.plan = free_profile(r.v_mps, self._limits(world.info[i]))
-            r.t0_s, r.s0_m, r.stale = now, float(world.s_m[i]), False
-            r.windows = np.zeros((0, 2))
-        loose = [r for r in loose if r.area.size]
+        moved = [r for r in self._rec.values() if r.committed and r.stale]
+        for r in moved:  # committed and pushed off its profile: fastest profile, as FCFS
+            self._grant(world, index, by_rec[id(r)], r, [], hv)
+        # The schedule stands unless the set of vehicles or a committed decision changed: an
+        # uncommitted vehicle pushed off its profile re-fits a profile to its scheduled gate time.
+        if not (moved or self._force) and all(self._refit(world, by_rec[id(r)], r) for r in need if not r.committed):
+            self._count("optimal_refit")
+            return
+        self._last_solve_s = now
+        loose = self._zoned(world, by_rec, [r for r in self._rec.values() if not r.committed])
         if not loose:
             return
         try:
             vehicles = self._vehicles(world, index, by_rec, loose, hv)
-            sched = solve([v for v in vehicles if v is not None], self._occupied(hv), self.settings)
+            listed = [(r, v) for r, v in zip(loose, vehicles) if v is not None]
+            rank = [self._gate_of(r, np.inf) for r, _ in listed]  # warm start: the last schedule's order
+            sched = solve([v for _, v in listed], self._occupied(hv), self.settings, rank=rank)
         except (InfeasibleSchedule, RuntimeError):
             self._count("optimal_fallback")
+            self._gate.clear()
             super()._replan(world, index, idx, loose, True, hv)
             return
         self._count("optimal_solve")
+        if sched.status != "optimal":
+            self._count("optimal_time_limit")
         self.solve_ms.append(sched.solve_ms)
-        k = 0
+        self.solve_log.append((now, len(listed), sched.n_binaries, sched.solve_ms, sched.gap))
+        self._gate = {id(r): (r, float(g)) for (r, _), g in zip(listed, sched.gate_s)}
+        self._apply(world, by_rec, loose, vehicles, sched)
+
+    def _zoned(self, world: World, by_rec: dict[int, int], loose: list[_Rec]) -> list[_Rec]:
+        """The requests with a zone on their stream; the others drive freely."""
+        for r in [r for r in loose if not r.area.size]:
+            i = by_rec[id(r)]
+            r.plan = free_profile(r.v_mps, self._limits(world.info[i]))
+            r.t0_s, r.s0_m, r.stale = world.time_s, float(world.s_m[i]), False
+            r.windows = np.zeros((0, 2))
+        return [r for r in loose if r.area.size]
+
+    def _apply(self, world: World, by_rec: dict[int, int], loose: list[_Rec], vehicles: list[Vehicle | None],
+               sched: Schedule) -> None:
+        """Each scheduled vehicle drives the profile that reaches its gate at its scheduled time."""
+        now, k = world.time_s, 0
         for r, veh in zip(loose, vehicles):
             i = by_rec[id(r)]
             s = float(world.s_m[i])
@@ -125,6 +160,30 @@ class OptimalController(ReservationController):
                 continue
             r.plan = Profiles(prof.dur_s, prof.v_mps, prof.acc_mps2, prof.valid)
             r.windows = np.column_stack([now + prof.time_at(r.s_in_m - s)[0], now + prof.time_at(r.s_clear_m - s)[0]])
+
+    def _gate_of(self, r: _Rec, default):
+        got = self._gate.get(id(r))
+        return got[1] if got is not None and got[0] is r else default
+
+    def _refit(self, world: World, i: int, r: _Rec) -> bool:
+        """Re-fit vehicle i's profile to its scheduled gate time from where it is now; False (a
+        new solve is needed) if it has none, cannot make it, or would leave its windows."""
+        gate = self._gate_of(r, None)
+        if gate is None or r.windows is None or not r.area.size:
+            return False
+        now, s, lim = world.time_s, float(world.s_m[i]), self._limits(world.info[i])
+        d_gate = r.gate_m - s
+        if d_gate <= 0 or gate - now < earliest_arrival_s(d_gate, r.v_mps, lim) - 1e-9:
+            return False
+        prof = arrival_profiles(d_gate, r.v_mps, np.array([gate - now]), lim)
+        if not prof.valid[0]:
+            return False
+        w = np.column_stack([now + prof.time_at(r.s_in_m - s)[0], now + prof.time_at(r.s_clear_m - s)[0]])
+        if np.any(w[:, 0] < r.windows[:, 0] - 1e-6) or np.any(w[:, 1] > r.windows[:, 1] + 1e-6):
+            return False  # the scheduled windows are what the others were scheduled around
+        r.plan = Profiles(prof.dur_s, prof.v_mps, prof.acc_mps2, prof.valid)
+        r.t0_s, r.s0_m, r.stale = now, s, False
+        return True
 
     def _stop(self, r: _Rec, s: float, lim) -> None:
         from ncl_sumo.models.arrival import stop_profile

@@ -270,6 +270,7 @@ class Programme:
     separation_s: float
     veh_nodes: list[np.ndarray] = field(default_factory=list)
     veh_obj: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    incumbent: np.ndarray | None = None  # node times of the best greedy schedule (feasible), if any
 
     @property
     def n_nodes(self) -> int:
@@ -379,9 +380,12 @@ class _Builder:
 
 
 def compile_programme(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] = (),
-                      settings: ProgrammeSettings = ProgrammeSettings(), tighten: bool = True) -> Programme:
+                      settings: ProgrammeSettings = ProgrammeSettings(), tighten: bool = True,
+                      rank: Sequence[float] | None = None) -> Programme:
     """Nodes, bounds, edges and disjunctions of the problem; ``tighten`` narrows the upper bounds
-    with a greedy schedule (valid: no vehicle of an optimum is later than the greedy total delay)."""
+    with a greedy schedule (valid: no vehicle of an optimum is later than the greedy total delay).
+    ``rank`` (one number per vehicle, e.g. its gate time in the previous schedule) is a warm
+    start: a second greedy schedule in that order; the better feasible one is ``incumbent``."""
     b = _Builder(settings)
     for k, veh in enumerate(vehicles):
         (b.add_relaxed if settings.crossing == "relaxed" else b.add_fixed)(k, veh)
@@ -389,11 +393,35 @@ def compile_programme(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] 
     prog = b.build(occupied)
     _propagate(prog)
     if tighten:
-        g = greedy(prog)
-        if g is not None:
-            total = float(np.sum(prog.obj * (g - prog.obj_lb)))
-            _tighten(prog, total)
+        cands = [greedy(prog)] + ([greedy(prog, rank)] if rank is not None else [])
+        cands = [g for g in cands if g is not None and feasible(prog, g)]
+        if cands:
+            totals = [objective(prog, g) for g in cands]
+            prog.incumbent = cands[int(np.argmin(totals))]
+            _tighten(prog, min(totals))
     return prog
+
+
+def objective(prog: Programme, x: np.ndarray) -> float:
+    """Σ w·lateness of node times ``x``."""
+    return float(np.sum(prog.obj * (x[:prog.n_nodes] - prog.obj_lb)))
+
+
+def feasible(prog: Programme, x: np.ndarray, tol: float = 1e-6) -> bool:
+    """Node times ``x`` meet every bound, edge, pair separation and fixed window of ``prog``."""
+    if np.any(x < prog.lb - tol) or np.any(x > prog.ub + tol) or not np.all(np.isfinite(x)):
+        return False
+    e = prog.edges
+    if e.size and np.any(x[e[:, 1].astype(int)] < x[e[:, 0].astype(int)] + e[:, 2] - tol):
+        return False
+    t_in, t_out = x[prog.use_node] + prog.use_a, x[prog.use_node] + prog.use_b
+    if prog.pairs.size:
+        p, q = prog.pairs[:, 0], prog.pairs[:, 1]
+        sep = prog.separation_s - tol
+        if not np.all((t_out[p] + sep <= t_in[q]) | (t_out[q] + sep <= t_in[p])):
+            return False
+    f, sep_f = prog.fixed, prog.fixed_sep - tol
+    return bool(np.all((t_out[f] + sep_f <= prog.fixed_in) | (prog.fixed_out + sep_f <= t_in[f])))
 
 
 def _propagate(prog: Programme) -> None:
@@ -430,15 +458,17 @@ def _tighten(prog: Programme, total: float) -> None:
                 prog.ub[n] = max(prog.ub[n] - shift, prog.lb[n])
 
 
-def greedy(prog: Programme) -> np.ndarray | None:
-    """A feasible schedule (node times) by first-come-first-served earliest placement, or None."""
+def greedy(prog: Programme, rank: Sequence[float] | None = None) -> np.ndarray | None:
+    """A feasible schedule (node times) by earliest placement, one vehicle after the other — in
+    the order of ``rank`` (ties and ``None``: first come, first served) — or None."""
     x = prog.lb.copy()
     n_veh = len(prog.veh_nodes)
-    order = sorted(range(n_veh), key=lambda k: prog.lb[prog.veh_nodes[k][0]])
+    key = (lambda k: (rank[k], prog.lb[prog.veh_nodes[k][0]])) if rank is not None else \
+        (lambda k: (0.0, prog.lb[prog.veh_nodes[k][0]]))
     placed_nodes: set[int] = set()
     placed_uses: list[int] = []
     uses_of = [np.flatnonzero(prog.use_veh == k) for k in range(n_veh)]
-    for k in order:
+    for k in sorted(range(n_veh), key=key):
         nodes = prog.veh_nodes[k]
         for _ in range(10_000):
             # edges from placed nodes and within the vehicle
@@ -446,29 +476,35 @@ def greedy(prog: Programme) -> np.ndarray | None:
                 u, v = int(u), int(v)
                 if v in nodes and (u in placed_nodes or u in nodes) and x[u] + d > x[v]:
                     x[v] = x[u] + d
-            moved = False
-            for p in uses_of[k]:
-                t_in, t_out = x[prog.use_node[p]] + prog.use_a[p], x[prog.use_node[p]] + prog.use_b[p]
-                push = -np.inf
-                for q in placed_uses:
-                    if prog.use_area[q] == prog.use_area[p] and prog.use_stream[q] != prog.use_stream[p]:
-                        q_in, q_out = x[prog.use_node[q]] + prog.use_a[q], x[prog.use_node[q]] + prog.use_b[q]
-                        if t_in < q_out + prog.separation_s - 1e-9 and q_in < t_out + prog.separation_s - 1e-9:
-                            push = max(push, q_out + prog.separation_s - prog.use_a[p])
-                for f in np.flatnonzero(prog.fixed == p):
-                    s = prog.fixed_sep[f]
-                    if t_in < prog.fixed_out[f] + s - 1e-9 and prog.fixed_in[f] < t_out + s - 1e-9:
-                        push = max(push, prog.fixed_out[f] + s - prog.use_a[p])
-                if push > -np.inf:
-                    x[prog.use_node[p]] = push + 1e-9
-                    moved = True
-            if not moved:
+            if not _push(prog, x, uses_of[k], placed_uses):
                 break
         if np.any(x[nodes] > prog.ub[nodes] + _TOL) or not np.all(np.isfinite(x[nodes])):
             return None
         placed_nodes.update(int(n) for n in nodes)
         placed_uses.extend(int(u) for u in uses_of[k])
     return x
+
+
+def _push(prog: Programme, x: np.ndarray, uses: np.ndarray, placed_uses: list[int]) -> bool:
+    """Move each of ``uses`` after every placed use and fixed window it overlaps; True if any moved."""
+    moved = False
+    sep = prog.separation_s
+    for p in uses:
+        t_in, t_out = x[prog.use_node[p]] + prog.use_a[p], x[prog.use_node[p]] + prog.use_b[p]
+        push = -np.inf
+        for q in placed_uses:
+            if prog.use_area[q] == prog.use_area[p] and prog.use_stream[q] != prog.use_stream[p]:
+                q_in, q_out = x[prog.use_node[q]] + prog.use_a[q], x[prog.use_node[q]] + prog.use_b[q]
+                if t_in < q_out + sep - 1e-9 and q_in < t_out + sep - 1e-9:
+                    push = max(push, q_out + sep - prog.use_a[p])
+        for f in np.flatnonzero(prog.fixed == p):
+            s = prog.fixed_sep[f]
+            if t_in < prog.fixed_out[f] + s - 1e-9 and prog.fixed_in[f] < t_out + s - 1e-9:
+                push = max(push, prog.fixed_out[f] + s - prog.use_a[p])
+        if push > -np.inf:
+            x[prog.use_node[p]] = push + 1e-9
+            moved = True
+    return moved
 
 
 @dataclass(frozen=True, eq=False)
@@ -492,6 +528,11 @@ class Schedule:
     dual_bound_s: float
     n_binaries: int
     solve_ms: float
+
+    @property
+    def gap(self) -> float:
+        """Relative optimality gap (total − dual bound) / total; 0 when proven optimal."""
+        return 0.0 if self.status == "optimal" else (self.total_delay_s - self.dual_bound_s) / max(self.total_delay_s, 1e-9)
 
 
 @dataclass
@@ -598,18 +639,22 @@ def solve_programme(prog: Programme, settings: ProgrammeSettings = ProgrammeSett
                options=opts)
     if res.status == 2:
         raise InfeasibleSchedule(f"no schedule meets the constraints ({res.message})")
-    if res.x is None:
+    inc = prog.incumbent
+    if res.x is None and inc is None:
         raise RuntimeError(f"HiGHS stopped without a schedule: {res.message}")
     status = "optimal" if res.status == 0 else "time_limit"
+    x, fun = (res.x[:N], float(res.fun) - const) if res.x is not None else (inc, np.inf)
+    if status == "time_limit" and inc is not None and objective(prog, inc) < fun:
+        x, fun = inc, objective(prog, inc)  # stopped early: the better of HiGHS's incumbent and the greedy one
     dual = getattr(res, "mip_dual_bound", None)
-    dual = float(dual) - const if dual is not None and np.isfinite(dual) else (float(res.fun) - const
-                                                                               if status == "optimal" else 0.0)
-    return status, res.x[:N], float(res.fun) - const, min(dual, float(res.fun) - const), n_bin
+    dual = float(dual) - const if dual is not None and np.isfinite(dual) else (fun if status == "optimal" else 0.0)
+    return status, x, fun, min(dual, fun), n_bin
 
 
 def solve(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] = (),
-          settings: ProgrammeSettings = ProgrammeSettings()) -> Schedule:
-    """The minimum-delay schedule of ``vehicles`` around the ``occupied`` windows (module docstring).
+          settings: ProgrammeSettings = ProgrammeSettings(), rank: Sequence[float] | None = None) -> Schedule:
+    """The minimum-delay schedule of ``vehicles`` around the ``occupied`` windows (module docstring);
+    ``rank`` warm-starts it (:func:`compile_programme`).
 
     Raises:
         InfeasibleSchedule: no schedule exists (e.g. a vehicle cannot stop before an occupied area).
@@ -617,7 +662,7 @@ def solve(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] = (),
     t0 = time.perf_counter()
     if not vehicles:
         return Schedule("optimal", np.zeros(0), [], np.zeros(0), 0.0, 0.0, 0, 0.0)
-    prog = compile_programme(vehicles, occupied, settings)
+    prog = compile_programme(vehicles, occupied, settings, rank=rank)
     status, x, total, dual, n_bin = solve_programme(prog, settings)
     return _schedule(prog, vehicles, status, x, total, dual, n_bin, (time.perf_counter() - t0) * 1e3)
 
