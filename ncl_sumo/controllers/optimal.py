@@ -21,6 +21,16 @@ minimum-delay programme of :mod:`ncl_sumo.models.optimal` for all uncommitted CA
 If the programme has no solution (e.g. an HV prediction leaves a vehicle no admissible time) or
 HiGHS stops without one, the frame falls back to FCFS's sequential grant and counts an
 ``optimal_fallback`` event; nothing is relaxed silently. ``optimal_solve`` counts solves.
+
+Decision time (issue 13): a schedule stands until the set of requests or a committed decision
+changes. An uncommitted CAV pushed off its profile (the safety filter braked it behind its
+leader — at 500 veh/h this was most re-solves, 402 of 447 triggers in 70 s of seed 1) re-fits
+the profile that reaches its gate at its *scheduled* time from where it is, if it still can and
+the new windows lie inside the scheduled ones (``optimal_refit``); otherwise everything is
+re-solved. Each solve is warm-started from the last schedule's order and limited to
+``time_limit_s`` (0.1 s); a solve stopped there keeps the better of HiGHS's incumbent and the
+warm start (``optimal_time_limit`` counts them, ``solve_log`` holds each solve's size, time and
+gap; :mod:`ncl_sumo.models.optimal` states what a stopped solve guarantees).
 """
 from __future__ import annotations
 

@@ -52,6 +52,17 @@ that never ends (a stopped HV inside) must be gone before.
 cannot be met, a not-before time a vehicle can no longer wait for — raises
 :class:`InfeasibleSchedule`; nothing is relaxed silently.
 
+**What a solve guarantees.** ``status == "optimal"``: the exact minimum of the programme (HiGHS
+with ``mip_rel_gap = 0``). With a time limit (``ProgrammeSettings.time_limit_s``) a solve may stop
+early (``status == "time_limit"``); its schedule is then the better of HiGHS's incumbent and the
+*warm start* — greedy earliest placement in the order of ``rank`` (the controller passes each
+vehicle's gate time in its previous schedule, so the previous decisions extended by the newcomers)
+and in first-come order — each checked against every constraint (:func:`feasible`). So a stopped
+solve is always drivable and never worse than the last schedule carried forward; how far it may
+be from the optimum is ``Schedule.gap`` = (total − HiGHS's dual bound) / total. Without a
+feasible incumbent and without HiGHS's, it raises ``RuntimeError`` (the controller falls back to
+FCFS's grant and counts it).
+
 The bound (``crossing="relaxed"``)
 ----------------------------------
 
