@@ -1,14 +1,22 @@
 """Closed-loop recovery (issue 15): simulate the three HV types with the HV game, export, calibrate, compare.
 
 One all-HV run (180 s at 400 veh/h per lane, seed 1, equal shares) is simulated once per
-session; ``export-tracks`` writes it in the INTERACTION layout and ``calibrate`` (k = 3, the
-number of simulated types) fits it. Measured on this run (5df49df): ARI 0.56 (aggressive cars
-that never drove freely sit with the normal and conservative ones), v* and θ_safety orders
-recovered, eight of nine weights flagged as not identified ("set by λ": the simulated drivers
-choose by best response under hard rules, without the choice noise the max-entropy model needs
-to fix the scale), and conservative θ_safety 15.6 [11.4, 18.9] passes the identification rule
-while the truth is 8.44. The two criteria this misses are marked xfail (not strict), so the
-test shows when they start to hold.
+session with ``hv.choice_temperature = 0.1``: the HVs draw a logit response over their six
+actions (P ∝ exp(R / T)), the choice model max-entropy IRL assumes, so IRL should measure θ / T
+(83 / 16 / 37 for the aggressive type). ``export-tracks`` writes it in the INTERACTION layout
+and ``calibrate`` fits it with :data:`ncl_sumo.calibration.recovery.RECOVERY_SETTINGS` (k = 3,
+a decision point every frame, lane-keeping candidates).
+
+Measured (13bcd3b, seeds 1 / 2 / 3 / 4, 180 s each): ARI 0.87 / 0.63 / 0.88 / 0.83 (13–17
+clustered cars per run), v* order recovered in all four, θ_safety order in seeds 1 and 3. θ is
+not recovered: the estimates are 30–55 (efficiency), 0–3 (comfort), 7–21 (safety) against
+θ / T = 78–83, 16–21, 37–84. The HV model's choice matches IRL's only where IRL sees the same
+payoffs, and it does not: for the same decisions the game's payoff differences (against
+"maintain") and IRL's θ·f differ by more than 0.5 (5 logits at T = 0.1) at 23–25 % of the
+decelerate/brake decisions, mostly in f_safe (the game predicts the others holding their
+equilibrium action, IRL sees what they did), and the hard rules (junction norm, leader,
+contact) remove actions IRL still counts as options. Errors in the features attenuate θ.
+The two criteria this misses stay xfail (not strict).
 """
 from __future__ import annotations
 
@@ -20,8 +28,8 @@ import pytest
 from ncl_sumo.calibration.export import export_tracks, truth_file
 from ncl_sumo.calibration.layouts import CANONICAL_COLUMNS
 from ncl_sumo.calibration.loader import load_tracks
-from ncl_sumo.calibration.pipeline import CalibrationSettings, calibrate
-from ncl_sumo.calibration.recovery import compare, export_runs, simulate
+from ncl_sumo.calibration.pipeline import calibrate
+from ncl_sumo.calibration.recovery import RECOVERY_SETTINGS, compare, export_runs, simulate
 from ncl_sumo.cli import main as cli_main
 from ncl_sumo.config import DriverPopulation
 from ncl_sumo.errors import UserError
@@ -36,7 +44,7 @@ def hv_run(tmp_path_factory: pytest.TempPathFactory, xxjh_net: Path) -> Path:
 def recovered(hv_run: Path, tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("recovery_calib")
     files, truth = export_runs([hv_run], out / "tracks")
-    result = calibrate(files, out / "calib", settings=CalibrationSettings(k=3))
+    result = calibrate(files, out / "calib", settings=RECOVERY_SETTINGS)
     return result, compare(result, truth)
 
 
@@ -81,13 +89,13 @@ def test_safety_order_is_recovered(recovered) -> None:
     assert recovered[1].safety_order
 
 
-@pytest.mark.xfail(reason="measured ARI 0.56 on this run: free speed does not show the type of cars that queued "
-                          "all the way (issue 15 criterion ARI >= 0.8 not met)", strict=False)
+@pytest.mark.xfail(reason="measured ARI 0.87 / 0.63 / 0.88 / 0.83 on seeds 1-4 (this test: seed 1): not >= 0.8 on "
+                          "every seed (issue 15 criterion not met robustly)", strict=False)
 def test_types_are_recovered_with_ari_0_8(recovered) -> None:
     assert recovered[1].ari >= 0.8
 
 
-@pytest.mark.xfail(reason="measured: conservative θ_safety 15.6 [11.4, 18.9] counts as identified, truth 8.44 "
-                          "(issue 15 criterion not met)", strict=False)
+@pytest.mark.xfail(reason="measured (seed 1): conservative θ_safety 18.4 [15.4, 22.5] counts as identified, "
+                          "truth θ/T 84.4; the game's and IRL's features differ (module docstring)", strict=False)
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok

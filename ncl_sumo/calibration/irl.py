@@ -7,6 +7,17 @@ At decision point p the driver chose among M candidate trajectories with feature
     L(θ)  = (1/P) Σ_p log P(ζ_{e_p} | θ) − λ‖θ‖²                               Eqs. 7, 9
     ∇L(θ) = (1/P) Σ_p (f[p, e_p] − E_{P(·|θ)}[f[p, ·]]) − 2λθ                   Eqs. 8, 10
 
+Candidates may carry a count c_m (several of the driver's actions lead to the same one, as
+"maintain", "decelerate" and "brake" at a standstill): P ∝ c_m exp(θ·f_m), the likelihood of
+a driver who chooses among its *actions*.
+
+**Scale.** This model says the driver chooses with noise of unit temperature: a driver who
+chooses by exp(θ·f / T) is measured as θ / T, and one who always takes the best action (the
+HV model's default, a pure Nash best response) has no finite θ (the likelihood keeps rising
+with the scale; the λ refit flags such weights "set by λ"). We keep θ in these units rather
+than normalising it: with ``hv.choice_temperature = 1`` the HV model then reproduces the
+recorded choice noise, and ratios (between weights, between types) are scale-free anyway.
+
 [D8]: the paper's Eq. 8 adds the log-partition instead of subtracting it and its Eqs. 9–10
 drop the feature factor from the expectation; the forms above are the standard ones.
 The penalty is on the *mean* log-likelihood (per decision point): with it on the sum, as

@@ -312,6 +312,11 @@ def irl_markdown(result: clustering.ClusterResult, fits: dict[str, IrlResult], s
              f"({BOOTSTRAP_SAMPLES} resamples). **not identified** = the fit does not predict held-out vehicles better "
              "than a uniform choice, or the interval reaches 0, or its half-width exceeds the estimate; such a weight "
              "is a placeholder, not a measurement.", "",
+             "Scale: max-entropy IRL assumes the driver picks candidate m with probability ∝ exp(θ·f_m), so θ is "
+             "measured in units of the driver's choice noise: drivers who choose by exp(θ·f / T) give θ / T (the HV "
+             "model's `hv.choice_temperature`; with T = 0, pure best responses, θ is not identified at all). Simulate "
+             "with these θ at `hv.choice_temperature=1` to reproduce the recorded choice noise; the ratios between "
+             "weights and between types do not depend on T.", "",
              "| type | vehicles | points | " + " | ".join(f"θ_{w} (se) [95 % interval]" for w in WEIGHTS) + " | source |",
              "|" + "---|" * (4 + len(WEIGHTS))]
     for name in result.names:

@@ -24,14 +24,19 @@ import numpy as np
 import pandas as pd
 from sklearn.metrics import adjusted_rand_score
 
+from ncl_sumo.calibration.demonstrations import DemoSettings
 from ncl_sumo.calibration.export import export_tracks, truth_file
-from ncl_sumo.calibration.pipeline import WEIGHTS, CalibrationResult
+from ncl_sumo.calibration.pipeline import WEIGHTS, CalibrationResult, CalibrationSettings
 from ncl_sumo.config import DEFAULT_HV_TYPES
 
 TRUE_ORDER = tuple(t.name for t in DEFAULT_HV_TYPES)  # aggressive, normal, conservative
 TRUE_THETA = {t.name: t.theta for t in DEFAULT_HV_TYPES}
 EQUAL_MIX = tuple((name, 1.0 / 3.0) for name in TRUE_ORDER)
 CHOICE_TEMPERATURE = 0.1  # hv.choice_temperature of the simulated drivers; IRL then measures θ / T
+# How the recovery calibrates: k = the three simulated types; a decision point every frame with the
+# expert's action matched on that frame (the HVs re-decide every 0.1 s); turns that leave the lane are no
+# option (the HV model forbids them: 77 % of its turn actions were penalised in a 60 s run, seed 1).
+RECOVERY_SETTINGS = CalibrationSettings(k=3, demo=DemoSettings(decision_every_s=0.1, match_s=0.1, lane_keeping=True))
 
 
 def simulate(net_file: FsPath, out_dir: FsPath, seed: int = 0, duration_s: float = 120.0,
