@@ -63,27 +63,10 @@ class Frame:
         self.vehs = [ctrl.vehicle(world, i) for i in range(world.n)]
         self.exits = ctrl.remember_exits(world, memory.exits)
         self.planned = [int(i) for i in np.flatnonzero(mask) if world.s_m[i] < world.info[i].path.length_m]
-        still = {}
-        for i in range(world.n):
-            if world.speed_mps[i] < ctrl.cfg.waiting_speed_mps:  # creeping up a few cm is still waiting
-                still[world.ids[i]] = memory.still_since.get(world.ids[i], world.time_s)
-        self.still_since = still
+        self.still_since = {world.ids[i]: memory.still_since.get(world.ids[i], world.time_s) for i in range(world.n)
+                            if world.speed_mps[i] < ctrl.cfg.waiting_speed_mps}  # creeping up a few cm is still waiting
         self.leader = self._leaders()
-        queued = np.zeros(world.n, dtype=bool)
-        for i in range(world.n):
-            j = int(self.leader[i])
-            if j >= 0 and not mask[i]:
-                gap = float(world.s_m[j]) - world.info[j].length_m - float(world.s_m[i])  # approximate, own path
-                queued[i] = gap < ctrl.cfg.queue_gap_m
-        rows = ctrl.static_rows(world, self.vehs, mask, queued, self.exits)
-        mask_cav = {world.ids[i]: bool(mask[i]) for i in range(world.n)}
-        egos = [self._ego(i) for i in self.planned]
-        committed = [self._committed_ego(e) for e in egos]
-        statics = [ctrl.static_for(world.ids[i], float(world.s_m[i]), self.vehs[i], rows, mask_cav, c)
-                   for i, c in zip(self.planned, committed)]
-        own = {i for i, c in zip(self.planned, committed) if c}
-        self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
-        self.statics = dict(zip(self.planned, statics))
+        own = self._make_planners()
         self.relaxed: set[int] = set()  # committed vehicles that kept less than the separation this frame
         self.final: dict[int, Plan] = {}
         self.level: dict[int, int] = {}
@@ -98,6 +81,31 @@ class Frame:
         since = memory.committed_at
         self.committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
         self.commit_stream = {world.ids[i]: str(self.vehs[i].stream) for i in self.committed}
+
+    def _make_planners(self) -> set[int]:
+        """Every planned vehicle's lattice (``self.planners``) with its static reservations
+        (``self.statics``); returns those committed by their own state [D12]."""
+        w, ctrl = self.w, self.c
+        rows = ctrl.static_rows(w, self.vehs, self.mask, self._queued(), self.exits)
+        mask_cav = {w.ids[i]: bool(self.mask[i]) for i in range(w.n)}
+        egos = [self._ego(i) for i in self.planned]
+        committed = [self._committed_ego(e) for e in egos]
+        statics = [ctrl.static_for(w.ids[i], float(w.s_m[i]), self.vehs[i], rows, mask_cav, c)
+                   for i, c in zip(self.planned, committed)]
+        self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
+        self.statics = dict(zip(self.planned, statics))
+        return {i for i, c in zip(self.planned, committed) if c}
+
+    def _queued(self) -> np.ndarray:
+        """(n,) uncontrolled vehicles close behind their leader (see ``NCLController.static_rows``)."""
+        w = self.w
+        queued = np.zeros(w.n, dtype=bool)
+        for i in range(w.n):
+            j = int(self.leader[i])
+            if j >= 0 and not self.mask[i]:
+                gap = float(w.s_m[j]) - w.info[j].length_m - float(w.s_m[i])  # approximate, own path
+                queued[i] = gap < self.c.cfg.queue_gap_m
+        return queued
 
     def _committed_ego(self, ego: Ego) -> bool:
         """[D12] A vehicle is committed once it can no longer stop before its hold line
@@ -227,6 +235,34 @@ class Frame:
     def run(self) -> tuple[Commands, Memory]:
         """The commands of this frame and the memory the next frame starts from."""
         w = self.w
+        by_junction, free = self._by_junction()
+        for i in sorted(free, key=lambda i: -w.s_m[i]):  # cleared every junction: follow the leader
+            self.final[i] = self.plan(i, self.leader_track(i, None), [])
+            self.level[i] = -1
+        for jid in sorted(by_junction):
+            self._junction(jid, {s: sorted(v, key=lambda i: -w.s_m[i]) for s, v in by_junction[jid].items()})
+        # A fallback is counted once when a vehicle falls back (a vehicle stuck in the junction
+        # falls back every frame until a gap opens); ``fallback_frames`` counts vehicle-frames.
+        now = {w.ids[i] for i in self.planned if self.final[i].fallback}
+        events = {"fallback": len(now - self.mem.falling_back)}
+        if self.relaxed:
+            events["separation_relaxed"] = len(self.relaxed)
+        events["fallback_frames"] = len(now)
+        return self._commands(events, frozenset(now))
+
+    def _junction(self, jid: str, streams: dict[str, list[int]]) -> None:
+        """One junction: its committed vehicles first, then the game among the others."""
+        self._plan_committed([i for v in streams.values() for i in v if i in self.committed])
+        open_ = {s: [i for i in v if i not in self.committed] for s, v in streams.items()}
+        open_ = {s: v for s, v in open_.items() if v}
+        alloc, plans = self._play(self.c.scenario.junction(jid), open_, streams) if open_ else ({}, {})
+        self.allocations.append((self.w.time_s, jid, alloc))
+        for s, members in open_.items():
+            for i in members:
+                self.final[i], self.level[i] = plans[i], alloc[s]
+
+    def _by_junction(self) -> tuple[dict[str, dict[str, list[int]]], list[int]]:
+        """Planned vehicles per junction and stream, and those that cleared every junction."""
         by_junction: dict[str, dict[str, list[int]]] = {}
         free = []
         for i in self.planned:
@@ -235,28 +271,7 @@ class Frame:
                 free.append(i)
             else:
                 by_junction.setdefault(sid.split(":", 1)[0], {}).setdefault(sid, []).append(i)
-        for i in sorted(free, key=lambda i: -w.s_m[i]):  # cleared every junction: follow the leader
-            self.final[i] = self.plan(i, self.leader_track(i, None), [])
-            self.level[i] = -1
-        events = {"fallback": 0}
-        for jid in sorted(by_junction):
-            streams = {s: sorted(v, key=lambda i: -w.s_m[i]) for s, v in by_junction[jid].items()}
-            self._plan_committed([i for v in streams.values() for i in v if i in self.committed])
-            open_ = {s: [i for i in v if i not in self.committed] for s, v in streams.items()}
-            open_ = {s: v for s, v in open_.items() if v}
-            alloc, plans = self._play(self.c.scenario.junction(jid), open_, streams) if open_ else ({}, {})
-            self.allocations.append((w.time_s, jid, alloc))
-            for s, members in open_.items():
-                for i in members:
-                    self.final[i], self.level[i] = plans[i], alloc[s]
-        # A fallback is counted once when a vehicle falls back (a vehicle stuck in the junction
-        # falls back every frame until a gap opens); ``fallback_frames`` counts vehicle-frames.
-        now = {w.ids[i] for i in self.planned if self.final[i].fallback}
-        events["fallback"] = len(now - self.mem.falling_back)
-        if self.relaxed:
-            events["separation_relaxed"] = len(self.relaxed)
-        events["fallback_frames"] = len(now)
-        return self._commands(events, frozenset(now))
+        return by_junction, free
 
     def _commit_order(self, members: list[int]) -> list[int]:
         """The fixed order in which committed vehicles [D12] are planned: by when they became
@@ -308,28 +323,17 @@ class Frame:
     def _play(self, junction: Junction, streams: dict[str, list[int]],
               members: dict[str, list[int]]) -> tuple[dict[str, int], dict[int, Plan]]:
         """The game among the uncommitted vehicles ``streams``; ``members`` also holds each
-        stream's committed vehicles (planned already), which count in d̄."""
+        stream's committed vehicles (planned already), which count in d̄. Level-0 plans and the
+        first-come rank, then per admissible allocation: who avoids whom, the plans, the score."""
         ids = sorted(streams)
-        conflicting = self.c.conflicting
-        urgent = self._urgent(streams)
         # Level-0 plans (allocation independent) give the first-come order of level 2 [D10].
         level0 = self._plans_for({s: 0 for s in ids}, streams, {})
-        arrival = {}
-        for s in ids:
-            win = level0[streams[s][0]].windows_s
-            arrival[s] = float(win[:, 0].min()) if win.size else np.inf
-        rank = {s: r for r, s in enumerate(sorted(ids, key=lambda s: (arrival[s], s)))}
-        h = self.lat.cost_index
+        rank = self._arrival_rank(ids, streams, level0)
         is_turn = {s: junction.stream(s).is_turn for s in ids}
         best = None
         seen: set[tuple] = set()
-        for alloc in self._admissible(allocations(ids), urgent):
-            avoid = {}
-            for s in ids:
-                k = alloc[s]
-                ahead = [o for o in ids
-                         if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
-                avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
+        for alloc in self._admissible(allocations(ids), self._urgent(streams)):
+            avoid = self._avoid(alloc, ids, rank)
             # Allocations that make every stream avoid the same streams give the same plans and
             # the same objective; the first of them is kept (ties keep the first anyway).
             same = tuple((s, tuple(sorted(avoid[s]))) for s in ids)
@@ -337,22 +341,45 @@ class Frame:
                 continue
             seen.add(same)
             plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
-            def plan_of(i: int) -> Plan:
-                return plans[i] if i in plans else self.final[i]
-
-            if self.c.cfg.delay_objective:  # ablation, not the paper: least total remaining distance
-                o = -sum(self._remaining(i, plan_of(i), h) for s in ids for i in members[s])
-            elif self.c.cfg.per_vehicle_objective:  # Σ over vehicles (another reading of Algorithm 2)
-                o = objective({(s, i): self._remaining(i, plan_of(i), h) for s in ids for i in members[s]},
-                              {(s, i): is_turn[s] for s in ids for i in members[s]}, self.c.cfg)
-            else:  # [D11]: d̄ per stream, mean over its vehicles
-                d_mean = {s: sum(self._remaining(i, plan_of(i), h) for i in members[s]) / len(members[s])
-                          for s in ids}
-                o = objective(d_mean, is_turn, self.c.cfg)
-            score = (sum(plans[i].fallback for s in ids for i in streams[s]), -o)
+            score = (sum(plans[i].fallback for s in ids for i in streams[s]), -self._score(ids, plans, members, is_turn))
             if best is None or score < best[0]:
                 best = (score, alloc, plans)
         return best[1], best[2]
+
+    def _arrival_rank(self, ids: list[str], streams: dict[str, list[int]], level0: dict[int, Plan]) -> dict[str, int]:
+        """Streams ranked by when their front's level-0 plan first enters a conflict area [D10]."""
+        arrival = {}
+        for s in ids:
+            win = level0[streams[s][0]].windows_s
+            arrival[s] = float(win[:, 0].min()) if win.size else np.inf
+        return {s: r for r, s in enumerate(sorted(ids, key=lambda s: (arrival[s], s)))}
+
+    def _avoid(self, alloc: dict[str, int], ids: list[str], rank: dict[str, int]) -> dict[str, list[str]]:
+        """Per stream, the conflicting streams it plans around under ``alloc``: lower levels, and
+        at level 2 the level-2 streams that arrive first."""
+        conflicting = self.c.conflicting
+        avoid = {}
+        for s in ids:
+            k = alloc[s]
+            ahead = [o for o in ids if o != s and (alloc[o] < k or (k == 2 and alloc[o] == 2 and rank[o] < rank[s]))]
+            avoid[s] = [o for o in ahead if o in conflicting.get(s, ())]
+        return avoid
+
+    def _score(self, ids: list[str], plans: dict[int, Plan], members: dict[str, list[int]],
+               is_turn: dict[str, bool]) -> float:
+        """The objective O of one allocation's plans (committed members by their final plans)."""
+        h, cfg = self.lat.cost_index, self.c.cfg
+
+        def remaining(i: int) -> float:
+            return self._remaining(i, plans[i] if i in plans else self.final[i], h)
+
+        if cfg.delay_objective:  # ablation, not the paper: least total remaining distance
+            return -sum(remaining(i) for s in ids for i in members[s])
+        if cfg.per_vehicle_objective:  # Σ over vehicles (another reading of Algorithm 2)
+            return objective({(s, i): remaining(i) for s in ids for i in members[s]},
+                             {(s, i): is_turn[s] for s in ids for i in members[s]}, cfg)
+        # [D11]: d̄ per stream, mean over its vehicles
+        return objective({s: sum(remaining(i) for i in members[s]) / len(members[s]) for s in ids}, is_turn, cfg)
 
     def _urgent(self, streams: dict[str, list[int]]) -> list[str]:
         """Streams whose front CAV has waited (slower than ``waiting_speed_mps``: creeping up a

@@ -141,33 +141,55 @@ def _start_profiles(cfg: LatticeConfig, vstar_mps: float) -> tuple[np.ndarray, n
     return out  # type: ignore[return-value]
 
 
-def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfig, wide: bool) -> list[_Candidates]:
-    """Candidates of several egos in one set of array operations (rows ego-major)."""
-    t, h, E = cfg.t_s, cfg.n_horizon, len(egos)
-    Ts = np.asarray(cfg.wide_horizons_s if wide else cfg.horizons_s)
-    Tstop = np.asarray(cfg.wide_stop_horizons_s if wide else cfg.stop_horizons_s)
+@dataclass(frozen=True, eq=False)
+class _Rows:
+    """The sampled end conditions of a batch, rows ego-major: per ego (E,) its start state and
+    row count; per row (R,) its ego, kind (0 quartic to a speed, 1 quintic to a position and
+    end speed, 2 constant-deceleration stop), duration, target speed or position, end speed."""
+
+    s0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    vstar: np.ndarray
+    n_rows: np.ndarray
+    owner: np.ndarray
+    kind: np.ndarray
+    T: np.ndarray
+    target: np.ndarray
+    v_end: np.ndarray
+
+
+def _targets(egos: list[Ego], cfg: LatticeConfig, wide: bool, Ts: np.ndarray) -> tuple[list, list, list]:
+    """Per ego: target speeds, stop points and following end conditions (position, speed)."""
     unit = np.linspace(0.0, 1.0, cfg.wide_n_speeds if wide else cfg.n_speeds)
-    s0, v0, vstar = (np.array([getattr(e, f) for e in egos], dtype=float) for f in ("s_m", "v_mps", "vstar_mps"))
     speeds = [np.concatenate([unit * e.vstar_mps, [min(max(x, 0.0), e.vstar_mps) for x in e.follow_speeds_mps]])
               for e in egos]
-    # A nearly stopped vehicle's braking is not carried into the plan (it would drive every
-    # polynomial below zero speed): the initial deceleration may stop it in no less than 0.5 s.
-    a0 = np.clip([max(e.a_mps2, -2.0 * max(e.v_mps, 0.0)) for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
     stops = [_stop_points(e, cfg, wide) for e in egos]
-    # Per ego: quartics (duration-major, then target speed), quintics (stop-major, then
-    # duration), and constant-deceleration stops (a quadratic ending at rest, its duration on
-    # the grid so that the evaluation basis is cached across frames).
-    brakes = np.asarray(cfg.brake_decels_mps2)
-    T_brake = np.maximum(np.ceil(np.maximum(v0, 0.0)[:, None] / brakes[None, :] / cfg.step_s - 1e-9), 1.0) * cfg.step_s
     # Following quintics (Werling et al.'s following mode): end at the leader's speed at the
     # required gap behind where its rear will be (constant-speed leader), over the quartics' durations.
     follow = [[(r + vl * T - cfg.min_gap_m - cfg.headway_s * vl - cfg.follow_margin_m, vl) for r, vl in
                zip(e.follow_rear_m, e.follow_speeds_mps) for T in Ts] for e in egos]
+    return speeds, stops, follow
+
+
+def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
+    """Sample end conditions. Per ego: quartics (duration-major, then target speed), quintics
+    (stop-major, then duration), constant-deceleration stops (a quadratic ending at rest, its
+    duration on the grid so that the evaluation basis is cached across frames), following quintics."""
+    E = len(egos)
+    Ts = np.asarray(cfg.wide_horizons_s if wide else cfg.horizons_s)
+    Tstop = np.asarray(cfg.wide_stop_horizons_s if wide else cfg.stop_horizons_s)
+    s0, v0, vstar = (np.array([getattr(e, f) for e in egos], dtype=float) for f in ("s_m", "v_mps", "vstar_mps"))
+    # A nearly stopped vehicle's braking is not carried into the plan (it would drive every
+    # polynomial below zero speed): the initial deceleration may stop it in no less than 0.5 s.
+    a0 = np.clip([max(e.a_mps2, -2.0 * max(e.v_mps, 0.0)) for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
+    speeds, stops, follow = _targets(egos, cfg, wide, Ts)
+    brakes = np.asarray(cfg.brake_decels_mps2)
+    T_brake = np.maximum(np.ceil(np.maximum(v0, 0.0)[:, None] / brakes[None, :] / cfg.step_s - 1e-9), 1.0) * cfg.step_s
     n_q = Ts.size * np.array([v.size for v in speeds], dtype=int)
     n_p = Tstop.size * np.array([x.size for x in stops], dtype=int)
     n_f = np.array([len(f) for f in follow], dtype=int)
     n_rows = n_q + n_p + brakes.size + n_f
-    owner = np.repeat(np.arange(E), n_rows)
     kind = np.concatenate([np.repeat([0, 1, 2, 1], [q, p_, brakes.size, f]) for q, p_, f in zip(n_q, n_p, n_f)])
     T_all = np.concatenate([np.concatenate([np.repeat(Ts, v.size), np.tile(Tstop, x.size), tb, np.tile(Ts, f // Ts.size)])
                             for v, x, tb, f in zip(speeds, stops, T_brake, n_f)])
@@ -175,63 +197,116 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
                                              [p[0] for p in fo]]) for v, x, fo in zip(speeds, stops, follow)])
     v_end = np.concatenate([np.concatenate([np.zeros(q + p_ + brakes.size), [p[1] for p in fo]])
                             for q, p_, fo in zip(n_q, n_p, follow)])
-    x0, vv0, aa0 = s0[owner], v0[owner], a0[owner]
+    return _Rows(s0, v0, a0, vstar, n_rows, np.repeat(np.arange(E), n_rows), kind, T_all, target, v_end)
+
+
+def _fit(rows: _Rows, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fit the polynomials of ``rows`` and evaluate them on the grid: (R, N) s, v, a."""
+    kind, T_all, target, owner = rows.kind, rows.T, rows.target, rows.owner
+    x0, vv0, aa0 = rows.s0[owner], rows.v0[owner], rows.a0[owner]
     coeffs = np.where((kind == 0)[:, None], quartic(x0, vv0, aa0, np.where(kind == 0, target, 0.0), T_all),
-                      quintic(x0, vv0, aa0, np.where(kind == 1, target, x0 + 1.0), v_end, 0.0, T_all))
+                      quintic(x0, vv0, aa0, np.where(kind == 1, target, x0 + 1.0), rows.v_end, 0.0, T_all))
     brake = kind == 2
     coeffs[brake] = 0.0
     coeffs[brake, 0], coeffs[brake, 1] = x0[brake], np.maximum(vv0[brake], 0.0)
     coeffs[brake, 2] = -0.5 * np.maximum(vv0[brake], 0.0) / T_all[brake]
-    s, v, a = evaluate(coeffs, t, T_all)
+    return evaluate(coeffs, cfg.t_s, T_all)
+
+
+def _append_extra(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np.ndarray, np.ndarray],
+                  n_rows: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    """Insert each ego's non-polynomial rows (:func:`_extra_rows`) at the end of its block:
+    the new (s, v, a) and rows per ego."""
     extra = _extra_rows(egos, cfg)
-    if any(x is not None for x in extra):  # insert each ego's wait-then-go rows into its block
-        cut = np.concatenate([[0], np.cumsum(n_rows)])
-        n_rows = n_rows.copy()
-        blocks: tuple[list, list, list] = ([], [], [])
-        for i, x in enumerate(extra):
-            for out, arr in zip(blocks, (s, v, a)):
-                out.append(arr[cut[i]:cut[i + 1]])
-            if x is not None:
-                for out, arr in zip(blocks, x):
-                    out.append(arr)
-                n_rows[i] += x[0].shape[0]
-        s, v, a = (np.concatenate(b) for b in blocks)
-        owner = np.repeat(np.arange(E), n_rows)
-    vmax = np.maximum(vstar, v0)[owner]
-    ok = ((a >= cfg.accel_min_mps2 - _TOL) & (a <= cfg.accel_max_mps2 + _TOL) & (v >= -_TOL)
-          & (v <= vmax[:, None] + _TOL)).all(1)
-    # [D12]: past the hold line (Ego.hold_s_m), no stop until the junction is cleared.
+    if all(x is None for x in extra):
+        return sva, n_rows
+    cut = np.concatenate([[0], np.cumsum(n_rows)])
+    n_rows = n_rows.copy()
+    blocks: tuple[list, list, list] = ([], [], [])
+    for i, x in enumerate(extra):
+        for out, arr in zip(blocks, sva):
+            out.append(arr[cut[i]:cut[i + 1]])
+        if x is not None:
+            for out, arr in zip(blocks, x):
+                out.append(arr)
+            n_rows[i] += x[0].shape[0]
+    s, v, a = (np.concatenate(b) for b in blocks)
+    return (s, v, a), n_rows
+
+
+# --- the named feasibility checks: (R,) True where a candidate passes -------------------------
+def _speed_ok(v: np.ndarray, vmax: np.ndarray) -> np.ndarray:
+    """v ∈ [0, max(v*, v0)] on the whole grid [D2]."""
+    return ((v >= -_TOL) & (v <= vmax[:, None] + _TOL)).all(1)
+
+
+def _accel_ok(a: np.ndarray, cfg: LatticeConfig) -> np.ndarray:
+    """a ∈ [accel_min, accel_max] (Table 2) on the whole grid."""
+    return ((a >= cfg.accel_min_mps2 - _TOL) & (a <= cfg.accel_max_mps2 + _TOL)).all(1)
+
+
+def _hold_line_ok(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np.ndarray, np.ndarray],
+                  owner: np.ndarray, judged: np.ndarray) -> np.ndarray:
+    """[D12]: past the hold line (Ego.hold_s_m), no stop until the junction is cleared; judged
+    only where ``judged`` (the candidates that passed the earlier checks) and the candidate
+    gets past the line, True elsewhere."""
+    s, v, a = sva
     commit = np.array([e.hold_s_m(cfg.zone_margin_m) if np.isfinite(e.junction_out_s_m) else np.inf
                        for e in egos])[owner]
     j_out = np.array([e.junction_out_s_m for e in egos])[owner]
     length = np.array([e.length_m for e in egos])[owner]
-    rows = np.flatnonzero(ok & (s[:, -1] > commit + _TOL))  # only candidates that get past the entry
+    ok = np.ones(s.shape[0], dtype=bool)
+    rows = np.flatnonzero(judged & (s[:, -1] > commit + _TOL))  # only candidates that get past the entry
     if rows.size:
         sr, vr, ar = s[rows, 1:], v[rows, 1:], a[rows, 1:]
         stopped = (vr < cfg.junction_min_speed_mps) & (ar <= 1e-9)
         inside = (sr > commit[rows, None] + _TOL) & (sr - length[rows, None] < j_out[rows, None])
         ok[rows] = ~(stopped & inside).any(1)
+    return ok
+
+
+def _zone_windows(egos: list[Ego], cfg: LatticeConfig, s: np.ndarray, v: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    """(R, Zmax, 2) each candidate's (t_enter, t_exit) at its ego's zones (padded: never reached)."""
     Zmax = max((len(e.zones) for e in egos), default=0)
-    thr = np.full((E, 2 * Zmax), np.inf)  # padded zones are never reached
+    if not Zmax:
+        return np.zeros((s.shape[0], 0, 2))
+    thr = np.full((len(egos), 2 * Zmax), np.inf)
     for i, e in enumerate(egos):
         Z = len(e.zones)
         thr[i, :Z] = [z.s_in_m - cfg.zone_margin_m for z in e.zones]
         thr[i, Zmax:Zmax + Z] = [z.s_out_m + e.length_m + cfg.zone_margin_m for z in e.zones]
-    if Zmax:
-        tc = crossing_times(s, v[:, -1], t, thr[owner])
-        enter, leave = tc[:, :Zmax], tc[:, Zmax:]
-        windows = np.stack([np.where(leave == -np.inf, -np.inf, enter), leave], axis=-1)
-    else:
-        windows = np.zeros((s.shape[0], 0, 2))
+    tc = crossing_times(s, v[:, -1], cfg.t_s, thr[owner])
+    enter, leave = tc[:, :Zmax], tc[:, Zmax:]
+    return np.stack([np.where(leave == -np.inf, -np.inf, enter), leave], axis=-1)
+
+
+def _base_cost(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np.ndarray, np.ndarray],
+               owner: np.ndarray, vstar: np.ndarray) -> np.ndarray:
+    """(R,) cost without the leader and lateral terms (module docstring)."""
+    s, v, a = sva
+    t, k_end = cfg.t_s, cfg.cost_index
     D = np.array([max(e.path.length_m, 1.0) for e in egos])[owner]
     th_eff = np.array([e.theta[0] for e in egos])[owner]
-    k_end = cfg.cost_index
     lag = np.maximum(vstar[owner] - v[:, k_end], 0.0) ** 2 / (2.0 * cfg.accel_max_mps2)  # distance lost regaining v*
     # Among plans that end alike, the one that makes its progress earlier (else a car could
     # put its stop off forever, always choosing the longest polynomial that ends there).
     mean_s = time_mean(s[:, : k_end + 1], t[: k_end + 1])
-    cost = (th_eff * ((D - s[:, k_end] + lag) + cfg.progress_weight * (D - mean_s)) / D
-            + cfg.accel_weight * np.mean(a[:, : h + 1] ** 2, axis=1))
+    return (th_eff * ((D - s[:, k_end] + lag) + cfg.progress_weight * (D - mean_s)) / D
+            + cfg.accel_weight * np.mean(a[:, : cfg.n_horizon + 1] ** 2, axis=1))
+
+
+def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfig, wide: bool) -> list[_Candidates]:
+    """Candidates of several egos in one set of array operations (rows ego-major): sample end
+    conditions, fit and evaluate, add the non-polynomial rows, check feasibility, compute the
+    windows and the cost, then per ego the static reservations and the lateral candidates."""
+    rows = _sample_rows(egos, cfg, wide)
+    sva, n_rows = _append_extra(egos, cfg, _fit(rows, cfg), rows.n_rows)
+    s, v, a = sva
+    owner = np.repeat(np.arange(len(egos)), n_rows)
+    ok = _accel_ok(a, cfg) & _speed_ok(v, np.maximum(rows.vstar, rows.v0)[owner])
+    ok &= _hold_line_ok(egos, cfg, sva, owner, ok)
+    windows = _zone_windows(egos, cfg, s, v, owner)
+    cost = _base_cost(egos, cfg, sva, owner, rows.vstar)
     bounds = np.concatenate([[0], np.cumsum(n_rows)])
     out = []
     for i, e in enumerate(egos):

@@ -80,6 +80,14 @@ class LatticeConfig:
     accel_weight: float = 1e-3  # tie-break only: mean a² over the horizon
 
     def __post_init__(self) -> None:
+        # In this order: the grid, the sampled durations and speeds, the limits and margins,
+        # the horizons that index into the grid (the first failed check is the one reported).
+        self._check_grid()
+        self._check_sampling()
+        self._check_limits()
+        self._check_horizons()
+
+    def _check_grid(self) -> None:
         for h in (self.horizon_s, self.lookahead_s):
             n = h / self.step_s
             if not (self.step_s > 0 and h > 0 and abs(n - round(n)) < 1e-9):
@@ -89,6 +97,8 @@ class LatticeConfig:
         n_tail = (self.lookahead_s - self.horizon_s) / self.tail_step_s if self.tail_step_s > 0 else -1.0
         if n_tail < 0 or abs(n_tail - round(n_tail)) > 1e-9:
             raise UserError("lattice: lookahead_s - horizon_s must be a multiple of tail_step_s > 0")
+
+    def _check_sampling(self) -> None:
         for hs in (self.horizons_s, self.wide_horizons_s, self.lateral_horizons_s, self.stop_horizons_s,
                    self.wide_stop_horizons_s):
             if not hs or min(hs) <= 0 or max(hs) > self.lookahead_s + 1e-9:
@@ -97,6 +107,8 @@ class LatticeConfig:
             raise UserError("lattice: start delays must lie in (0, lookahead_s) and start horizons be > 0")
         if self.n_speeds < 2 or self.wide_n_speeds < 2:
             raise UserError("lattice: need at least two sampled target speeds")
+
+    def _check_limits(self) -> None:
         if not self.junction_min_speed_mps >= 0:
             raise UserError("lattice: junction_min_speed_mps must be >= 0")
         if not self.accel_min_mps2 < 0 < self.accel_max_mps2:
@@ -107,6 +119,8 @@ class LatticeConfig:
             raise UserError("lattice: stop_margin_m must exceed zone_margin_m (stop points must lie outside the zones)")
         if not self.brake_decels_mps2 or not all(0 < b <= -self.accel_min_mps2 for b in self.brake_decels_mps2):
             raise UserError(f"lattice: brake_decels_mps2 must lie in (0, {-self.accel_min_mps2}] m/s²")
+
+    def _check_horizons(self) -> None:
         if not self.horizon_s <= self.cost_horizon_s <= self.lookahead_s + 1e-9 or self.cost_index is None:
             raise UserError("lattice: cost_horizon_s must be a grid time in [horizon_s, lookahead_s]")
         if self.slot_step_s <= 0 or self.slot_span_s < 0 or not 0 < self.slot_decel_mps2 <= -self.accel_min_mps2:
