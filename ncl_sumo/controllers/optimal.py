@@ -27,10 +27,15 @@ changes. An uncommitted CAV pushed off its profile (the safety filter braked it 
 leader — at 500 veh/h this was most re-solves, 402 of 447 triggers in 70 s of seed 1) re-fits
 the profile that reaches its gate at its *scheduled* time from where it is, if it still can and
 the new windows lie inside the scheduled ones (``optimal_refit``); otherwise everything is
-re-solved. Each solve is warm-started from the last schedule's order and limited to
-``time_limit_s`` (0.1 s); a solve stopped there keeps the better of HiGHS's incumbent and the
+re-solved. Each solve is warm-started from the last schedule's order (newcomers inserted where
+they cost least) and limited to
+``time_limit_s`` (0.2 s); a solve stopped there keeps the better of HiGHS's incumbent and the
 warm start (``optimal_time_limit`` counts them, ``solve_log`` holds each solve's size, time and
-gap; :mod:`ncl_sumo.models.optimal` states what a stopped solve guarantees).
+gap; :mod:`ncl_sumo.models.optimal` states what a stopped solve guarantees). The limit trades
+decision time for schedule quality at high volume (500 veh/h, 120 s, total delay, seeds 1 / 2:
+0.2 s 318 / 149 s; 0.1 s with the order-only warm start 381 / 192 s, seed 2 with insertion
+175 s; before this mechanism, 0.5 s and re-solving on every push: 382 / 146 s with 719 / 393
+solves and 319 / 68 s of loop wall time).
 """
 from __future__ import annotations
 
@@ -66,7 +71,7 @@ class OptimalParams:
     """
 
     reservation: ReservationParams = field(default_factory=ReservationParams)
-    time_limit_s: float = 0.1
+    time_limit_s: float = 0.2
     resolve_every_s: float = 0.0
     horizon_s: float = 120.0
 

@@ -404,13 +404,47 @@ def compile_programme(vehicles: Sequence[Vehicle], occupied: Sequence[Occupied] 
     prog = b.build(occupied)
     _propagate(prog)
     if tighten:
-        cands = [greedy(prog)] + ([greedy(prog, rank)] if rank is not None else [])
+        cands = [greedy(prog)] + (_warm(prog, rank) if rank is not None else [])
         cands = [g for g in cands if g is not None and feasible(prog, g)]
         if cands:
             totals = [objective(prog, g) for g in cands]
             prog.incumbent = cands[int(np.argmin(totals))]
             _tighten(prog, min(totals))
     return prog
+
+
+WARM_TRIES = 24  # greedy placements the warm start may spend on inserting newcomers
+
+
+def _warm(prog: Programme, rank: Sequence[float]) -> list[np.ndarray | None]:
+    """Warm starts: greedy placement in ``rank`` order (unranked vehicles — newcomers — last, first
+    come first), and the same order with each newcomer inserted where it costs least (positions
+    tried from the back, at most ``WARM_TRIES`` placements)."""
+    n = len(prog.veh_nodes)
+    lb0 = [float(prog.lb[prog.veh_nodes[k][0]]) for k in range(n)]
+    order = sorted((k for k in range(n) if np.isfinite(rank[k])), key=lambda k: (rank[k], lb0[k]))
+    new = sorted((k for k in range(n) if not np.isfinite(rank[k])), key=lambda k: lb0[k])
+
+    def place(seq: list[int]) -> np.ndarray | None:
+        r = np.full(n, np.inf)
+        r[seq] = np.arange(len(seq))
+        return greedy(prog, list(r))
+
+    out = [place(order)]
+    tries = 0
+    for k in new:
+        best, best_obj = order + [k], np.inf
+        for pos in range(len(order), -1, -1):
+            if tries >= WARM_TRIES:
+                break
+            tries += 1
+            x = place(order[:pos] + [k] + order[pos:])
+            if x is not None and feasible(prog, x) and objective(prog, x) < best_obj - 1e-9:
+                best, best_obj = order[:pos] + [k] + order[pos:], objective(prog, x)
+        order = best
+    if new:
+        out.append(place(order))
+    return out
 
 
 def objective(prog: Programme, x: np.ndarray) -> float:
