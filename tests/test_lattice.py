@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from ncl_sumo.config import CAV
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.lattice import (
+    CHECKS,
     Ego,
     EgoPlanner,
     LatticeConfig,
@@ -226,6 +227,49 @@ def test_sampling_is_widened_before_falling_back() -> None:
     assert not planner._candidates(False).ok.any()
     p = planner.plan()
     assert not p.fallback and p.s_m.max() < ZONE.s_in_m
+
+
+def _tried(planner: EgoPlanner) -> int:
+    return sum(planner._candidates(wide).ok.size for wide in (False, True))
+
+
+@pytest.mark.parametrize("scene", ["windows", "static", "leader", "hold_line"])
+def test_a_fallback_reports_the_checks_that_rejected_its_candidates(scene: str) -> None:
+    """Each constructed scene leaves no feasible candidate for one reason; the rejection counts
+    add up to the candidates tried (base and widened lattice), the check that made the scene
+    infeasible rejects some, checks that do not apply reject none, and without that obstacle
+    the same vehicle has a plan."""
+    static, occ, cause = None, Occupancy(), scene
+    ego = Ego(ROAD, 29.0, VSTAR, zones=(ZONE,))  # at v* 1 m short of an area blocked for good
+    if scene == "windows":
+        occ, cause = Occupancy(BLOCKED), "plan_windows"
+    elif scene == "static":
+        static, cause = BLOCKED, "static_windows"
+    elif scene == "leader":  # a standing leader's rear 1 m ahead: no candidate keeps the gap
+        ego = Ego(ROAD, 20.0, 3.0)
+        occ, cause = Occupancy(leader=LeaderTrack(np.full(CFG.t_s.size, 21.0), np.zeros(CFG.t_s.size))), "leader_gap"
+    else:  # past the first area of the junction, the second one blocked: stopping inside is all that is left
+        ego = Ego(ROAD, 31.0, 2.0, zones=IN_JUNCTION, junction_out_s_m=JUNCTION_OUT)
+        static, cause = Reservations.of([1], [-np.inf], [np.inf], [CFG.cav_gap_s]), "hold_line"
+    planner = EgoPlanner(ego, static)
+    assert planner.plan(occ).fallback
+    counts = planner.rejections(occ)
+    assert set(counts) == set(CHECKS)
+    assert sum(counts.values()) == _tried(planner)
+    assert counts[cause] > 0
+    inapplicable = {"windows": ("static_windows", "leader_gap", "curvature"),
+                    "static": ("plan_windows", "leader_gap", "curvature"),
+                    "leader": ("plan_windows", "static_windows", "hold_line", "curvature"),
+                    "hold_line": ("plan_windows", "leader_gap", "curvature")}[scene]
+    assert all(counts[c] == 0 for c in inapplicable)
+    assert not EgoPlanner(ego).plan().fallback  # the obstacle, not the vehicle, left nothing
+
+
+def test_a_feasible_plan_leaves_candidates_no_check_rejected() -> None:
+    planner = EgoPlanner(Ego(ROAD, 0.0, VSTAR, d_m=0.5, zones=(ZONE,)))
+    assert not planner.plan().fallback
+    counts = planner.rejections()
+    assert 0 < sum(counts.values()) < _tried(planner)
 
 
 # --- leader, lateral, reuse, arrival ---------------------------------------------------------

@@ -327,7 +327,11 @@ def test_a_stuck_committed_vehicle_counts_one_fallback_not_one_per_frame() -> No
     sim.add("cav", a_long, 41.5, 1.0)  # past the crossing with b: committed
     sim.add("hv", c, 41.0, 0.0, cav=False)  # standing in the crossing with a, for good
     sim.run(3.0)
-    assert sim.events == {"fallback": 1, "fallback_frames": 30}
+    assert {k: sim.events[k] for k in ("fallback", "fallback_frames")} == {"fallback": 1, "fallback_frames": 30}
+    # Why: the HV standing in the area is a static reservation; the candidates that stop short
+    # of it would stop inside the junction [D12]; the rest break the limits.
+    rejects = {k.removeprefix("lattice_reject_") for k in sim.events if k.startswith("lattice_reject_")}
+    assert rejects == {"speed", "accel", "hold_line", "static_windows"}
     assert sim.trajectory("cav").s_m.max() < 49.0 - 0.25  # it stops short of the blocked crossing
 
 

@@ -89,8 +89,10 @@ class NCLController:
     ``allocation_log``: (time [s], junction id, {stream id: k}) of every frame's chosen allocation.
     ``frame_ms``: wall time of every :meth:`decide` call [ms]. ``Commands.level_k`` is each CAV's
     level (-1 once it has cleared every junction); ``Commands.events``: ``fallback`` (vehicles
-    that fell back to emergency braking this frame, once per episode) and ``fallback_frames``
-    (vehicles on a fallback plan this frame). ``memory``: what the next frame starts from
+    that fell back to emergency braking this frame, once per episode), ``fallback_frames``
+    (vehicles on a fallback plan this frame) and, in such frames, ``lattice_reject_<check>``:
+    how many of those vehicles' candidates each named lattice check rejected (why they fell
+    back; :meth:`~ncl_sumo.models.lattice.EgoPlanner.rejections`). ``memory``: what the next frame starts from
     (:class:`~ncl_sumo.controllers.ncl_frame.Memory`); everything else here is fixed by the
     scenario and the settings, or a cache of pure functions of them.
     """

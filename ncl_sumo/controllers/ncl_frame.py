@@ -17,7 +17,7 @@ import numpy as np
 from ncl_sumo.config import STEP_S
 from ncl_sumo.controllers.ncl_game import allocations, objective
 from ncl_sumo.geometry import wrap_angle
-from ncl_sumo.models.lattice import Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations, make_planners
+from ncl_sumo.models.lattice import CHECKS, Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations, make_planners
 from ncl_sumo.models.lattice_types import time_mean
 from ncl_sumo.models.leaders import path_leaders
 from ncl_sumo.world import Commands, Junction, World
@@ -71,6 +71,12 @@ class Frame:
         self.final: dict[int, Plan] = {}
         self.level: dict[int, int] = {}
         self.memo: dict[tuple, Plan] = {}
+        # Why vehicles fell back: the memo key of each vehicle's last query, the (windows, leader)
+        # of the queries that gave a fallback, and the query of each final fallback plan.
+        self.last_key: dict[int, tuple] = {}
+        self.queries: dict[tuple, tuple[Reservations, LeaderTrack | None]] = {}
+        self.fell: dict[int, tuple] = {}
+        self.why: dict[int, tuple[dict[int, Plan], dict[int, tuple]]] = {}  # id(plans) → (plans, i → key)
         self.shared: dict[tuple[int, str | None], list[tuple[int, Hashable]]] = {}
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
@@ -214,7 +220,29 @@ class Frame:
             if p.fallback and i in self.own:
                 p = self._relaxed(i, res, lead, p)
             self.memo[key] = p
+            if p.fallback:
+                self.queries[key] = (res, lead)
+        self.last_key[i] = key
         return self.memo[key]
+
+    def _final(self, i: int, p: Plan, key: tuple | None) -> None:
+        """i's plan for this frame, and the query it came from if it is a fallback."""
+        self.final[i] = p
+        if p.fallback and key is not None:
+            self.fell[i] = key
+
+    def _rejections(self, fallen: list[int]) -> dict[str, int]:
+        """Events ``lattice_reject_<check>``: over the vehicles on a fallback plan this frame,
+        how many candidates each named check of the lattice rejected in the query that gave
+        that plan (:meth:`~ncl_sumo.models.lattice.EgoPlanner.rejections`; a committed vehicle's
+        full-separation query, before any relaxation)."""
+        total = dict.fromkeys(CHECKS, 0)
+        for i in fallen:
+            if i in self.fell:
+                res, lead = self.queries[self.fell[i]]
+                for name, n in self.planners[i].rejections(Occupancy(res, lead)).items():
+                    total[name] += n
+        return {f"lattice_reject_{name}": n for name, n in total.items() if n}
 
     def _relaxed(self, i: int, res: Reservations, lead: LeaderTrack | None, p: Plan) -> Plan:
         """A committed vehicle [D12] with no plan that keeps every separation: the plan that
@@ -237,7 +265,7 @@ class Frame:
         w = self.w
         by_junction, free = self._by_junction()
         for i in sorted(free, key=lambda i: -w.s_m[i]):  # cleared every junction: follow the leader
-            self.final[i] = self.plan(i, self.leader_track(i, None), [])
+            self._final(i, self.plan(i, self.leader_track(i, None), []), self.last_key.get(i))
             self.level[i] = -1
         for jid in sorted(by_junction):
             self._junction(jid, {s: sorted(v, key=lambda i: -w.s_m[i]) for s, v in by_junction[jid].items()})
@@ -248,6 +276,8 @@ class Frame:
         if self.relaxed:
             events["separation_relaxed"] = len(self.relaxed)
         events["fallback_frames"] = len(now)
+        if now:
+            events.update(self._rejections([i for i in self.planned if self.final[i].fallback]))
         return self._commands(events, frozenset(now))
 
     def _junction(self, jid: str, streams: dict[str, list[int]]) -> None:
@@ -257,9 +287,11 @@ class Frame:
         open_ = {s: v for s, v in open_.items() if v}
         alloc, plans = self._play(self.c.scenario.junction(jid), open_, streams) if open_ else ({}, {})
         self.allocations.append((self.w.time_s, jid, alloc))
+        why = self.why.get(id(plans), (None, {}))[1]
         for s, members in open_.items():
             for i in members:
-                self.final[i], self.level[i] = plans[i], alloc[s]
+                self._final(i, plans[i], why.get(i))
+                self.level[i] = alloc[s]
 
     def _by_junction(self) -> tuple[dict[str, dict[str, list[int]]], list[int]]:
         """Planned vehicles per junction and stream, and those that cleared every junction."""
@@ -316,7 +348,7 @@ class Frame:
             avoid = [(j, p) for j, p in done if self.vehs[j].stream in conflicting]
             avoid += [(j, self.planners[j].fallback()) for j in order[k + 1:]
                       if j in standing and self.vehs[j].stream in conflicting]
-            self.final[i] = self.plan(i, self.leader_track(i, None), avoid)
+            self._final(i, self.plan(i, self.leader_track(i, None), avoid), self.last_key.get(i))
             self.level[i] = 0
             done.append((i, self.final[i]))
 
@@ -438,12 +470,16 @@ class Frame:
             mine = self.c.conflicting.get(member[i], ())
             others += [(j, p) for j, p in fixed if self.vehs[j].stream in mine]
             plans[i] = self.plan(i, lead, others)
+            if plans[i].fallback:
+                why[i] = self.last_key[i]
             busy.discard(i)
             return plans[i]
 
+        why: dict[int, tuple] = {}
         for s in sorted(streams, key=lambda s: alloc[s]):
             for i in streams[s]:
                 get(i)
+        self.why[id(plans)] = (plans, why)  # holds plans, so that its id stays unique
         return plans
 
     def _commands(self, events: dict[str, int], falling_back: frozenset[str]) -> tuple[Commands, Memory]:

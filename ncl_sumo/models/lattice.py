@@ -25,6 +25,16 @@ pick the lowest cost, widening the sampling when nothing survives, and braking a
   constraint (the window gap), not a cost, so an unconstrained optimum that respects the
   windows is also the constrained optimum: it is reused.
 
+The feasibility checks are named (``CHECKS``, in the order they are applied): ``speed``,
+``accel``, ``hold_line`` ([D12]), ``static_windows`` (predicted HVs, recent exits), ``curvature``
+(lateral), ``leader_gap`` and ``plan_windows`` (the query's windows: other CAVs' plans).
+:meth:`EgoPlanner.rejections` counts, per check, the candidates it rejected, each candidate for
+the first check it fails (so the counts add up to the candidates tried). Decision: they are
+counted only for a vehicle whose plan this frame is the fallback (NCL writes them to
+events.csv as ``lattice_reject_<check>``, summed over such vehicles, every frame one is on its
+fallback): a diagnostic of why a car fell back that costs nothing in the frames where every
+vehicle has a plan, and that does not change any plan.
+
 "What others occupy" is an :class:`Occupancy`: :class:`Reservations` (per zone of the ego path,
 windows ``(t_enter, t_exit)`` with a required gap) and an optional :class:`LeaderTrack`. A
 :class:`Plan` exposes its own windows at its zones, so higher levels can avoid it.
@@ -55,7 +65,7 @@ from ncl_sumo.models.lattice_types import (
 )
 from ncl_sumo.models.polynomials import evaluate, quartic, quintic
 
-__all__ = ["Ego", "EgoPlanner", "LatticeConfig", "LeaderTrack", "Occupancy", "Plan", "Reservations", "Zone",
+__all__ = ["CHECKS", "Ego", "EgoPlanner", "LatticeConfig", "LeaderTrack", "Occupancy", "Plan", "Reservations", "Zone",
            "braking_distance_m", "crossing_times", "make_planners", "plan_to_arrive", "plan_trajectory", "separated"]
 
 
@@ -70,6 +80,15 @@ class _Candidates:
     windows: np.ndarray  # (C, Z, 2)
     ok: np.ndarray  # (C,) feasible before the per-query constraints
     cost: np.ndarray  # (C,) cost without the leader term
+    # The static checks' (name, pass mask) in CHECKS order, per longitudinal candidate (C / n_lateral,)
+    # except the curvature's (C,): kept for :meth:`EgoPlanner.rejections`, expanded only there.
+    checks: tuple[tuple[str, np.ndarray | None], ...] = ()
+    n_lateral: int = 1
+
+
+# The named feasibility checks, in the order the planner applies them (static ones at build
+# time, the leader and the query's windows per query).
+CHECKS = ("speed", "accel", "hold_line", "static_windows", "curvature", "leader_gap", "plan_windows")
 
 
 def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
@@ -303,8 +322,11 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     sva, n_rows = _append_extra(egos, cfg, _fit(rows, cfg), rows.n_rows)
     s, v, a = sva
     owner = np.repeat(np.arange(len(egos)), n_rows)
-    ok = _accel_ok(a, cfg) & _speed_ok(v, np.maximum(rows.vstar, rows.v0)[owner])
-    ok &= _hold_line_ok(egos, cfg, sva, owner, ok)
+    speed_ok = _speed_ok(v, np.maximum(rows.vstar, rows.v0)[owner])
+    accel_ok = _accel_ok(a, cfg)
+    ok = accel_ok & speed_ok
+    hold_ok = _hold_line_ok(egos, cfg, sva, owner, ok)
+    ok &= hold_ok
     windows = _zone_windows(egos, cfg, s, v, owner)
     cost = _base_cost(egos, cfg, sva, owner, rows.vstar)
     bounds = np.concatenate([[0], np.cumsum(n_rows)])
@@ -312,8 +334,11 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     for i, e in enumerate(egos):
         lo, hi = bounds[i], bounds[i + 1]
         w = windows[lo:hi, : len(e.zones)]
-        ok_i = ok[lo:hi] & separated(w, statics[i]) if statics[i].size else ok[lo:hi]
-        out.append(_with_lateral(e, cfg, s[lo:hi], v[lo:hi], a[lo:hi], w, ok_i, cost[lo:hi]))
+        static_ok = separated(w, statics[i]) if statics[i].size else None
+        ok_i = ok[lo:hi] & static_ok if static_ok is not None else ok[lo:hi]
+        checks = (("speed", speed_ok[lo:hi]), ("accel", accel_ok[lo:hi]), ("hold_line", hold_ok[lo:hi]),
+                  ("static_windows", static_ok))
+        out.append(_with_lateral(e, cfg, s[lo:hi], v[lo:hi], a[lo:hi], w, ok_i, cost[lo:hi], checks))
     return out
 
 
@@ -329,18 +354,19 @@ def _lateral(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.n
     return d, dd, ddd
 
 
-def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost) -> _Candidates:
+def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost, checks=()) -> _Candidates:
     """Combine longitudinal candidates (C, N) with the lateral ones: C × L candidates."""
     d, dd, ddd = _lateral(ego, cfg)
     if d.shape[0] == 1:
         z = np.broadcast_to(d, s.shape)
-        return _Candidates(s, v, a, z, z, z, windows, ok, cost)
+        return _Candidates(s, v, a, z, z, z, windows, ok, cost, checks + (("curvature", None),))
     C, L, h = s.shape[0], d.shape[0], cfg.n_horizon
     # Curvature ≈ path curvature + d''/v² (v floored at 1 m/s); only what the offset adds is limited.
     kappa_path = ego.path.curvature(s)[:, None, :]
     kappa = kappa_path + ddd[None, :, :] / np.maximum(v[:, None, :], 1.0) ** 2
     bad = (np.abs(kappa) > cfg.curvature_max_1pm) & (np.abs(kappa) > np.abs(kappa_path) + _TOL)
-    ok = (ok[:, None] & ~bad.any(-1)).ravel()
+    curvature_ok = ~bad.any(-1)
+    ok = (ok[:, None] & curvature_ok).ravel()
     comf = ego.theta[1] * np.mean(np.abs(d[:, : h + 1]), axis=1) / cfg.lane_half_width_m
     cost = (cost[:, None] + comf[None, :]).ravel()
 
@@ -348,7 +374,15 @@ def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost) -> _
         return np.repeat(x, L, axis=0)
 
     return _Candidates(rep(s), rep(v), rep(a), np.tile(d, (C, 1)), np.tile(dd, (C, 1)), np.tile(ddd, (C, 1)),
-                       rep(windows), ok, cost)
+                       rep(windows), ok, cost, checks + (("curvature", curvature_ok.ravel()),), L)
+
+
+def _leader_gap_ok(gap_m: np.ndarray, v_mps: np.ndarray, v_lead_mps: np.ndarray, cfg: LatticeConfig) -> np.ndarray:
+    """(C,) a safe distance to the leader's rear on the whole grid: min_gap + headway · v +
+    (v² − v_lead²)⁺ / (2 |accel_min|) (it can stop behind a leader braking as hard as it can)."""
+    stop_gap = np.maximum(v_mps**2 - v_lead_mps**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
+    req = cfg.min_gap_m + cfg.headway_s * v_mps + stop_gap
+    return ~(gap_m < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
 
 
 class EgoPlanner:
@@ -405,9 +439,7 @@ class EgoPlanner:
         cfg, ego = self.cfg, self.ego
         gap = lead.rear_s_m[None, :] - c.s
         v_lead = lead.speed_mps[None, :]
-        stop_gap = np.maximum(c.v**2 - v_lead**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
-        req = cfg.min_gap_m + cfg.headway_s * c.v + stop_gap
-        ok = c.ok & ~(gap < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
+        ok = c.ok & _leader_gap_ok(gap, c.v, v_lead, cfg)
         n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
         closing = c.v[:, :n_safe] - v_lead[:, :n_safe]
         g = gap[:, :n_safe]
@@ -437,6 +469,31 @@ class EgoPlanner:
         v = np.minimum(np.maximum(c.v[k], 0.0), max(self.ego.vstar_mps, self.ego.v_mps))
         return Plan(self.cfg.t_s, c.s[k], v, c.a[k], c.d[k], c.dd[k], c.ddd[k], tuple(z.key for z in self.ego.zones),
                     c.windows[k], float(cost[k]))
+
+    def rejections(self, occupancy: Occupancy = Occupancy()) -> dict[str, int]:
+        """Why nothing was feasible: per named check (``CHECKS``), how many candidates of the
+        base and the widened lattice it rejected under ``occupancy``. A candidate counts for the
+        first check it fails in the planner's order (so the counts add up to the candidates
+        tried, and a check after the first failure is not judged: the hold line is judged only on
+        candidates within the speed and acceleration limits). A diagnostic, computed only when a
+        vehicle fell back (it builds the widened lattice if the search did not)."""
+        out = dict.fromkeys(CHECKS, 0)
+        for wide in (False, True):
+            c = self._candidates(wide)
+            checks = [(name, m if m is None or name == "curvature" else np.repeat(m, c.n_lateral))
+                      for name, m in c.checks]
+            if occupancy.leader is not None:
+                lead = occupancy.leader
+                checks.append(("leader_gap", _leader_gap_ok(lead.rear_s_m[None, :] - c.s, c.v, lead.speed_mps[None, :],
+                                                            self.cfg)))
+            if occupancy.windows.size:
+                checks.append(("plan_windows", separated(c.windows, occupancy.windows)))
+            alive = np.ones(c.ok.size, dtype=bool)
+            for name, passed in checks:
+                if passed is not None:
+                    out[name] += int(np.count_nonzero(alive & ~passed))
+                    alive &= passed
+        return out
 
     def fallback(self) -> Plan:
         """Emergency braking at the lattice's minimum acceleration until standstill."""
