@@ -135,7 +135,7 @@ def test_dask_cluster_runs_the_interaction_case(dask_cluster, tmp_path, xxjh_net
                    "--scheduler", dask_cluster, "--net", str(xxjh_net), "--out", str(out)])
     assert rc == 0
     t = results.load(out / "results.csv")
-    assert len(t) == 4 and set(t["role"]) == {"batch", "ncl"}
+    assert len(t) == 6 and set(t["role"]) == {"batch", "ncl", "optimal"}  # optimal runs itself
     for d in t["run_dir"]:
         veh = pd.read_csv(out / d / "vehicles.csv").drop_duplicates("veh_id").sort_values("depart_s")
         assert len(veh) == 8 and veh["veh_id"].iloc[0] == "v0000"

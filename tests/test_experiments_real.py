@@ -19,18 +19,18 @@ def test_interaction8_with_ncl_and_batch(tmp_path, xxjh_net):
                    "--net", str(xxjh_net), "--out", str(out)])
     assert rc == 0
     table = pd.read_csv(out / "results.csv")
-    assert sorted(table.method) == ["batch", "ncl"]
+    assert sorted(table.method) == ["batch", "ncl", "optimal"]
     assert (table.vehicles_departed == 8).all()
     assert (table.collisions == 0).all() and (table.deadlocks == 0).all()
     report = (out / "REPORT.md").read_text()
-    assert "F6" in report
+    assert "F6" in report and "## Distance to the optimum" in report  # every method over its bound
     assert list((out / "figures").glob("*.png"))
 
     # tools/safety_table.py reads the same runs back: one row per method, no collision.
     tool = Path(__file__).resolve().parent.parent / "tools" / "safety_table.py"
     res = subprocess.run([sys.executable, str(tool), str(tmp_path)], capture_output=True, text=True, check=True)
     rows = [r for r in res.stdout.splitlines() if r.startswith("| interaction8 |")]
-    assert [r.split("|")[2].strip() for r in rows] == ["batch", "ncl"]
+    assert [r.split("|")[2].strip() for r in rows] == ["batch", "ncl", "optimal"]
     for r in rows:
         cells = [c.strip() for c in r.split("|")]
         assert cells[6] == "1" and cells[7] == "0 / 0" and cells[8] == "0"
@@ -42,7 +42,7 @@ def test_interaction8_with_ncl_and_batch(tmp_path, xxjh_net):
     tool = tool.parent / "optimal_table.py"
     res = subprocess.run([sys.executable, str(tool), str(tmp_path)], capture_output=True, text=True, check=True)
     opt = [[c.strip() for c in r.split("|")] for r in res.stdout.splitlines() if r.startswith("| interaction8 |")]
-    assert [r[3] for r in opt] == ["batch", "ncl"]
+    assert [r[3] for r in opt] == ["batch", "ncl", "optimal"]
     for r in opt:
         delay, lower = float(r[5]), float(r[6])
         assert lower > 0 and delay >= lower - 8 * 0.1

@@ -68,7 +68,8 @@ def test_slope_by_seed_recovers_a_known_trend():
 
 def test_case_definitions_follow_spec():
     c1 = CASES["case1"]
-    assert [p.volume_veh_h for p in c1.points] == [100, 200, 300, 400, 500] and set(c1.roles) == {"fcfs", "batch", "cl", "ncl"}
+    assert [p.volume_veh_h for p in c1.points] == [100, 200, 300, 400, 500]
+    assert set(c1.roles) == {"fcfs", "batch", "cl", "ncl", "optimal"}
     assert all(p.rop == 1.0 for p in c1.points)
     assert [p.rop for p in CASES["case2"].points] == [1.0, 0.6, 0.2] and set(CASES["case2"].roles) == {"ncl", "batch"}
     a = {p.label: dict(p.hv_mix) for p in CASES["case3a"].points}
@@ -85,7 +86,7 @@ def test_case_definitions_follow_spec():
 def test_specs_cross_points_methods_seeds(tmp_path, xxjh_net):
     plan = SweepPlan(("case1",), 3, 40.0, xxjh_net, {"case1": tmp_path}, parse_methods("cl=sumo"))
     specs = plan.specs()
-    assert len(specs) == 5 * 4 * 3 and len({s.run_dir for s in specs}) == len(specs)
+    assert len(specs) == 5 * 5 * 3 and len({s.run_dir for s in specs}) == len(specs)
     cl = [s for s in specs if s.role == "cl"]
     assert {s.method for s in cl} == {Method.SUMO} and all("__sumo__" in s.key for s in cl)
     assert specs[0].config().duration_s == 40.0

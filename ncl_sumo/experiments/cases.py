@@ -55,11 +55,12 @@ H8_HV = (0.0, (("aggressive", 1 / 8), ("normal", 4 / 8), ("conservative", 3 / 8)
 H8_CAV = (4 / 8, (("aggressive", 1 / 4), ("conservative", 3 / 4)))
 
 CASES: dict[str, Case] = {c.name: c for c in (
-    Case("case1", "Case 1: 100 % CAV, control methods over lane volume (Fig. 6)",
+    # optimal (issue 13): the receding-horizon minimum-delay schedule, a reference no finding reads
+    Case("case1", "Case 1: 100 % CAV, control methods over lane volume (Fig. 6), and the optimal schedule",
          tuple(CasePoint(f"v{q}", 1.0, float(q)) for q in (100, 200, 300, 400, 500)),
-         ("fcfs", "batch", "cl", "ncl"), ("F1", "F2", "F3", "F4", "F5")),
-    Case("interaction8", "Case 1: eight-vehicle interaction, Batch vs NCL (Fig. 7)",
-         (CasePoint("8veh", 1.0, 0.0),), ("batch", "ncl"), ("F6",), demand="interaction8"),
+         ("fcfs", "batch", "cl", "ncl", "optimal"), ("F1", "F2", "F3", "F4", "F5")),
+    Case("interaction8", "Case 1: eight-vehicle interaction, Batch vs NCL (Fig. 7), and the optimal schedule",
+         (CasePoint("8veh", 1.0, 0.0),), ("batch", "ncl", "optimal"), ("F6",), demand="interaction8"),
     Case("interaction8h", "Case 3: eight-vehicle interaction with heterogeneous HVs, all HV vs normal HVs replaced "
          "by CAVs (Fig. 14)",
          (CasePoint("all-hv", H8_HV[0], 0.0, H8_HV[1]), CasePoint("cav", H8_CAV[0], 0.0, H8_CAV[1])),

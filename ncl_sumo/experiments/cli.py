@@ -1,8 +1,8 @@
 """``python -m ncl_sumo experiment NAME [options]``: the paper's evaluation (SPEC §8, paper §V).
 
 Names:
-    case1         100 % CAV; FCFS, Batch, CL, NCL; lane volume 100..500 veh/h (Fig. 6; F1-F5)
-    interaction8  eight vehicles, one alone in its stream and first to arrive; Batch vs NCL (Fig. 7; F6)
+    case1         100 % CAV; FCFS, Batch, CL, NCL, optimal; lane volume 100..500 veh/h (Fig. 6; F1-F5)
+    interaction8  eight vehicles, one alone in its stream and first to arrive; Batch vs NCL, optimal (Fig. 7; F6)
     interaction8h the same eight as HVs (V1 aggressive, the others normal/conservative) vs the normal HVs
                   replaced by CAVs; NCL (Fig. 14; F18)
     case2         300 veh/h; NCL, Batch; ROP 1.0, 0.6, 0.2 with normal HVs (Figs. 8-10; F7-F10)
