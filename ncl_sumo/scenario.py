@@ -1,13 +1,13 @@
 """Reading a SUMO net into junctions, streams, expected paths and conflict areas (SPEC §1).
 
 Nothing about a particular net is typed in: streams are the junction's connections, paths are
-lane shapes (internal junction lanes included), conflicts come from the lane shapes swept at
-vehicle width, cross-checked with SUMO's foe relations (``Node.areFoes``).
+lane shapes (internal junction lanes included), conflicts are where the grounds two vehicle
+bodies sweep along those shapes overlap (``tools/describe_network.py`` sets them beside SUMO's
+foe relations).
 """
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Callable
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -122,40 +122,31 @@ def _interval_on(stream: Stream, area: shapely.Geometry, length_m: float, width_
     return first, max(first, last - length_m)
 
 
-def _band(stream: Stream, width_m: float) -> shapely.Geometry:
-    """The junction part of the centre line buffered at half the vehicle width."""
-    s = np.arange(stream.junction_in_s_m, stream.junction_out_s_m + FOOTPRINT_STEP_M, FOOTPRINT_STEP_M)
-    xy, _ = stream.path.to_cartesian(np.minimum(s, stream.junction_out_s_m), 0.0)
-    return shapely.LineString(xy).buffer(width_m / 2.0, cap_style="flat")
-
-
-def conflict_areas(streams: tuple[Stream, ...], foes: Callable[[int, int], bool] = lambda i, j: True,
-                   length_m: float = VEHICLE_LENGTH_M, width_m: float = VEHICLE_WIDTH_M) -> tuple[ConflictArea, ...]:
+def conflict_areas(streams: tuple[Stream, ...], length_m: float = VEHICLE_LENGTH_M,
+                   width_m: float = VEHICLE_WIDTH_M) -> tuple[ConflictArea, ...]:
     """Crossing and merging areas between every pair of streams that do not share an entry lane.
-
-    Candidate pairs are SUMO's foes (``foes(i, j)``), merges, and pairs whose centre lines
-    buffered at half the vehicle width overlap; a corner of a tight right turn brushing the
-    opposite lane is not a conflict SUMO or a driver would recognise.
 
     The area of a pair is where the grounds their vehicle bodies sweep through the junction
     overlap; on each stream it is the stretch of front-bumper positions over which the body
     touches that overlap (``s_in``) until the rear has left it (``s_out``).
+
+    Every pair whose bodies can touch has one, whether or not SUMO lists the two as foes or
+    their centre lines come near: a right turn's rear swings across the start of the left turn
+    into the same side road (T-junction, corridor). Skipping such "corner brushes" (an earlier
+    rule) left them to the HV game's no-contact rule, where two HVs inside the junction each
+    blocked the other's next move for good (T-junction, ROP 0.6, seeds 2 and 3: gridlocks under
+    every method); with the area, the junction norm orders them.
     """
     swept = [_swept(st, length_m, width_m) for st in streams]
-    bands = [_band(st, width_m) for st in streams]
     out: list[ConflictArea] = []
     for i in range(len(streams)):
         for j in range(i + 1, len(streams)):
             a, b = streams[i], streams[j]
             if a.from_lane == b.from_lane:
                 continue  # a diverge: the two queue in one lane, the leader rule handles them
-            if not (foes(i, j) or a.to_lane == b.to_lane or bands[i].intersection(bands[j]).area >= MIN_CONFLICT_AREA_M2):
-                continue
             overlap = swept[i].intersection(swept[j])
             if overlap.area < MIN_CONFLICT_AREA_M2:
-                # SUMO foes whose bodies never meet; tools/describe_network.py lists such
-                # foe pairs beside the conflict matrix
-                continue
+                continue  # bodies never meet (tools/describe_network.py lists SUMO foes like that)
             kind = "merge" if a.to_lane == b.to_lane else "crossing"
             sa = _interval_on(a, overlap, length_m, width_m)
             sb = _interval_on(b, overlap, length_m, width_m)
@@ -182,8 +173,7 @@ def load_scenario(net_file: FsPath | str) -> tuple[Scenario, sumolib.net.Net]:
         if len({c.getFromLane().getID() for c in conns}) < 2:
             continue  # a bend or a dead end, nothing to coordinate
         streams = tuple(_stream_of(net, node, c) for c in conns)
-        foes = lambda i, j, n=node, cs=conns: n.areFoes(cs[i].getJunctionIndex(), cs[j].getJunctionIndex())  # noqa: E731
-        junctions.append(Junction(node.getID(), streams, conflict_areas(streams, foes)))
+        junctions.append(Junction(node.getID(), streams, conflict_areas(streams)))
     if not junctions:
         kinds = sorted({n.getType() for n in net.getNodes()})
         raise UserError(f"--net: {net_file} has no unsignalized junction (junction types found: {', '.join(kinds)}); "

@@ -115,7 +115,23 @@ def test_conflict_areas_follow_the_geometry(name):
             for sid in (c.stream_a, c.stream_b):
                 st = j.stream(sid)
                 s_in, s_out = c.interval(sid)
-                assert st.junction_in_s_m - VEHICLE_LENGTH_M <= s_in < s_out <= st.junction_out_s_m + 1e-6
+                assert st.junction_in_s_m - VEHICLE_LENGTH_M <= s_in <= s_out <= st.junction_out_s_m + 1e-6
+
+
+def test_a_right_turns_rear_swing_is_a_conflict_with_the_left_turn_into_its_side_road():
+    """T-junction: the right turn west → south swings its rear across the start of the left
+    turn south → west, although SUMO does not list them as foes and their centre lines stay
+    apart. Without this area two HVs inside the junction blocked each other's next move for
+    good (ROP 0.6, seeds 2 and 3, every method): the junction norm must order them."""
+    sc, _ = _scenario("tjunction")
+    (j,) = sc.junctions
+    pairs = {frozenset((c.stream_a, c.stream_b)): c for c in j.conflicts}
+    for a, b in (("C:W2C_0->C2S_0", "C:S2C_0->C2W_0"), ("C:S2C_0->C2E_0", "C:E2C_0->C2S_0")):
+        c = pairs.get(frozenset((a, b)))
+        assert c is not None and c.kind == "crossing", (a, b)
+        for sid in (a, b):  # inside the junction on both, front enters before the rear leaves
+            s_in, s_out = c.interval(sid)
+            assert j.stream(sid).junction_in_s_m - VEHICLE_LENGTH_M <= s_in <= s_out < j.stream(sid).junction_out_s_m
 
 
 @pytest.mark.parametrize("name", NETS)
