@@ -385,6 +385,19 @@ def _leader_gap_ok(gap_m: np.ndarray, v_mps: np.ndarray, v_lead_mps: np.ndarray,
     return ~(gap_m < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
 
 
+def _first_separated(windows: np.ndarray, rows: np.ndarray, res: Reservations, first: int = 16) -> int | None:
+    """Position in ``rows`` (ranked by cost) of the first candidate whose windows keep ``res``
+    (None if none does): checked in growing chunks, since the best feasible candidate is
+    usually among the cheapest few."""
+    lo, n = 0, first
+    while lo < rows.size:
+        passed = separated(windows[rows[lo:lo + n]], res)
+        if passed.any():
+            return lo + int(np.argmax(passed))
+        lo, n = lo + n, 4 * n
+    return None
+
+
 class EgoPlanner:
     """The lattice of one vehicle in one frame: candidates are built once (with the static
     reservations, e.g. predicted HVs, applied) and then queried for any occupancy; the widened
@@ -397,7 +410,7 @@ class EgoPlanner:
         self._sets: dict[bool, _Candidates] = {} if _base is None else {False: _base}
         self._free: dict[int, tuple[LeaderTrack | None, Plan]] = {}
         self._fallback: Plan | None = None
-        self._lead: dict[tuple[int, int], tuple[LeaderTrack, np.ndarray, np.ndarray]] = {}
+        self._lead: dict[tuple[int, int], tuple[LeaderTrack | None, np.ndarray, np.ndarray]] = {}
 
     def _candidates(self, wide: bool) -> _Candidates:
         if wide not in self._sets:
@@ -427,48 +440,60 @@ class EgoPlanner:
                 return p
         return self.fallback()
 
-    def _with_leader(self, c: _Candidates, lead: LeaderTrack | None) -> tuple[np.ndarray, np.ndarray]:
-        """(C,) feasibility and cost of the candidates behind ``lead`` (cached per track: the
-        game asks the same vehicle behind the same leader under many window sets)."""
-        if lead is None:
-            return c.ok, c.cost
+    def _ranked(self, c: _Candidates, lead: LeaderTrack | None) -> tuple[np.ndarray, np.ndarray]:
+        """The rows of the candidates feasible behind ``lead`` in the order of their cost, and
+        those costs (cached per track: the game asks the same vehicle behind the same leader
+        under many window sets). The sort is stable, so the first row that also keeps the
+        windows is the one an argmin over all feasible candidates would pick; the leader terms
+        are computed for the statically feasible rows only."""
         key = (id(c), id(lead))
         hit = self._lead.get(key)
         if hit is not None and hit[0] is lead:
             return hit[1], hit[2]
+        rows = np.flatnonzero(c.ok)
+        cost = c.cost[rows]
+        if lead is not None and rows.size:
+            rows, cost = self._behind(c, lead, rows, cost)
+        order = np.argsort(cost, kind="stable")
+        self._lead[key] = (lead, rows[order], cost[order])
+        return rows[order], cost[order]
+
+    def _behind(self, c: _Candidates, lead: LeaderTrack, rows: np.ndarray, cost: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Of ``rows`` (with their ``cost``), those that keep the gap to ``lead``, with the
+        leader's safety and speed-credit terms added to their cost."""
         cfg, ego = self.cfg, self.ego
-        gap = lead.rear_s_m[None, :] - c.s
+        s, v = c.s[rows], c.v[rows]
+        gap = lead.rear_s_m[None, :] - s
         v_lead = lead.speed_mps[None, :]
-        ok = c.ok & _leader_gap_ok(gap, c.v, v_lead, cfg)
+        keep = _leader_gap_ok(gap, v, v_lead, cfg)
         n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
-        closing = c.v[:, :n_safe] - v_lead[:, :n_safe]
+        closing = v[:, :n_safe] - v_lead[:, :n_safe]
         g = gap[:, :n_safe]
         inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(g > 0.01, g, np.inf)
         f_safe = np.minimum(inv_ttc.max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
-        cost = c.cost + ego.theta[2] * f_safe
+        cost = cost + ego.theta[2] * f_safe
         # The speed a follower can still use at the cost horizon is capped by its leader's: the
         # distance lost regaining speed counts up to that speed, not up to v* (else a car behind
         # a standing leader would be paid to creep towards it instead of stopping).
         k, v_lead_end = cfg.cost_index, float(lead.speed_mps[cfg.cost_index])
         if np.isfinite(lead.rear_s_m[k]) and v_lead_end < ego.vstar_mps:
-            v_end = c.v[:, k]
+            v_end = v[:, k]
             lag = lambda ref: np.maximum(ref - v_end, 0.0) ** 2 / (2.0 * cfg.accel_max_mps2)  # noqa: E731
             cost = cost + ego.theta[0] * (lag(v_lead_end) - lag(ego.vstar_mps)) / max(ego.path.length_m, 1.0)
-        self._lead[key] = (lead, ok, cost)
-        return ok, cost
+        return rows[keep], cost[keep]
 
     def _select(self, c: _Candidates, occ: Occupancy) -> Plan | None:
-        ok, cost = self._with_leader(c, occ.leader)
-        if occ.windows.size and ok.any():
-            ok = ok & separated(c.windows, occ.windows)
-        if not ok.any():
+        rows, cost = self._ranked(c, occ.leader)
+        j = _first_separated(c.windows, rows, occ.windows) if occ.windows.size else (0 if rows.size else None)
+        if j is None:
             return None
-        k = int(np.argmin(np.where(ok, cost, np.inf)))
+        k = int(rows[j])
         # Speeds within the feasibility tolerance are clamped to [0, v*] [D2], so that it cannot
         # accumulate over receding-horizon steps.
         v = np.minimum(np.maximum(c.v[k], 0.0), max(self.ego.vstar_mps, self.ego.v_mps))
         return Plan(self.cfg.t_s, c.s[k], v, c.a[k], c.d[k], c.dd[k], c.ddd[k], tuple(z.key for z in self.ego.zones),
-                    c.windows[k], float(cost[k]))
+                    c.windows[k], float(cost[j]))
 
     def rejections(self, occupancy: Occupancy = Occupancy()) -> dict[str, int]:
         """Why nothing was feasible: per named check (``CHECKS``), how many candidates of the
