@@ -16,13 +16,15 @@ from ncl_sumo.calibration.clustering import (
     driver_features,
     elbow_k,
     feature_matrix,
+    free_samples,
+    free_speed,
     plot_elbow,
     style_features,
     style_matrix,
     style_names,
     table_markdown,
 )
-from ncl_sumo.calibration.loader import tracks_from_table
+from ncl_sumo.calibration.loader import Track, tracks_from_table
 from ncl_sumo.calibration.synthetic import speed_profile, synthetic_tracks
 from ncl_sumo.config import AGGRESSIVE, CONSERVATIVE, NORMAL
 
@@ -115,7 +117,7 @@ def test_style_features_use_the_approach_and_the_conflict_zones() -> None:
     (track,) = tracks_from_table(df)
     f = style_features(track, np.zeros(2), np.zeros((1, 2)))
     assert len(f) == len(STYLE_NAMES)
-    assert f[0] == pytest.approx(np.percentile(track.speed_mps, 95))
+    assert f[0] == pytest.approx(free_speed(track))  # alone on the road: every sample is free
     r = np.hypot(*track.xy_m.T)
     approach = track.speed_mps[(np.arange(len(r)) < np.argmin(r)) & (r >= 10.0)]
     assert f[1] == pytest.approx(np.percentile(approach, 75))
@@ -142,3 +144,30 @@ def test_bootstrap_ari_is_high_for_separated_clusters_and_lower_for_noise() -> N
     assert len(ari) == 20 and ari.min() > 0.95
     noise = rng.normal(0.0, 1.0, (45, 8))
     assert bootstrap_ari(cluster_drivers(noise, [str(i) for i in range(45)], k=3), n_samples=20).mean() < 0.9
+
+
+def _straight(track_id: str, x0_m: float, speed_mps: np.ndarray) -> Track:
+    t = 0.1 * np.arange(len(speed_mps))
+    x = x0_m + np.concatenate([[0.0], np.cumsum(0.1 * speed_mps[:-1])])
+    return Track(track_id, 0, t, np.column_stack([x, np.zeros_like(x)]), np.zeros_like(x), speed_mps,
+                 np.gradient(speed_mps, t), 4.5, 1.8)
+
+
+def test_free_speed_leaves_out_queued_samples_but_keeps_the_entry_speed() -> None:
+    # A fast driver (6.3 m/s on entry) queued behind a slow leader 7 m ahead: its speed while queued is
+    # the leader's; a follower 30 m behind at 2 m/s is free; a lone driver is free throughout.
+    n = 60
+    leader = _straight("lead", 20.0, np.full(n, 1.5))
+    queued = _straight("fast", 13.0, np.r_[6.3, np.full(n - 1, 1.5)])
+    far = _straight("far", -30.0, np.full(n, 2.0))
+    free = free_samples([leader, queued, far])
+    assert free["lead"].all() and free["far"].all()
+    assert not free["fast"][1:].any()
+    assert free_speed(queued, free["fast"]) == pytest.approx(6.3)  # the entry speed
+    # without the queue (all free) a short spike is not a held speed: 0.3 s at 5 m/s is
+    spiky = _straight("spiky", 0.0, np.r_[1.0, 1.0, 8.0, np.full(5, 1.0), np.full(4, 5.0), np.full(5, 1.0)])
+    assert free_speed(spiky) == pytest.approx(5.0)
+    # queued samples do not count even when fast: the same profile with those samples not free
+    mask = np.ones(len(spiky.t_s), bool)
+    mask[8:12] = False
+    assert free_speed(spiky, mask) == pytest.approx(1.0)

@@ -10,20 +10,25 @@ mean and min speed whatever its driver's style).
 **Style features** (:data:`STYLE_NAMES`, measured in comparable situations; K-means clusters
 the standardised :data:`CLUSTER_FEATURES` of them, the others are reported per cluster):
 
-- ``free_speed_mps``: 95th percentile of speed (the speed the driver chooses when free);
+- ``free_speed_mps``: the highest speed the driver holds for ``HOLD_S`` while *free* (no vehicle
+  ahead in its lane within ``FREE_BASE_M`` + ``FREE_HEADWAY_S`` · speed: queued samples are
+  excluded, where the speed is the leader's, not the driver's), or its speed on entering the
+  recording (the first sample: the speed it brings in from upstream, before the junction's queues
+  act on it; in a saturated junction a car may brake from its first sample on);
 - ``approach_speed_mps``: 75th percentile of speed on the approach, the samples before the
   track's closest point to the junction centre and at least ``APPROACH_MIN_R_M`` from it;
 - ``zone_speed_mps``: mean speed within ``ZONE_NEAR_M`` of the conflict zones of its events
   (every clustered vehicle is in one: the same situation for all, whichever role it had);
 - ``accel_p95_mps2`` / ``decel_p5_mps2``: how hard it speeds up and slows down.
 
-Only the free speed is clustered by default: on simulated traffic of the three types
-(tests/test_calibration_recovery.py, 62 cars) the approach and zone speeds are dominated by
-queueing (an aggressive car behind a conservative one approaches at 1.6 m/s), and K-means on
-free speed alone recovered the simulated types with ARI 0.82 against 0.48 with the approach
-speed added, 0.43 with approach and zone speeds. A feature a track has no samples for (a track that starts inside the
-junction has no
-approach) takes that feature's median over the vehicles.
+Only the free speed is clustered by default. On simulated traffic of the three types at 400 veh/h
+per lane (tests/test_calibration_recovery.py; the junction saturates and most cars queue right
+after they enter) whole-track statistics mostly measure the queue: the 95th percentile of speed
+over the whole track gave ARI 0.87 / 0.63 / 0.88 / 0.83 against the simulated types (seeds 1–4),
+the approach and zone speeds less still (an aggressive car behind a conservative one approaches
+at 1.6 m/s); the free speed above gives the numbers in the recovery test's docstring. A feature a
+track has no samples for (a track that starts inside the junction has no approach) takes that
+feature's median over the vehicles.
 
 K-means (scikit-learn, ``n_init=10``) runs for k = 1..k_max (default 8) on the rows in a
 canonical order (sorted by their features), so neither the order of the input files nor of
@@ -64,6 +69,10 @@ CLUSTER_FEATURES: tuple[str, ...] = ("free_speed_mps",)
 K_MAX = 8
 THREE_NAMES = ("aggressive", "normal", "conservative")
 APPROACH_MIN_R_M = 10.0
+FREE_BASE_M = 8.0  # front-to-front distance of a queued pair at a standstill (a 5 m car, 3 m gap) ...
+FREE_HEADWAY_S = 1.0  # ... plus this time gap at the follower's speed: closer than that, it follows
+FREE_LATERAL_M = 1.6  # "in its lane": within a lane half-width of its heading line
+HOLD_S = 0.3  # a free speed counts when held this long (one noisy sample does not make a free speed)
 ZONE_NEAR_M = 5.0
 BOOTSTRAP_SAMPLES = 50
 
@@ -79,10 +88,54 @@ def feature_matrix(tracks: Sequence[Track]) -> np.ndarray:
     return np.array([driver_features(t) for t in tracks]).reshape(len(tracks), len(FEATURE_NAMES))
 
 
-def style_features(track: Track, centre_xy_m: np.ndarray, zones_xy_m: np.ndarray) -> np.ndarray:
+def free_samples(tracks: Sequence[Track]) -> dict[str, np.ndarray]:
+    """Per track, (T,) bool: no other vehicle of its file ahead in its lane within
+    ``FREE_BASE_M + FREE_HEADWAY_S · speed`` at that sample (samples of one file are compared
+    at the same time stamp, to 10 ms)."""
+    rows = [(j, k, t.source, int(round(tk * 100.0))) for j, t in enumerate(tracks) for k, tk in enumerate(t.t_s)]
+    if not rows:
+        return {}
+    a = np.array(rows, dtype=np.int64)
+    xy = np.concatenate([t.xy_m for t in tracks])
+    yaw = np.concatenate([t.yaw_rad for t in tracks])
+    v = np.concatenate([t.speed_mps for t in tracks])
+    free = np.ones(len(a), bool)
+    order = np.lexsort((a[:, 3], a[:, 2]))
+    key = a[order, 2] * (1 << 40) + a[order, 3]
+    bounds = np.flatnonzero(np.r_[True, np.diff(key) != 0, True])
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        if hi - lo < 2:
+            continue
+        i = order[lo:hi]
+        dx = xy[i, 0][None, :] - xy[i, 0][:, None]
+        dy = xy[i, 1][None, :] - xy[i, 1][:, None]
+        c, s = np.cos(yaw[i])[:, None], np.sin(yaw[i])[:, None]
+        ahead, side = dx * c + dy * s, -dx * s + dy * c
+        free[i] = ~((ahead > 0.0) & (ahead < FREE_BASE_M + FREE_HEADWAY_S * v[i][:, None])
+                    & (np.abs(side) < FREE_LATERAL_M)).any(axis=1)
+    out = np.split(free, np.cumsum([len(t.t_s) for t in tracks])[:-1])
+    return {t.track_id: f for t, f in zip(tracks, out)}
+
+
+def free_speed(track: Track, free: np.ndarray | None = None) -> float:
+    """The larger of the entry speed (first sample) and the highest speed held for ``HOLD_S`` on
+    free samples (module docstring); ``free`` None = every sample free."""
+    t, v = track.t_s, track.speed_mps
+    ok = np.ones(len(v), bool) if free is None else np.asarray(free, bool)
+    lo = np.searchsorted(t, t - HOLD_S - 1e-9)  # window [t_k − HOLD_S, t_k] of every sample k
+    best = float(v[0])
+    bad = np.r_[0, np.cumsum(~ok)]
+    for k in np.flatnonzero((t - t[lo] >= HOLD_S - 1e-6) & (bad[np.arange(len(v)) + 1] == bad[lo])):
+        best = max(best, float(v[lo[k]:k + 1].min()))
+    return best
+
+
+def style_features(track: Track, centre_xy_m: np.ndarray, zones_xy_m: np.ndarray,
+                   free: np.ndarray | None = None) -> np.ndarray:
     """(5,) :data:`STYLE_NAMES` of one track (module docstring); NaN where it has no samples.
 
-    ``zones_xy_m``: (n, 2) centres of the conflict zones of the track's events.
+    ``zones_xy_m``: (n, 2) centres of the conflict zones of the track's events; ``free``: (T,)
+    its free samples (:func:`free_samples`; None = all free).
     """
     v, a, xy = track.speed_mps, track.accel_mps2, track.xy_m
     r = np.hypot(*(xy - np.asarray(centre_xy_m, float)).T)
@@ -91,13 +144,18 @@ def style_features(track: Track, centre_xy_m: np.ndarray, zones_xy_m: np.ndarray
     zones = np.asarray(zones_xy_m, float).reshape(-1, 2)
     near = (np.hypot(xy[:, None, 0] - zones[None, :, 0], xy[:, None, 1] - zones[None, :, 1]) <= ZONE_NEAR_M).any(axis=1) \
         if len(zones) else np.zeros(len(v), bool)
-    return np.array([np.percentile(v, 95), np.percentile(approach, 75) if len(approach) else np.nan,
+    return np.array([free_speed(track, free), np.percentile(approach, 75) if len(approach) else np.nan,
                      v[near].mean() if near.any() else np.nan, np.percentile(a, 95), np.percentile(a, 5)])
 
 
-def style_matrix(tracks: Sequence[Track], centre_xy_m: np.ndarray, zones_of: dict[str, np.ndarray]) -> np.ndarray:
-    """(n, 5) :func:`style_features` of every track, a missing feature filled with its median over the tracks."""
-    f = np.array([style_features(t, centre_xy_m, zones_of.get(t.track_id, np.zeros((0, 2)))) for t in tracks])
+def style_matrix(tracks: Sequence[Track], centre_xy_m: np.ndarray, zones_of: dict[str, np.ndarray],
+                 everyone: Sequence[Track] | None = None) -> np.ndarray:
+    """(n, 5) :func:`style_features` of every track, a missing feature filled with its median over the tracks.
+
+    ``everyone``: all recorded vehicles (the ones ahead that make a sample not free); default ``tracks``."""
+    free = free_samples(list(everyone) if everyone is not None else list(tracks))
+    f = np.array([style_features(t, centre_xy_m, zones_of.get(t.track_id, np.zeros((0, 2))), free.get(t.track_id))
+                  for t in tracks])
     f = f.reshape(len(tracks), len(STYLE_NAMES))
     med = np.array([np.median(col[np.isfinite(col)]) if np.isfinite(col).any() else 0.0 for col in f.T])
     return np.where(np.isfinite(f), f, med)

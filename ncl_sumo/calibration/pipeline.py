@@ -230,7 +230,7 @@ def _cluster(tracks: Sequence[Track], events: Sequence[InteractionEvent], moveme
         for v in (e.first, e.second):
             zones.setdefault(v, []).append((e.zone_x_m, e.zone_y_m))
     chosen = [by_id[i] for i in ids]
-    style = clustering.style_matrix(chosen, movements.centre_xy_m, {k: np.array(v) for k, v in zones.items()})
+    style = clustering.style_matrix(chosen, movements.centre_xy_m, {k: np.array(v) for k, v in zones.items()}, tracks)
     result = clustering.cluster_drivers(clustering.feature_matrix(chosen), ids, settings.k_max, settings.k,
                                         settings.seed, style=style)
     return result, clustering.bootstrap_ari(result, seed=settings.seed)
