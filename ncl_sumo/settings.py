@@ -341,6 +341,22 @@ def _replace(obj: Any, path: tuple[str, ...], value: Any) -> Any:
     return dataclasses.replace(obj, **{head: new})
 
 
+def _replace_many(obj: Any, values: dict[tuple[str, ...], Any]) -> Any:
+    """``obj`` with every (path → value) set, each dataclass rebuilt once: its own check then
+    sees all its new fields together (``lattice.lookahead_s`` and ``lattice.cost_horizon_s``
+    raised together, one at a time the first was refused against the other's default)."""
+    direct: dict[str, Any] = {}
+    nested: dict[str, dict[tuple[str, ...], Any]] = {}
+    for (head, *rest), value in values.items():
+        if rest:
+            nested.setdefault(head, {})[tuple(rest)] = value
+        else:
+            direct[head] = value
+    for head, sub in nested.items():
+        direct[head] = _replace_many(getattr(obj, head), sub)
+    return dataclasses.replace(obj, **direct)
+
+
 def params_for(controller: str, settings: Settings | None) -> Any:
     """The effective parameter dataclass of ``controller``: defaults, then separation_s, then its keys."""
     cls = controllers()[controller]
@@ -349,9 +365,8 @@ def params_for(controller: str, settings: Settings | None) -> Any:
         if settings is None:
             return params
         params = apply_separation(controller, params, settings.separation_s)
-        for path, value in settings.for_controller(controller).items():
-            params = _replace(params, path, value)
-        return params
+        values = settings.for_controller(controller)
+        return _replace_many(params, dict(values)) if values else params
     except UserError as exc:
         raise UserError(f"--set: {controller} settings rejected: {exc}") from None
     except (ValueError, TypeError, OverflowError, ZeroDivisionError, AttributeError) as exc:

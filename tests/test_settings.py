@@ -42,6 +42,17 @@ def test_parse_nested_tuple_and_bool():
     assert hash(s) == hash(S.parse_settings(list(reversed(s.as_args()))))  # frozen, order-free
 
 
+def test_dependent_fields_of_one_dataclass_are_set_together():
+    """cost_horizon_s must lie in [horizon_s, lookahead_s]: raising both at once must pass the
+    check against the new lookahead, in either order on the command line; one alone is refused."""
+    for args in (["ncl.lattice.lookahead_s=20", "ncl.lattice.cost_horizon_s=20"],
+                 ["ncl.lattice.cost_horizon_s=20", "ncl.lattice.lookahead_s=20"]):
+        lat = S.params_for("ncl", S.parse_settings(args)).lattice
+        assert (lat.lookahead_s, lat.cost_horizon_s) == (20.0, 20.0)
+    with pytest.raises(UserError, match="cost_horizon_s"):
+        S.params_for("ncl", S.parse_settings(["ncl.lattice.cost_horizon_s=20"]))
+
+
 def test_separation_maps_onto_every_cav_method_and_a_field_key_overrides_it():
     s = S.parse_settings(["separation_s=1.3", "fcfs.grant.buffer_s=0.8"])
     assert S.params_for("ncl", s).lattice.cav_gap_s == 1.3
