@@ -40,7 +40,7 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from ncl_sumo.errors import UserError
-from ncl_sumo.maps.lanelet_map import INTERACTION_ORIGIN, LaneletMapData, read_lanelet_map
+from ncl_sumo.maps.lanelet_map import INTERACTION_ORIGIN, Lanelet, LaneletMapData, read_lanelet_map
 
 DEFAULT_SPEED_MPS = 13.89
 
@@ -157,17 +157,35 @@ def _junction_type(regs: set[str], entry_regs: dict[str, set[str]], lanelets: tu
     return "right_before_left"
 
 
-def plan_net(data: LaneletMapData, settings: ImportSettings = ImportSettings()) -> NetPlan:
-    """Nodes, edges and connections of the net (module docstring, steps 1–4)."""
-    lanes, succ, pred = data.lanelets, data.successors, data.predecessors()
+@dataclass(frozen=True, eq=False)
+class _Junctions:
+    """Step 1's result with the lanelet graph: the junction lanelets and the junction each belongs to."""
+
+    lanes: dict[int, Lanelet]
+    succ: dict[int, tuple[int, ...]]
+    pred: dict[int, tuple[int, ...]]
+    inside: set[int]
+    junction_of: dict[int, int]  # junction lanelet → junction index
+    j_ids: list[str]
+
+
+def _find_junctions(data: LaneletMapData, settings: ImportSettings) -> _Junctions:
+    """Step 1: the junction lanelets, grouped into junctions (refused when there is none)."""
+    succ, pred = data.successors, data.predecessors()
     inside, overlaps = junction_lanelets(data, settings.overlap_m2)
     if not inside:
         raise UserError(f"map {data.source}: no junction (no lanelet branches, merges or crosses another); "
                         "import-map needs an intersection")
-    notes: list[str] = []
     links = [(a, b) for a in inside for b in succ[a] if b in inside] + overlaps
     junction_of = _components(inside, links)
-    outside = [i for i in lanes if i not in inside]
+    j_ids = [f"J{k}" for k in range(max(junction_of.values()) + 1)]
+    return _Junctions(data.lanelets, succ, pred, inside, junction_of, j_ids)
+
+
+def _chains(jn: _Junctions) -> tuple[list[list[int]], list[int]]:
+    """Step 2: the lanelets outside junctions chained; (chains, lanelets in none: closed loops)."""
+    succ, pred, inside = jn.succ, jn.pred, jn.inside
+    outside = [i for i in jn.lanes if i not in inside]
 
     def continues(a: int, b: int) -> bool:
         return b not in inside and succ[a] == (b,) and pred[b] == (a,)
@@ -180,75 +198,116 @@ def plan_net(data: LaneletMapData, settings: ImportSettings = ImportSettings()) 
             chain.append(succ[chain[-1]][0])
         chains.append(chain)
         seen.update(chain)
-    dropped = [i for i in outside if i not in seen]
-    if dropped:
-        notes.append(f"lanelets in a closed loop without a junction dropped: {sorted(dropped)}")
-    n_junctions = max(junction_of.values()) + 1
-    j_ids = [f"J{k}" for k in range(n_junctions)]
-    nodes: list[NodePlan] = []
-    ends: dict[str, list[np.ndarray]] = {j: [] for j in j_ids}
+    return chains, [i for i in outside if i not in seen]
+
+
+def _end_node(jn: _Junctions, touched: list[int], point: np.ndarray, dead_end_id: str,
+              ends: dict[str, list[np.ndarray]], nodes: list[NodePlan]) -> str:
+    """The node at one end of an edge: the first junction it touches (``point`` joins its ends), else a new dead end."""
+    if touched:
+        node = jn.j_ids[touched[0]]
+        ends[node].append(point)
+        return node
+    nodes.append(NodePlan(dead_end_id, float(point[0]), float(point[1]), "dead_end"))
+    return dead_end_id
+
+
+def _chain_width(jn: _Junctions, chain: list[int]) -> float:
+    """The lanelets' mean bound distance, weighted by length [m]."""
+    lengths = np.array([jn.lanes[i].length_m for i in chain])
+    return float(np.average([jn.lanes[i].width_m for i in chain], weights=np.maximum(lengths, 1e-6)))
+
+
+def _plan_edges(jn: _Junctions, chains: list[list[int]], nodes: list[NodePlan], ends: dict[str, list[np.ndarray]],
+                notes: list[str]) -> list[EdgePlan]:
+    """Step 2: one edge per chain (its dead-end nodes appended to ``nodes``, its junction ends to ``ends``)."""
     edges: list[EdgePlan] = []
-    first_of: dict[int, str] = {}
     for chain in chains:
         eid = f"ll{chain[0]}"
-        shape = _concat([lanes[i].centre_m for i in chain])
-        into = sorted({junction_of[s] for s in succ[chain[-1]] if s in inside})
-        outof = sorted({junction_of[p] for p in pred[chain[0]] if p in inside})
+        shape = _concat([jn.lanes[i].centre_m for i in chain])
+        into = sorted({jn.junction_of[s] for s in jn.succ[chain[-1]] if s in jn.inside})
+        outof = sorted({jn.junction_of[p] for p in jn.pred[chain[0]] if p in jn.inside})
         if len(into) > 1 or len(outof) > 1:
             notes.append(f"edge {eid} touches several junctions at one end; kept the first")
-        if into:
-            to_node = j_ids[into[0]]
-            ends[to_node].append(shape[-1])
-        else:
-            to_node = f"{eid}_end"
-            nodes.append(NodePlan(to_node, float(shape[-1, 0]), float(shape[-1, 1]), "dead_end"))
-        if outof:
-            from_node = j_ids[outof[0]]
-            ends[from_node].append(shape[0])
-        else:
-            from_node = f"{eid}_start"
-            nodes.append(NodePlan(from_node, float(shape[0, 0]), float(shape[0, 1]), "dead_end"))
+        to_node = _end_node(jn, into, shape[-1], f"{eid}_end", ends, nodes)
+        from_node = _end_node(jn, outof, shape[0], f"{eid}_start", ends, nodes)
         if from_node == to_node:
             notes.append(f"edge {eid} leaves and re-enters junction {from_node}; dropped")
             continue
-        lengths = np.array([lanes[i].length_m for i in chain])
-        width = float(np.average([lanes[i].width_m for i in chain], weights=np.maximum(lengths, 1e-6)))
-        edges.append(EdgePlan(eid, tuple(chain), shape, width, from_node, to_node))
-        first_of[chain[0]] = eid
+        edges.append(EdgePlan(eid, tuple(chain), shape, _chain_width(jn, chain), from_node, to_node))
+    return edges
+
+
+def _plan_connections(jn: _Junctions, edges: list[EdgePlan], max_lanelets: int) -> list[ConnectionPlan]:
+    """Step 3: every sequence of junction lanelets from an edge's last lanelet to another edge's first."""
+    first_of = {e.lanelets[0]: e.edge_id for e in edges}
     connections: list[ConnectionPlan] = []
     for e in edges:
-        stack = [[s] for s in succ[e.lanelets[-1]] if s in inside]
+        stack = [[s] for s in jn.succ[e.lanelets[-1]] if s in jn.inside]
         while stack:
             seq = stack.pop()
-            for nxt in succ[seq[-1]]:
-                if nxt in inside:
-                    if nxt not in seq and len(seq) < settings.max_connection_lanelets:
+            for nxt in jn.succ[seq[-1]]:
+                if nxt in jn.inside:
+                    if nxt not in seq and len(seq) < max_lanelets:
                         stack.append(seq + [nxt])
                 elif nxt in first_of:
                     connections.append(ConnectionPlan(e.edge_id, first_of[nxt], tuple(seq),
-                                                      _concat([lanes[i].centre_m for i in seq])))
-    if not connections:
-        raise UserError(f"map {data.source}: no movement leads through a junction from one lanelet chain to another")
-    # regulations → junction types and edge priorities
-    members: dict[str, list[int]] = {j: [] for j in j_ids}
-    for i, k in junction_of.items():
-        members[j_ids[k]].append(i)
+                                                      _concat([jn.lanes[i].centre_m for i in seq])))
+    return connections
+
+
+def _entry_regulations(jn: _Junctions, entering: list[EdgePlan], connections: list[ConnectionPlan]) -> dict[str, set[str]]:
+    """Per edge entering a junction: the regulations of its lanelets and of its connections' lanelets."""
+    return {e.edge_id: set().union(*(jn.lanes[i].regulations for i in e.lanelets),
+                                   *(jn.lanes[i].regulations for c in connections if c.from_edge == e.edge_id
+                                     for i in c.lanelets)) for e in entering}
+
+
+def _entry_priority(regs: set[str], jtype: str) -> int:
+    """Step 4's edge priority: 3 on a right-of-way entry, 1 on one that yields (or stops at a priority_stop), else 2."""
+    if "right_of_way" in regs:
+        return 3
+    return 1 if ("yield" in regs or "stop_sign" in regs and jtype == "priority_stop") else 2
+
+
+def _junction_nodes(jn: _Junctions, edges: list[EdgePlan], connections: list[ConnectionPlan],
+                    ends: dict[str, list[np.ndarray]]) -> tuple[list[NodePlan], dict[str, int]]:
+    """Step 4: (one node per junction, typed from the regulations; the priorities of the edges entering them)."""
+    members: dict[str, list[int]] = {j: [] for j in jn.j_ids}
+    for i, k in jn.junction_of.items():
+        members[jn.j_ids[k]].append(i)
+    nodes: list[NodePlan] = []
     prio: dict[str, int] = {}
-    for j in j_ids:
-        entering = [e for e in edges if e.to_node == j]
-        entry_regs = {e.edge_id: set().union(*(lanes[i].regulations for i in e.lanelets),
-                                             *(lanes[i].regulations for c in connections if c.from_edge == e.edge_id
-                                               for i in c.lanelets)) for e in entering}
-        regs = set().union(*(lanes[i].regulations for i in members[j]), *entry_regs.values())
+    for j in jn.j_ids:
+        entry_regs = _entry_regulations(jn, [e for e in edges if e.to_node == j], connections)
+        regs = set().union(*(jn.lanes[i].regulations for i in members[j]), *entry_regs.values())
         jtype = _junction_type(regs, entry_regs, tuple(sorted(members[j])))
         for eid, r in entry_regs.items():
-            prio[eid] = 3 if "right_of_way" in r else 1 if ("yield" in r or "stop_sign" in r and jtype == "priority_stop") else 2
-        xy = np.mean(ends[j], axis=0) if ends[j] else np.mean([lanes[i].centre_m.mean(axis=0) for i in members[j]], axis=0)
+            prio[eid] = _entry_priority(r, jtype)
+        xy = np.mean(ends[j], axis=0) if ends[j] else np.mean([jn.lanes[i].centre_m.mean(axis=0) for i in members[j]], axis=0)
         nodes.append(NodePlan(j, float(xy[0]), float(xy[1]), jtype, tuple(sorted(members[j]))))
+    return nodes, prio
+
+
+def plan_net(data: LaneletMapData, settings: ImportSettings = ImportSettings()) -> NetPlan:
+    """Nodes, edges and connections of the net (module docstring, steps 1–4)."""
+    jn = _find_junctions(data, settings)
+    notes: list[str] = []
+    chains, dropped = _chains(jn)
+    if dropped:
+        notes.append(f"lanelets in a closed loop without a junction dropped: {sorted(dropped)}")
+    nodes: list[NodePlan] = []
+    ends: dict[str, list[np.ndarray]] = {j: [] for j in jn.j_ids}
+    edges = _plan_edges(jn, chains, nodes, ends, notes)
+    connections = _plan_connections(jn, edges, settings.max_connection_lanelets)
+    if not connections:
+        raise UserError(f"map {data.source}: no movement leads through a junction from one lanelet chain to another")
+    junction_nodes, prio = _junction_nodes(jn, edges, connections, ends)
+    nodes += junction_nodes
     edges = [EdgePlan(e.edge_id, e.lanelets, e.shape_m, e.width_m, e.from_node, e.to_node, prio.get(e.edge_id, 2))
              for e in edges]
-    if n_junctions > 1:
-        notes.append(f"{n_junctions} junctions; every one is converted, each with its own type")
+    if len(jn.j_ids) > 1:
+        notes.append(f"{len(jn.j_ids)} junctions; every one is converted, each with its own type")
     used = {e.from_node for e in edges} | {e.to_node for e in edges}
     return NetPlan(tuple(n for n in nodes if n.node_id in used), tuple(edges), tuple(connections), tuple(notes))
 
