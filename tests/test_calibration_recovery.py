@@ -7,16 +7,22 @@ actions (P ∝ exp(R / T)), the choice model max-entropy IRL assumes, so IRL sho
 and ``calibrate`` fits it with :data:`ncl_sumo.calibration.recovery.RECOVERY_SETTINGS` (k = 3,
 a decision point every frame, lane-keeping candidates).
 
-Measured (13bcd3b, seeds 1 / 2 / 3 / 4, 180 s each): ARI 0.87 / 0.63 / 0.88 / 0.83 (13–17
-clustered cars per run), v* order recovered in all four, θ_safety order in seeds 1 and 3. θ is
-not recovered: the estimates are 30–55 (efficiency), 0–3 (comfort), 7–21 (safety) against
-θ / T = 78–83, 16–21, 37–84. The HV model's choice matches IRL's only where IRL sees the same
-payoffs, and it does not: for the same decisions the game's payoff differences (against
-"maintain") and IRL's θ·f differ by more than 0.5 (5 logits at T = 0.1) at 23–25 % of the
-decelerate/brake decisions, mostly in f_safe (the game predicts the others holding their
-equilibrium action, IRL sees what they did), and the hard rules (junction norm, leader,
-contact) remove actions IRL still counts as options. Errors in the features attenuate θ.
-The two criteria this misses stay xfail (not strict).
+Measured: types (clustered on the free speed, ncl_sumo/calibration/clustering.py) ARI 1.00 on
+seeds 1 / 2 / 3 / 4 (180 s each; 13–17 clustered cars per run; 0.87 / 0.63 / 0.88 / 0.83 with the
+whole-track 95th percentile of speed), v* order recovered in all four, θ_safety order in seed 1
+only. θ is not recovered: on seed 1 the estimates are 32 / 44 / 55 (efficiency), 1.1–2.5
+(comfort), 12 / 18 / 18 (safety) against θ / T = 83 / 82 / 78, 16–21, 37 / 57 / 84, and the
+conservative θ_safety (18.4 [15.4, 22.5]) counts as identified. The HV model's choice matches
+IRL's only where IRL sees the same payoffs, and it does not: for the same decisions the game's
+payoff differences (against "maintain") and IRL's θ·f differ by more than 0.5 (5 logits at
+T = 0.1) at 23–25 % of the decelerate/brake decisions, mostly in f_safe (the game predicts the
+others holding their equilibrium action, IRL sees what they did), and the hard rules (junction
+norm, leader, contact) remove actions IRL still counts as options. Errors in the features
+attenuate θ. ``DemoSettings(others="held")`` (:mod:`ncl_sumo.calibration.game_view`: the game's
+players, each holding the action it was seen to take, the no-contact rule) moves θ towards the
+truth on seed 1 (35 / 50 / 61, safety 17 / 28 / 21, every weight flagged "set by λ") but loses
+the θ_safety order, so the recovery keeps ``others="recorded"``. The θ criterion stays xfail
+(not strict).
 """
 from __future__ import annotations
 
@@ -89,13 +95,13 @@ def test_safety_order_is_recovered(recovered) -> None:
     assert recovered[1].safety_order
 
 
-@pytest.mark.xfail(reason="measured ARI 0.87 / 0.63 / 0.88 / 0.83 on seeds 1-4 (this test: seed 1): not >= 0.8 on "
-                          "every seed (issue 15 criterion not met robustly)", strict=False)
 def test_types_are_recovered_with_ari_0_8(recovered) -> None:
+    # measured ARI 1.00 on seeds 1-4 (this test: seed 1) with the free-speed clustering
     assert recovered[1].ari >= 0.8
 
 
-@pytest.mark.xfail(reason="measured (seed 1): conservative θ_safety 18.4 [15.4, 22.5] counts as identified, "
-                          "truth θ/T 84.4; the game's and IRL's features differ (module docstring)", strict=False)
+@pytest.mark.xfail(reason="measured (seed 1, free-speed types): conservative θ_safety 18.4 [15.4, 22.5] counts as "
+                          "identified, truth θ/T 84.4; the game's and IRL's features differ (module docstring)",
+                   strict=False)
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok

@@ -19,8 +19,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ncl_sumo.calibration.pipeline import CalibrationSettings, calibrate  # noqa: E402
-from ncl_sumo.calibration.recovery import compare, doubling, export_runs, simulate  # noqa: E402
+from ncl_sumo.calibration.pipeline import calibrate  # noqa: E402
+from ncl_sumo.calibration.recovery import RECOVERY_SETTINGS, compare, doubling, export_runs, simulate  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=180.0)
     p.add_argument("--volume", type=float, default=400.0)
     args = p.parse_args(argv)
-    settings = CalibrationSettings(k=3)  # the truth has three types; the elbow's own k is reported by calibrate too
+    settings = RECOVERY_SETTINGS  # k = 3 (the truth has three types), a decision point every frame, lane keeping
     runs = []
     for s in args.seeds:
         rd = args.out / f"run_s{s}"

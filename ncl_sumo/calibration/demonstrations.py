@@ -48,6 +48,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ncl_sumo.calibration import game_view
 from ncl_sumo.calibration.irl import Demonstrations
 from ncl_sumo.calibration.loader import Track
 from ncl_sumo.geometry import Path, wrap_angle
@@ -73,7 +74,7 @@ class DemoSettings:
     lane_keeping: bool = False  # "nearest": turns that leave the lane are no option (module docstring)
     max_offset_m: float = 0.7  # the HV model's detour bound (HVParams.max_offset_m)
     max_skew_rad: float = 0.15  # and skew bound (HVParams.max_skew_rad)
-    others: str = "recorded"  # or "constant": the others keep their speed and heading over the horizon
+    others: str = "recorded"  # "constant": they keep speed and heading; "held": as the HV game sees them (.game_view)
     features: FeatureParams = FeatureParams()
     tracking: TrackingParams = TrackingParams()
 
@@ -85,8 +86,8 @@ class DemoSettings:
             raise ValueError(f"match_s must be in (0, horizon_s], got {self.match_s}")
         if not self.min_speed_mps >= 0.0:
             raise ValueError(f"min_speed_mps must be >= 0, got {self.min_speed_mps}")
-        if self.others not in ("recorded", "constant"):
-            raise ValueError(f"others must be 'recorded' or 'constant', got {self.others!r}")
+        if self.others not in ("recorded", "constant", "held"):
+            raise ValueError(f"others must be 'recorded', 'constant' or 'held', got {self.others!r}")
         if self.expert not in ("nearest", "recorded"):
             raise ValueError(f"expert must be 'nearest' or 'recorded', got {self.expert!r}")
 
@@ -201,9 +202,18 @@ def build_demonstrations(
     closest = np.argmin(gap, axis=1)
     rows_dup = np.flatnonzero(gap[np.arange(n), closest] <= settings.duplicate_tol_m)
     valid[rows_dup, closest[rows_dup]] = False
+    held = _held_view(bank, paths, ego_idx, t0, settings) if settings.others == "held" else None
+    contact = np.zeros((n, N_ACTIONS), bool)  # "held": actions the no-contact rule removes
     for i, (_e, _) in enumerate(rows):
         cat = lambda rolled, mine: np.concatenate([rolled, mine[None]], axis=0)  # noqa: E731  (6 actions + expert)
-        oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], t0[i], times[i], settings)
+        if held is None:
+            oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], t0[i], times[i], settings)
+        else:
+            oxy, oyaw, ov, osize = held(i)
+            if len(oxy):
+                now = bank.sample(held.mates[i], np.array([t0[i]]))[:, 0, :3]
+                contact[i] = game_view.contact_worse(roll_xy[i], roll.yaw_rad[i], tuple(bank.size_m[ego_idx[i]]),
+                                                     start[i, :3], oxy, oyaw, osize, now)
         features[i] = trajectory_features(
             cat(roll_xy[i], own[i, :, :2]), cat(roll.yaw_rad[i], own[i, :, 2]), cat(roll.speed_mps[i], own[i, :, 3]),
             cat(roll.s_m[i], own_s[i]), cat(roll.d_m[i], own_d[i]), path_of_row[i].length_m, oxy, oyaw, ov,
@@ -218,6 +228,7 @@ def build_demonstrations(
         from ncl_sumo.controllers.hv import off_path_penalty, skew_penalty
         valid6 &= (off_path_penalty(roll.d_m, d0, settings.max_offset_m)
                    + skew_penalty(table, pidx, roll, settings.max_skew_rad)) <= 0.0
+    valid6 &= ~contact
     feasible = valid6.copy()
     same = np.all(np.abs(f6[:, :, None, :] - f6[:, None, :, :]) <= 1e-9, axis=3)  # (P, 6, 6)
     for m in range(EXPERT_INDEX):
@@ -248,6 +259,29 @@ def _match_gap(roll: Rollout, own: np.ndarray, settings: DemoSettings) -> np.nda
     dv = np.abs(roll.speed_mps[:, :, :k] - own[:, None, :k, 3]) / (ACTION_ACCEL_STEP_MPS2 * elapsed)
     dpsi = np.abs(wrap_angle(roll.yaw_rad[:, :, :k] - own[:, None, :k, 2])) / (ACTION_YAW_STEP_RAD_S * elapsed)
     return (dv + dpsi).sum(axis=2)
+
+
+class _HeldView:
+    """Per decision point, the others as the HV game sees them (:mod:`.game_view`)."""
+
+    def __init__(self, bank: TrackBank, mates: list[np.ndarray], held: dict, t0: np.ndarray) -> None:
+        self.bank, self.mates, self.held, self.t0 = bank, mates, held, t0
+
+    def __call__(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        js = self.mates[i]
+        if len(js) == 0:
+            return np.zeros((0, 1, 2)), np.zeros((0, 1)), np.zeros((0, 1)), np.zeros((0, 2))
+        xy, yaw, v = game_view.lookup(self.held, js, float(self.t0[i]))
+        return xy, yaw, v, self.bank.size_m[js]
+
+
+def _held_view(bank: TrackBank, paths: Mapping[str, Path], ego_idx: np.ndarray, t0: np.ndarray,
+               settings: DemoSettings) -> _HeldView:
+    mates = [game_view.players_of(bank, int(e), float(t)) for e, t in zip(ego_idx, t0)]
+    pairs = np.array(sorted({(int(j), float(t)) for m, t in zip(mates, t0) for j in m}), float).reshape(-1, 2)
+    paths_of = [paths.get(t.track_id) for t in bank.tracks]
+    held = game_view.held_actions(bank, paths_of, pairs, lambda roll, own: _match_gap(roll, own, settings), settings)
+    return _HeldView(bank, mates, held, t0)
 
 
 def _others(bank: TrackBank, ego: int, ego_xy: np.ndarray, t0_s: float, times: np.ndarray,
