@@ -17,6 +17,9 @@ from ncl_sumo.settings import Settings
 
 VEHICLE_LENGTH_M = 4.5
 VEHICLE_WIDTH_M = 1.8
+# Clearance the HVs' no-contact rule keeps between two bodies (HVParams.contact_margin_m); two
+# streams whose bodies come closer than this somewhere in the junction share a conflict area.
+CONTACT_MARGIN_M = 0.25
 STEP_S = 0.1
 # SPEC [D13]: the least time between one CAV leaving a conflict area and another CAV entering it,
 # the same for every CAV method (NCL, CL, FCFS, Batch, optimal), so that they are compared at

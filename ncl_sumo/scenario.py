@@ -14,7 +14,7 @@ import numpy as np
 import shapely
 import sumolib
 
-from ncl_sumo.config import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+from ncl_sumo.config import CONTACT_MARGIN_M, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import SMOOTHING_M, Path
 from ncl_sumo.world import ConflictArea, Junction, Scenario, Stream
@@ -123,33 +123,47 @@ def _interval_on(stream: Stream, area: shapely.Geometry, length_m: float, width_
 
 
 def conflict_areas(streams: tuple[Stream, ...], length_m: float = VEHICLE_LENGTH_M,
-                   width_m: float = VEHICLE_WIDTH_M) -> tuple[ConflictArea, ...]:
+                   width_m: float = VEHICLE_WIDTH_M, margin_m: float = CONTACT_MARGIN_M) -> tuple[ConflictArea, ...]:
     """Crossing and merging areas between every pair of streams that do not share an entry lane.
 
     The area of a pair is where the grounds their vehicle bodies sweep through the junction
     overlap; on each stream it is the stretch of front-bumper positions over which the body
     touches that overlap (``s_in``) until the rear has left it (``s_out``).
 
-    Every pair whose bodies can touch has one, whether or not SUMO lists the two as foes or
-    their centre lines come near: a right turn's rear swings across the start of the left turn
-    into the same side road (T-junction, corridor). Skipping such "corner brushes" (an earlier
-    rule) left them to the HV game's no-contact rule, where two HVs inside the junction each
-    blocked the other's next move for good (T-junction, ROP 0.6, seeds 2 and 3: gridlocks under
-    every method); with the area, the junction norm orders them.
+    Every pair whose bodies come closer than ``margin_m`` (the HVs' no-contact clearance) has
+    one, whether or not SUMO lists the two as foes or their centre lines come near. Pairs whose
+    bodies only come that close without touching get the overlap of the bodies grown by the
+    margin, measured with grown bodies (the others keep their exact overlap). Skipping such pairs
+    (an earlier rule) left them to the HV game's no-contact rule, where two HVs in the junction
+    each blocked the other's next move for good: a right turn's rear swinging across the start
+    of the left turn into the same side road (T-junction, ROP 0.6, seeds 2, 3: gridlocks under
+    every method), a right turn's rear within the margin of the through lane it leaves beside
+    (corridor, all-way stop, seed 1).
     """
     swept = [_swept(st, length_m, width_m) for st in streams]
+    grown: dict[int, shapely.Geometry] = {}
+
+    def grown_of(k: int) -> shapely.Geometry:
+        if k not in grown:
+            grown[k] = _swept(streams[k], length_m + margin_m, width_m + margin_m)
+        return grown[k]
+
     out: list[ConflictArea] = []
     for i in range(len(streams)):
         for j in range(i + 1, len(streams)):
             a, b = streams[i], streams[j]
             if a.from_lane == b.from_lane:
                 continue  # a diverge: the two queue in one lane, the leader rule handles them
+            size = (length_m, width_m)
             overlap = swept[i].intersection(swept[j])
+            if overlap.area < MIN_CONFLICT_AREA_M2 and margin_m > 0:
+                size = (length_m + margin_m, width_m + margin_m)
+                overlap = grown_of(i).intersection(grown_of(j))
             if overlap.area < MIN_CONFLICT_AREA_M2:
                 continue  # bodies never meet (tools/describe_network.py lists SUMO foes like that)
             kind = "merge" if a.to_lane == b.to_lane else "crossing"
-            sa = _interval_on(a, overlap, length_m, width_m)
-            sb = _interval_on(b, overlap, length_m, width_m)
+            sa = _interval_on(a, overlap, *size)
+            sb = _interval_on(b, overlap, *size)
             if kind == "merge":  # after the merge the two share a lane: the area ends where the junction does
                 sa = (sa[0], a.junction_out_s_m)
                 sb = (sb[0], b.junction_out_s_m)

@@ -134,6 +134,22 @@ def test_a_right_turns_rear_swing_is_a_conflict_with_the_left_turn_into_its_side
             assert j.stream(sid).junction_in_s_m - VEHICLE_LENGTH_M <= s_in <= s_out < j.stream(sid).junction_out_s_m
 
 
+def test_bodies_within_the_contact_margin_share_an_area_and_touching_ones_keep_their_exact_area():
+    """Corridor, all-way stop B: the right turn east → north leaves its rear within the HVs'
+    0.25 m contact margin of the through lane west → east beside it; the bodies never touch, so
+    only the margin finds the pair (without it two HVs stood there for good, seed 1). Pairs whose
+    bodies touch keep the overlap of the exact bodies: on the bundled net nothing changes."""
+    from ncl_sumo.scenario import conflict_areas
+    sc, _ = _scenario("corridor")
+    b = next(j for j in sc.junctions if j.junction_id == "B")
+    pair = frozenset(("B:E2B_0->B2NB_0", "B:A2B_0->B2E_0"))
+    assert pair in {frozenset((c.stream_a, c.stream_b)) for c in b.conflicts}
+    assert pair not in {frozenset((c.stream_a, c.stream_b)) for c in conflict_areas(b.streams, margin_m=0.0)}
+    xxjh, _ = _scenario("xxjh")
+    for j in xxjh.junctions:
+        assert j.conflicts == conflict_areas(j.streams, margin_m=0.0)
+
+
 @pytest.mark.parametrize("name", NETS)
 def test_demand_reaches_every_approach(name):
     """Every border lane gets arrivals and every approach lane of a controlled junction is on some route."""

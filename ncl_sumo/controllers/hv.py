@@ -55,7 +55,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ncl_sumo.config import BRAKE_MPS2, NORMAL
+from ncl_sumo.config import BRAKE_MPS2, CONTACT_MARGIN_M, NORMAL
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.features import (
     COMFORT,
@@ -143,7 +143,7 @@ class HVParams:
     max_sweeps: int = 10
     nearest_first: bool = True
     ttc_stride: int = 3
-    contact_margin_m: float = 0.25
+    contact_margin_m: float = CONTACT_MARGIN_M
     max_offset_m: float = 0.7
     max_skew_rad: float = 0.15
     keep_clear: bool = True
