@@ -36,6 +36,14 @@ decision time for schedule quality at high volume (500 veh/h, 120 s, total delay
 0.2 s 318 / 149 s; 0.1 s with the order-only warm start 381 / 192 s, seed 2 with insertion
 175 s; before this mechanism, 0.5 s and re-solving on every push: 382 / 146 s with 719 / 393
 solves and 319 / 68 s of loop wall time).
+
+Measured (``experiment case1 --methods optimal`` and ``experiment interaction8``, 10 seeds, 120 s,
+separation 1.4 s; the other methods from ``docs/results/case1``, same demand per seed): mean total
+delay 3.4 / 18.4 / 61.8 / 109.8 / 187.2 s at 100–500 veh/h, the lowest of all methods at every
+volume (best other: Batch 3.5, Batch 23.6, CL 88.7, CL 175.1, CL 304.0 s); per seed at 300 veh/h
+the lowest in 8 of 10 (seed 5: 61.3 vs NCL 60.8 s; seed 8: 126.5 vs NCL 100.0 s, with 38 completed
+trips against NCL's 34). 8-vehicle case: 6.0 s against Batch 7.0 and NCL 8.4 s, the lowest in 10 of
+10 seeds; delay / bound 1.23 [1.15, 1.31]. No collision, no deadlock, smallest PET 1.399 s.
 """
 from __future__ import annotations
 
