@@ -74,7 +74,7 @@ class OptimalParams:
         reservation: the shared reservation settings (buffer_s is the programme's separation, SPEC [D13]).
         time_limit_s: HiGHS time limit per solve [s]; a solve stopped early keeps the better of
             HiGHS's incumbent and the warm start (the last schedule's order), gap reported.
-        resolve_every_s: also re-solve this often [s] (0: only when the set changes).
+        resolve_every_s: also re-solve this often [s] (0: only when the set of requests or a committed decision changes).
         horizon_s: largest lateness a vehicle may be given [s].
     """
 
