@@ -93,3 +93,22 @@ def test_a_pushed_vehicle_refits_to_its_scheduled_gate_time_without_a_new_solve(
         # the re-fitted profile reaches the gate exactly at the scheduled time
         assert r.t0_s + r.plan.time_at(np.array([r.gate_m - r.s0_m]))[0][0] == pytest.approx(gates[vid], abs=1e-6)
     assert pickle.dumps(ctrl.settings)  # the settings stay plain data
+
+
+def test_resolve_every_s_re_solves_instead_of_re_fitting():
+    from scenes import crossing_paths, crossing_scenario, make_world, stream_offsets, vehicle
+
+    from ncl_sumo.config import CAV
+    from ncl_sumo.controllers.optimal import OptimalController, OptimalParams
+
+    a, b = crossing_paths(50.0, 50.0)
+    scenario = crossing_scenario(a, b)
+    ctrl = OptimalController(scenario, OptimalParams(resolve_every_s=0.1))
+    infos = [vehicle("a0", a, CAV, streams=stream_offsets(scenario, "a"), is_cav=True),
+             vehicle("b0", b, CAV, streams=stream_offsets(scenario, "b"), is_cav=True)]
+    w0 = make_world(infos, [20.0, 22.0], [3.0, 3.0])
+    c0 = ctrl.decide(w0, np.ones(2, dtype=bool))
+    w1 = replace(make_world(infos, [float(c0.s_m[0]), float(c0.s_m[1])], [float(c0.speed_mps[0]), float(c0.speed_mps[1])]),
+                 time_s=w0.time_s + 0.1)
+    c1 = ctrl.decide(w1, np.ones(2, dtype=bool))
+    assert c1.events.get("optimal_solve") == 1 and "optimal_refit" not in c1.events
