@@ -221,8 +221,17 @@ def build_demonstrations(
     if settings.expert == "recorded":
         demos = Demonstrations.make(features, np.full(len(rows), EXPERT_INDEX), valid)
         return demos, np.array([e.track_id for e, _ in rows]), t0
+    demos = _nearest_demos(features[:, :EXPERT_INDEX], roll, own, d0, table, pidx, contact, settings)
+    return demos, np.array([e.track_id for e, _ in rows]), t0
+
+
+def _nearest_demos(f6: np.ndarray, roll: Rollout, own: np.ndarray, d0: np.ndarray, table: PathTable,
+                   pidx: np.ndarray, contact: np.ndarray, settings: DemoSettings) -> Demonstrations:
+    """``expert="nearest"``: the expert is the action whose rollout is nearest the recorded
+    horizon; candidates the HV model never takes (lane keeping, no contact) are dropped, and
+    candidates with the same features count once, with the number of actions leading there."""
+    n = len(f6)
     expert = np.argmin(_match_gap(roll, own, settings), axis=1)
-    f6 = features[:, :EXPERT_INDEX]
     valid6 = np.ones((n, EXPERT_INDEX), bool)
     if settings.lane_keeping:
         from ncl_sumo.controllers.hv import off_path_penalty, skew_penalty
@@ -238,8 +247,7 @@ def build_demonstrations(
         valid6[:, m] &= ~dup
     valid6[np.arange(n), expert] = True
     count = np.where(valid6, np.maximum((same & feasible[:, None, :]).sum(axis=2), 1), 1)  # actions leading there
-    demos = Demonstrations.make(f6, expert, valid6, count)
-    return demos, np.array([e.track_id for e, _ in rows]), t0
+    return Demonstrations.make(f6, expert, valid6, count)
 
 
 ACTION_ACCEL_STEP_MPS2 = 2.0  # Table 2's spacing of accelerations
