@@ -61,6 +61,7 @@ from ncl_sumo.models.lattice_types import (
     braking_distance_m,
     crossing_times,
     separated,
+    separated_one,
     time_mean,
 )
 from ncl_sumo.models.polynomials import evaluate, quartic, quintic
@@ -385,6 +386,19 @@ def _leader_gap_ok(gap_m: np.ndarray, v_mps: np.ndarray, v_lead_mps: np.ndarray,
     return ~(gap_m < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
 
 
+class _Ranked:
+    """The candidates of one lattice feasible behind one leader track, in the order of their
+    cost (with the leader's terms), and those costs; ``plans``: the plan made of each position,
+    so that the same choice behind the same leader is the same object (the game's caches,
+    keyed by plan, then hit: a follower behind it gets the same track, and so on)."""
+
+    __slots__ = ("lead", "rows", "cost", "plans")
+
+    def __init__(self, lead: LeaderTrack | None, rows: np.ndarray, cost: np.ndarray):
+        self.lead, self.rows, self.cost = lead, rows, cost
+        self.plans: dict[int, Plan] = {}
+
+
 def _first_separated(windows: np.ndarray, rows: np.ndarray, res: Reservations, first: int = 16) -> int | None:
     """Position in ``rows`` (ranked by cost) of the first candidate whose windows keep ``res``
     (None if none does): checked in growing chunks, since the best feasible candidate is
@@ -410,7 +424,7 @@ class EgoPlanner:
         self._sets: dict[bool, _Candidates] = {} if _base is None else {False: _base}
         self._free: dict[int, tuple[LeaderTrack | None, Plan]] = {}
         self._fallback: Plan | None = None
-        self._lead: dict[tuple[int, int], tuple[LeaderTrack | None, np.ndarray, np.ndarray]] = {}
+        self._lead: dict[tuple[int, int], _Ranked] = {}
 
     def _candidates(self, wide: bool) -> _Candidates:
         if wide not in self._sets:
@@ -429,7 +443,7 @@ class EgoPlanner:
             hit = (lead, self._search(Occupancy(Reservations(), lead)))
             self._free[id(lead)] = hit
         free = hit[1]
-        if not occupancy.windows.size or (not free.fallback and separated(free.windows_s[None], occupancy.windows)[0]):
+        if not occupancy.windows.size or (not free.fallback and separated_one(free.windows_list, occupancy.windows)):
             return free
         return self._search(occupancy)
 
@@ -440,7 +454,7 @@ class EgoPlanner:
                 return p
         return self.fallback()
 
-    def _ranked(self, c: _Candidates, lead: LeaderTrack | None) -> tuple[np.ndarray, np.ndarray]:
+    def _ranked(self, c: _Candidates, lead: LeaderTrack | None) -> _Ranked:
         """The rows of the candidates feasible behind ``lead`` in the order of their cost, and
         those costs (cached per track: the game asks the same vehicle behind the same leader
         under many window sets). The sort is stable, so the first row that also keeps the
@@ -448,15 +462,16 @@ class EgoPlanner:
         are computed for the statically feasible rows only."""
         key = (id(c), id(lead))
         hit = self._lead.get(key)
-        if hit is not None and hit[0] is lead:
-            return hit[1], hit[2]
+        if hit is not None and hit.lead is lead:
+            return hit
         rows = np.flatnonzero(c.ok)
         cost = c.cost[rows]
         if lead is not None and rows.size:
             rows, cost = self._behind(c, lead, rows, cost)
         order = np.argsort(cost, kind="stable")
-        self._lead[key] = (lead, rows[order], cost[order])
-        return rows[order], cost[order]
+        hit = _Ranked(lead, rows[order], cost[order])
+        self._lead[key] = hit
+        return hit
 
     def _behind(self, c: _Candidates, lead: LeaderTrack, rows: np.ndarray, cost: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -484,16 +499,20 @@ class EgoPlanner:
         return rows[keep], cost[keep]
 
     def _select(self, c: _Candidates, occ: Occupancy) -> Plan | None:
-        rows, cost = self._ranked(c, occ.leader)
-        j = _first_separated(c.windows, rows, occ.windows) if occ.windows.size else (0 if rows.size else None)
+        r = self._ranked(c, occ.leader)
+        j = _first_separated(c.windows, r.rows, occ.windows) if occ.windows.size else (0 if r.rows.size else None)
         if j is None:
             return None
-        k = int(rows[j])
-        # Speeds within the feasibility tolerance are clamped to [0, v*] [D2], so that it cannot
-        # accumulate over receding-horizon steps.
-        v = np.minimum(np.maximum(c.v[k], 0.0), max(self.ego.vstar_mps, self.ego.v_mps))
-        return Plan(self.cfg.t_s, c.s[k], v, c.a[k], c.d[k], c.dd[k], c.ddd[k], tuple(z.key for z in self.ego.zones),
-                    c.windows[k], float(cost[j]))
+        p = r.plans.get(j)
+        if p is None:
+            k = int(r.rows[j])
+            # Speeds within the feasibility tolerance are clamped to [0, v*] [D2], so that it
+            # cannot accumulate over receding-horizon steps.
+            v = np.minimum(np.maximum(c.v[k], 0.0), max(self.ego.vstar_mps, self.ego.v_mps))
+            p = Plan(self.cfg.t_s, c.s[k], v, c.a[k], c.d[k], c.dd[k], c.ddd[k], tuple(z.key for z in self.ego.zones),
+                     c.windows[k], float(r.cost[j]))
+            r.plans[j] = p
+        return p
 
     def rejections(self, occupancy: Occupancy = Occupancy()) -> dict[str, int]:
         """Why nothing was feasible: per named check (``CHECKS``), how many candidates of the

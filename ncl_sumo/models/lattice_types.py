@@ -177,6 +177,23 @@ class Reservations:
     def size(self) -> int:
         return int(self.zone.size)
 
+    # Derived once per set (the game asks many candidates and plans about the same set).
+    @functools.cached_property
+    def exit_plus_gap(self) -> np.ndarray:
+        """(k,) when the ego may enter after each window: its exit plus the gap."""
+        return self.t_exit_s + self.gap_s
+
+    @functools.cached_property
+    def ended(self) -> np.ndarray:
+        """(k,) windows that ended before now."""
+        return self.t_exit_s <= 0.0
+
+    @functools.cached_property
+    def rows(self) -> list[tuple[int, float, float, float, bool]]:
+        """Per window (zone, exit + gap, gap, t_enter, ended) in plain Python values."""
+        return list(zip(self.zone.tolist(), self.exit_plus_gap.tolist(), self.gap_s.tolist(), self.t_enter_s.tolist(),
+                        self.ended.tolist()))
+
     @staticmethod
     def of(zone, t_enter_s, t_exit_s, gap_s) -> "Reservations":
         """From row lists/arrays; windows that impose nothing (never entered, or entered and
@@ -288,6 +305,11 @@ class Plan:
         return self.window_of.get(key)
 
     @functools.cached_property
+    def windows_list(self) -> list[list[float]]:
+        """``windows_s`` as plain lists (for :func:`separated_one`)."""
+        return self.windows_s.tolist()
+
+    @functools.cached_property
     def window_of(self) -> dict[Hashable, tuple[float, float]]:
         """zone key → (t_enter, t_exit) (the game looks windows up many times per plan)."""
         return {k: (float(w[0]), float(w[1])) for k, w in zip(self.zone_keys, self.windows_s)}
@@ -338,10 +360,21 @@ def separated(windows_s: np.ndarray, res: Reservations) -> np.ndarray:
     gap was kept, or not, when it entered."""
     if not res.size:
         return np.ones(windows_s.shape[0], dtype=bool)
-    e = windows_s[:, res.zone, 0]
-    x = windows_s[:, res.zone, 1]
-    ok = (e >= res.t_exit_s + res.gap_s) | (x + res.gap_s <= res.t_enter_s) | ((e == -np.inf) & (res.t_exit_s <= 0.0))
+    if windows_s.shape[0] == 1:  # one plan (the game's usual question): the same arithmetic on floats
+        return np.array([separated_one(windows_s[0].tolist(), res)])
+    w = windows_s[:, res.zone]
+    e = w[..., 0]
+    ok = (e >= res.exit_plus_gap) | (w[..., 1] + res.gap_s <= res.t_enter_s) | ((e == -np.inf) & res.ended)
     return ok.all(axis=1)
+
+
+def separated_one(windows: list[list[float]], res: Reservations) -> bool:
+    """:func:`separated` of one candidate's windows given as (Z,) [t_enter, t_exit] lists."""
+    for z, after, g, te, ended in res.rows:
+        e, x = windows[z]
+        if not (e >= after or x + g <= te or (ended and e == -np.inf)):
+            return False
+    return True
 
 
 def braking_distance_m(v_mps: float, cfg: LatticeConfig) -> float:
