@@ -164,6 +164,10 @@ def conflict_areas(streams: tuple[Stream, ...], length_m: float = VEHICLE_LENGTH
             kind = "merge" if a.to_lane == b.to_lane else "crossing"
             sa = _interval_on(a, overlap, *size)
             sb = _interval_on(b, overlap, *size)
+            if size[0] != length_m:  # a near pair: no part of its area before the junction entry, where
+                # cars wait side by side at their lines within the margin of each other (two-lane four-arm net)
+                sa = (max(sa[0], a.junction_in_s_m), max(sa[1], a.junction_in_s_m))
+                sb = (max(sb[0], b.junction_in_s_m), max(sb[1], b.junction_in_s_m))
             if kind == "merge":  # after the merge the two share a lane: the area ends where the junction does
                 sa = (sa[0], a.junction_out_s_m)
                 sb = (sb[0], b.junction_out_s_m)

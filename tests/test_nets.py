@@ -224,6 +224,21 @@ def test_cav_method_keeps_the_invariants(name, method, rop, tmp_path):
     assert sum(m["pet_classes"].values()) == len(m["pet_s"])
 
 
+@pytest.mark.sumo
+def test_a_committed_turn_passes_the_car_waiting_beside_it(tmp_path):
+    """Skewed net, ROP 0.6, seed 2: an HV turning right from lane 0 swings its rear within the
+    no-contact margin of the HV waiting for it at the line of lane 1. With the margin against a
+    car that waits for it, the turn never moved and nine vehicles stood behind the two from
+    t ≈ 60 s; a committed vehicle passing one that waits for it keeps real clearance instead."""
+    from ncl_sumo.run import run
+
+    cfg = RunConfig(_net("skewed"), tmp_path / "run", Method.NCL, rop=0.6, volume_veh_h=VOLUME_VEH_H,
+                    duration_s=90.0, seed=2)
+    _, m = run(cfg)
+    assert m["deadlocks"] == 0, m["deadlock_ids"]
+    assert m["collisions"] == 0 and m["sumo_collisions"] == 0
+
+
 # ---------------------------------------------------------------- tools/net_sweep.py
 
 def _net_sweep():

@@ -68,7 +68,15 @@ from ncl_sumo.models.features import (
     efficiency_feature,
     max_risk,
 )
-from ncl_sumo.models.hv_rules import ENTRY, STREAM, RightOfWayParams, committed_rows, right_of_way_stops, waiting_rows
+from ncl_sumo.models.hv_rules import (
+    ENTRY,
+    S_OUT,
+    STREAM,
+    RightOfWayParams,
+    committed_rows,
+    right_of_way_stops,
+    waiting_rows,
+)
 from ncl_sumo.models.kinematics import (
     ACTIONS,
     CAUTION_RANK,
@@ -464,6 +472,18 @@ class HVController:
                                       Footprints(*now(gv), length[gv, None], width[gv, None]),
                                       self.params.contact_margin_m)[:, 0, None, None]
         worse = depth - depth_now
+        aside = self._waiting_for_committed(world, gu, gv)
+        if aside.any():
+            # A committed vehicle passing one that waits for it at its entry keeps real
+            # clearance, not the margin: the margin held a right turn whose rear swings past the
+            # car waiting beside it on the next lane, which waited for the turn for good (skewed
+            # net, ROP 0.6, seed 2: nine vehicles deadlocked behind the two).
+            k = np.flatnonzero(aside)
+            _, depth0 = self._pair_risk(ro, u[k], v[k], length[pl], width[pl], margin_m=0.0)
+            depth0_now = box_contact_depth(Footprints(*now(gu[k]), length[gu[k], None], width[gu[k], None]),
+                                           Footprints(*now(gv[k]), length[gv[k], None], width[gv[k], None]),
+                                           0.0)[:, 0, None, None]
+            worse[k] = depth0 - depth0_now
         contact = np.where(worse > 1e-9, LEADER_PENALTY * (1.0 + worse), 0.0)
         penalty = np.concatenate([contact, contact.transpose(0, 2, 1)])
         if len(followers):
@@ -511,8 +531,27 @@ class HVController:
         cdf = np.cumsum(np.exp(r - r.max()))
         return min(int(np.searchsorted(cdf / cdf[-1], u, side="right")), len(cdf) - 1)
 
+    def _waiting_for_committed(self, world: World, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(E,) bool per pair (world indices a, b): one of the two is committed to a junction
+        (:func:`~ncl_sumo.models.hv_rules.committed_rows`, its rear not past the area) and the
+        other stands waiting at an entry of it, uncommitted (:func:`waiting_rows`)."""
+        if not self.params.keep_clear or len(a) == 0:
+            return np.zeros(len(a), dtype=bool)
+        rw, n = self.params.right_of_way, world.n
+        iv = [self._conflict_intervals(world, i) for i in range(n)]
+        if not any(len(x) for x in iv):
+            return np.zeros(len(a), dtype=bool)
+        owner = np.repeat(np.arange(n), [len(x) for x in iv])
+        rows = np.concatenate(iv)
+        speed = np.maximum(world.speed_mps, 0.0)
+        rear = world.s_m[owner] - np.array([inf.length_m for inf in world.info])[owner]
+        committed = np.bincount(owner, committed_rows(world.s_m, speed, rows, owner, rw) & (rear < rows[:, S_OUT]),
+                                minlength=n) > 0
+        waiting = (np.bincount(owner, waiting_rows(world.s_m, speed, rows, owner, rw), minlength=n) > 0) & ~committed
+        return (committed[a] & waiting[b]) | (committed[b] & waiting[a])
+
     def _pair_risk(self, ro: Rollout, u: np.ndarray, v: np.ndarray, length: np.ndarray,
-                   width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   width: np.ndarray, margin_m: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(E, A, A) tables for each player pair (u, v): risk = max over the horizon samples of
         min(τ_min/TTC, 1) (every ``ttc_stride``-th sample), and the deepest overlap of the
         boxes grown by the contact margin over all horizon samples [m]."""
@@ -531,5 +570,6 @@ class HVController:
                             pick(ro.speed_mps, v)[:, None], sz(length, v), sz(width, v))
             return fa, fb
 
-        depth = box_contact_depth(*pair(np.arange(T)), self.params.contact_margin_m).max(axis=-1)
+        margin = self.params.contact_margin_m if margin_m is None else margin_m
+        depth = box_contact_depth(*pair(np.arange(T)), margin).max(axis=-1)
         return max_risk(*pair(ks), self.params.features), depth
