@@ -109,11 +109,15 @@ class Profiles:
         """Distance, speed and acceleration at times ``t_s`` (N,) from now: three (K, N) arrays."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         t0, s0, v0, a0 = self._all_segments()
-        seg = np.count_nonzero(t0[:, None, 1:] <= t[None, :, None], axis=-1)  # (K, N)
-        rows = np.arange(self.k)[:, None]
-        tau = np.maximum(t[None, :] - t0[rows, seg], 0.0)
-        v_seg, a_seg = v0[rows, seg], a0[rows, seg]
-        return s0[rows, seg] + v_seg * tau + 0.5 * a_seg * tau ** 2, np.maximum(v_seg + a_seg * tau, 0.0), a_seg
+        # (K, N) the segment at each time: how many later segments have started (one
+        # comparison per segment boundary; the boundaries are few, the rows and times many)
+        seg = (t0[:, 1, None] <= t).astype(np.intp)
+        for b in range(2, t0.shape[1]):
+            seg += t0[:, b, None] <= t
+        flat = seg + (np.arange(self.k) * t0.shape[1])[:, None]  # index into the (K, 5) tables, raveled
+        tau = np.maximum(t[None, :] - t0.ravel()[flat], 0.0)
+        v_seg, a_seg = v0.ravel()[flat], a0.ravel()[flat]
+        return s0.ravel()[flat] + v_seg * tau + 0.5 * a_seg * tau ** 2, np.maximum(v_seg + a_seg * tau, 0.0), a_seg
 
     @functools.cached_property
     def _first(self) -> list[tuple[float, float, float, float]]:
