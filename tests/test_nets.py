@@ -233,7 +233,7 @@ def test_a_committed_turn_passes_the_car_waiting_beside_it(tmp_path):
     from ncl_sumo.run import run
 
     cfg = RunConfig(_net("skewed"), tmp_path / "run", Method.NCL, rop=0.6, volume_veh_h=VOLUME_VEH_H,
-                    duration_s=90.0, seed=2)
+                    duration_s=120.0, seed=2)
     _, m = run(cfg)
     assert m["deadlocks"] == 0, m["deadlock_ids"]
     assert m["collisions"] == 0 and m["sumo_collisions"] == 0
