@@ -41,7 +41,7 @@ def path_map(a: Path, b: Path, together_m: float = 3.0) -> Callable[[np.ndarray]
         a_start[k], ratio[k] = a_start[k0] - (b_start[k0] - b_start[k]) * ratio[k0], ratio[k0]
 
     def linear(s: np.ndarray) -> np.ndarray:
-        k = np.clip(np.searchsorted(b_start, s, side="right") - 1, 0, n - 1)
+        k = np.minimum(np.maximum(np.searchsorted(b_start, s, side="right") - 1, 0), n - 1)
         return a_start[k] + (s - b_start[k]) * ratio[k]
 
     # ... while the paths stay together.

@@ -192,6 +192,11 @@ def _targets(egos: list[Ego], cfg: LatticeConfig, wide: bool, Ts: np.ndarray) ->
     return speeds, stops, follow
 
 
+def _tile(x: np.ndarray, n: int) -> np.ndarray:
+    """``np.tile(x, n)`` of a 1-D array, without its generality."""
+    return np.repeat(x[None, :], n, axis=0).ravel()
+
+
 def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     """Sample end conditions. Per ego: quartics (duration-major, then target speed), quintics
     (stop-major, then duration), constant-deceleration stops (a quadratic ending at rest, its
@@ -210,13 +215,15 @@ def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     n_p = Tstop.size * np.array([x.size for x in stops], dtype=int)
     n_f = np.array([len(f) for f in follow], dtype=int)
     n_rows = n_q + n_p + brakes.size + n_f
-    kind = np.concatenate([np.repeat([0, 1, 2, 1], [q, p_, brakes.size, f]) for q, p_, f in zip(n_q, n_p, n_f)])
-    T_all = np.concatenate([np.concatenate([np.repeat(Ts, v.size), np.tile(Tstop, x.size), tb, np.tile(Ts, f // Ts.size)])
-                            for v, x, tb, f in zip(speeds, stops, T_brake, n_f)])
-    target = np.concatenate([np.concatenate([np.tile(v, Ts.size), np.repeat(x, Tstop.size), np.zeros(brakes.size),
-                                             [p[0] for p in fo]]) for v, x, fo in zip(speeds, stops, follow)])
-    v_end = np.concatenate([np.concatenate([np.zeros(q + p_ + brakes.size), [p[1] for p in fo]])
-                            for q, p_, fo in zip(n_q, n_p, follow)])
+    # One concatenation per column over every ego's blocks (rows ego-major).
+    kind = np.repeat(np.tile([0, 1, 2, 1], E), np.column_stack([n_q, n_p, np.full(E, brakes.size), n_f]).ravel())
+    T_all = np.concatenate([part for v, x, tb, f in zip(speeds, stops, T_brake, n_f)
+                            for part in (np.repeat(Ts, v.size), _tile(Tstop, x.size), tb, _tile(Ts, f // Ts.size))])
+    zeros = np.zeros(brakes.size)
+    target = np.concatenate([part for v, x, fo in zip(speeds, stops, follow)
+                             for part in (_tile(v, Ts.size), np.repeat(x, Tstop.size), zeros, np.array([p[0] for p in fo]))])
+    v_end = np.concatenate([part for q, p_, fo in zip(n_q, n_p, follow)
+                            for part in (np.zeros(q + p_ + brakes.size), np.array([p[1] for p in fo]))])
     return _Rows(s0, v0, a0, vstar, n_rows, np.repeat(np.arange(E), n_rows), kind, T_all, target, v_end)
 
 

@@ -198,6 +198,11 @@ class Reservations:
     def of(zone, t_enter_s, t_exit_s, gap_s) -> "Reservations":
         """From row lists/arrays; windows that impose nothing (never entered, or entered and
         left in the past without a gap) are dropped."""
+        if type(zone) is list and type(t_enter_s) is list and type(t_exit_s) is list and np.ndim(gap_s) == 0 \
+                and all(a < np.inf and b > -np.inf for a, b in zip(t_enter_s, t_exit_s)):  # the callers' usual rows
+            z = np.array(zone, dtype=int)
+            return Reservations(z, np.array(t_enter_s, dtype=float), np.array(t_exit_s, dtype=float),
+                                np.full(z.shape, float(gap_s)))
         z = np.asarray(zone, dtype=int).ravel()
         te, tx = np.asarray(t_enter_s, dtype=float).ravel(), np.asarray(t_exit_s, dtype=float).ravel()
         g = np.full(z.shape, float(gap_s)) if np.ndim(gap_s) == 0 else np.asarray(gap_s, dtype=float).ravel()
@@ -318,7 +323,7 @@ class Plan:
 def time_mean(s_m: np.ndarray, t_s: np.ndarray) -> np.ndarray:
     """Time-weighted (trapezoid) mean of ``s_m`` (..., N) over the grid ``t_s`` (N,) from 0: the
     grid is finer at first, so a plain mean of the samples would weight the first seconds more."""
-    return np.sum(0.5 * (s_m[..., 1:] + s_m[..., :-1]) * np.diff(t_s), axis=-1) / t_s[-1]
+    return (0.5 * (s_m[..., 1:] + s_m[..., :-1]) * (t_s[1:] - t_s[:-1])).sum(axis=-1) / t_s[-1]
 
 
 def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thresholds_m: np.ndarray) -> np.ndarray:
