@@ -78,7 +78,7 @@ def test_origin_convention(tmp_path: Path) -> None:
 
 
 @pytest.mark.sumo
-@pytest.mark.parametrize("method", ["ncl", "batch", "sumo"])
+@pytest.mark.parametrize("method", ["ncl", "cl", "fcfs", "batch", "optimal", "follower", "sumo"])
 def test_methods_run_on_the_imported_net(tmp_path: Path, method: str) -> None:
     res = import_map(write_four_arm_map(tmp_path / "aws.osm"), tmp_path / "net")
     out = tmp_path / "run"
