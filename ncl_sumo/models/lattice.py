@@ -123,21 +123,21 @@ def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> list[tuple[np.ndarray
         T = earliest_arrival_s(d, v0, lim) + np.tile(np.arange(n_t) * cfg.slot_step_s, len(idx))
         prof = arrival_profiles(d, v0, T, lim)
         s, v, a = prof.state_at(cfg.t_s)
+        valid = prof.valid
+        s = (np.repeat([egos[i].s_m for i in idx], n_t)[:, None] + s)[valid]
+        v, a = v[valid], a[valid]
+        cut = np.concatenate([[0], np.cumsum(valid.reshape(len(idx), n_t).sum(1))]).tolist()
         for k, i in enumerate(idx):
-            sl = slice(k * n_t, (k + 1) * n_t)
-            keep = prof.valid[sl]
-            if keep.any():
-                out[i] = (egos[i].s_m + s[sl][keep], v[sl][keep], a[sl][keep])
+            if cut[k + 1] > cut[k]:
+                out[i] = (s[cut[k]:cut[k + 1]], v[cut[k]:cut[k + 1]], a[cut[k]:cut[k + 1]])
     return out
 
 
-def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> list[tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
-    """Per ego, the candidates that are not polynomials: wait-then-go and slot arrivals."""
-    out = []
-    for e, slot in zip(egos, _slot_arrivals(egos, cfg)):
-        parts = [x for x in (_delayed_starts(e, cfg), slot) if x is not None]
-        out.append(tuple(np.concatenate([p[k] for p in parts]) for k in range(3)) if parts else None)
-    return out  # type: ignore[return-value]
+def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+    """Per ego, the candidates that are not polynomials: wait-then-go and slot arrivals (in
+    this order; each part (K, N) s, v, a)."""
+    return [[x for x in (_delayed_starts(e, cfg), slot) if x is not None]
+            for e, slot in zip(egos, _slot_arrivals(egos, cfg))]
 
 
 def _delayed_starts(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -245,20 +245,13 @@ def _append_extra(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np
     """Insert each ego's non-polynomial rows (:func:`_extra_rows`) at the end of its block:
     the new (s, v, a) and rows per ego."""
     extra = _extra_rows(egos, cfg)
-    if all(x is None for x in extra):
+    if not any(extra):
         return sva, n_rows
-    cut = np.concatenate([[0], np.cumsum(n_rows)])
-    n_rows = n_rows.copy()
-    blocks: tuple[list, list, list] = ([], [], [])
-    for i, x in enumerate(extra):
-        for out, arr in zip(blocks, sva):
-            out.append(arr[cut[i]:cut[i + 1]])
-        if x is not None:
-            for out, arr in zip(blocks, x):
-                out.append(arr)
-            n_rows[i] += x[0].shape[0]
-    s, v, a = (np.concatenate(b) for b in blocks)
-    return (s, v, a), n_rows
+    cut = np.concatenate([[0], np.cumsum(n_rows)]).tolist()
+    n_rows = n_rows + np.array([sum(x[0].shape[0] for x in parts) for parts in extra], dtype=n_rows.dtype)
+    out = tuple(np.concatenate([b for i, parts in enumerate(extra) for b in [arr[cut[i]:cut[i + 1]]] + [x[k] for x in parts]])
+                for k, arr in enumerate(sva))
+    return out, n_rows  # type: ignore[return-value]
 
 
 # --- the named feasibility checks: (R,) True where a candidate passes -------------------------

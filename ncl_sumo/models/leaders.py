@@ -60,12 +60,16 @@ def path_leaders(paths: list[Path], s_m: np.ndarray, lengths_m: np.ndarray,
     for j, p in enumerate(paths):
         groups.setdefault(id(p), []).append(j)
     rears = {key: np.array([s_m[j] - lengths_m[j] for j in js]) for key, js in groups.items()}
+    mapped: dict[tuple[int, int], list[float] | None] = {}  # (own path, group) → its rears on own path
     for i in range(n):
         for key, js in groups.items():
-            f = path_map(paths[i], paths[js[0]])
-            if f is None:
+            hit = (id(paths[i]), key)
+            if hit not in mapped:
+                f = path_map(paths[i], paths[js[0]])
+                mapped[hit] = None if f is None else f(rears[key]).tolist()
+            if mapped[hit] is None:
                 continue
-            for j, r in zip(js, f(rears[key])):
+            for j, r in zip(js, mapped[hit]):
                 g = r - s_m[i]
                 if j != i and r > s_m[i] - lengths_m[i] and g < gap[i]:  # NaN compares False
                     gap[i], leader[i] = g, j
