@@ -28,7 +28,8 @@ def scenario_json(scenario: Scenario) -> dict:
                     for s in j.streams],
         "conflicts": [{"area_id": c.area_id, "kind": c.kind, "stream_a": c.stream_a, "stream_b": c.stream_b,
                        "s_in_a_m": round(c.s_in_a_m, 3), "s_out_a_m": round(c.s_out_a_m, 3),
-                       "s_in_b_m": round(c.s_in_b_m, 3), "s_out_b_m": round(c.s_out_b_m, 3)} for c in j.conflicts],
+                       "s_in_b_m": round(c.s_in_b_m, 3), "s_out_b_m": round(c.s_out_b_m, 3),
+                       "touching": c.touching} for c in j.conflicts],
     } for j in scenario.junctions]}
 
 

@@ -171,7 +171,7 @@ def conflict_areas(streams: tuple[Stream, ...], length_m: float = VEHICLE_LENGTH
             if kind == "merge":  # after the merge the two share a lane: the area ends where the junction does
                 sa = (sa[0], a.junction_out_s_m)
                 sb = (sb[0], b.junction_out_s_m)
-            out.append(ConflictArea(len(out), a.stream_id, b.stream_id, kind, *sa, *sb))
+            out.append(ConflictArea(len(out), a.stream_id, b.stream_id, kind, *sa, *sb, touching=size[0] == length_m))
     return tuple(out)
 
 

@@ -52,6 +52,9 @@ class ConflictArea:
 
     ``s_in_a..s_out_a`` is the stretch of stream a's path whose swept footprint touches the
     overlap (likewise b). ``kind`` is ``crossing`` or ``merge`` (same outgoing lane).
+    ``touching`` False: the two bodies only come within the HVs' contact margin there, never
+    touch (:func:`ncl_sumo.scenario.conflict_areas`); such an area orders the vehicles but is no
+    conflict for PET.
     """
 
     area_id: int
@@ -62,6 +65,7 @@ class ConflictArea:
     s_out_a_m: float
     s_in_b_m: float
     s_out_b_m: float
+    touching: bool = True
 
     def interval(self, stream_id: str) -> tuple[float, float]:
         """(s_in, s_out) on the given stream's path [m]."""

@@ -64,6 +64,8 @@ def independent_pets(net_file, fcd_file, window_s: float) -> dict[tuple[str, int
                 rows.append((vid, t, np.asarray(s), frames[-1][0]))
             crossings[st.stream_id] = rows
         for c in j.conflicts:
+            if not c.touching:  # bodies only within the contact margin there: no conflict, no PET
+                continue
             sides = []
             for sid in (c.stream_a, c.stream_b):
                 s_in, s_out = c.interval(sid)

@@ -68,6 +68,18 @@ def test_overlapping_occupation_gives_zero_and_far_apart_gives_no_pair() -> None
     assert len(pet_pairs(traj, veh, [CROSS], pet_window_s=10.0)) == 1
 
 
+def test_an_area_where_the_bodies_never_touch_gives_no_pet() -> None:
+    """A near pair's area (bodies only within the HVs' contact margin) orders vehicles but is no
+    conflict: the same simultaneous occupation that gives PET 0 on a touching area gives no pair."""
+    from dataclasses import replace
+    traj, veh = build([constant_speed("a", "A", 0, 5.0), constant_speed("b", "B", 5, 4.3)])
+    assert pet_pairs(traj, veh, [CROSS])["pet_s"].tolist() == [0.0]
+    near = replace(CROSS, touching=False)
+    assert pet_pairs(traj, veh, [near]).empty
+    assert area_crossings(traj, veh, [near]).empty
+    assert pet_pairs(traj, veh, [near, replace(CROSS, area_id=8)])["area_id"].tolist() == [8]
+
+
 def test_partner_is_the_most_recent_other_stream_entrant() -> None:
     # a1 (enters 10.0) and a2 (enters 12.0) on A, then b (enters 3 + 40.3/4.3 + 2 = 14.37 s) on B.
     traj, veh = build([constant_speed("a1", "A", 0, 5.0), constant_speed("a2", "A", 20, 5.0),

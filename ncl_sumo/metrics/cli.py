@@ -49,7 +49,8 @@ def load_run(run_dir: FsPath) -> tuple[pd.DataFrame, pd.DataFrame, list[Conflict
         raise UserError(f"{run_dir / 'scenario.json'}: unreadable ({exc}); rerun the simulation") from None
     try:
         conflicts = [ConflictArea(c["area_id"], c["stream_a"], c["stream_b"], c["kind"], c["s_in_a_m"], c["s_out_a_m"],
-                                  c["s_in_b_m"], c["s_out_b_m"]) for j in sc["junctions"] for c in j["conflicts"]]
+                                  c["s_in_b_m"], c["s_out_b_m"], bool(c.get("touching", True)))
+                     for j in sc["junctions"] for c in j["conflicts"]]
         spans = {s["stream_id"]: (s["junction_in_s_m"], s["junction_out_s_m"])
                  for j in sc["junctions"] for s in j["streams"]}
     except (KeyError, TypeError) as exc:

@@ -127,9 +127,11 @@ def _crossings(traj: pd.DataFrame, vehicles: pd.DataFrame, conflicts: Sequence[C
     (junction, area id), whatever the ids)."""
     if not conflicts or traj.empty or vehicles.empty:
         return pd.DataFrame(columns=[*CROSSING_COLUMNS, "_area"])
+    # Areas where the bodies never touch (``touching`` False: only within the HVs' contact
+    # margin) order the vehicles but are no conflict: no PET there.
     sides = pd.DataFrame(
-        [(k, c.area_id, c.kind, c.stream_a, c.s_in_a_m, c.s_out_a_m) for k, c in enumerate(conflicts)]
-        + [(k, c.area_id, c.kind, c.stream_b, c.s_in_b_m, c.s_out_b_m) for k, c in enumerate(conflicts)],
+        [(k, c.area_id, c.kind, c.stream_a, c.s_in_a_m, c.s_out_a_m) for k, c in enumerate(conflicts) if c.touching]
+        + [(k, c.area_id, c.kind, c.stream_b, c.s_in_b_m, c.s_out_b_m) for k, c in enumerate(conflicts) if c.touching],
         columns=["_area", "area_id", "kind", "stream", "s_in_m", "s_out_m"])
     sides["junction"] = sides["stream"].astype(str).map(junction_of)
     veh = vehicles[["veh_id", "stream", "s_offset_m", "length_m"]].copy()
