@@ -388,8 +388,11 @@ def differences(controller: str, params: Any) -> dict[str, Any]:
 
 
 def controllers_of(method: str) -> tuple[str, ...]:
-    """The settings namespaces a method uses (sumo and follower: none)."""
-    return (method, "hv") if method in ("ncl", "cl", "fcfs", "batch", "optimal") else ()
+    """The settings namespaces a method uses (sumo and follower: none; a user's controller: hv, which drives
+    its HVs, :func:`ncl_sumo.controllers.registry.build_controllers`)."""
+    if method in ("ncl", "cl", "fcfs", "batch", "optimal"):
+        return (method, "hv")
+    return () if method in ("sumo", "follower") else ("hv",)
 
 
 def record(settings: Settings | None, method: str) -> dict:

@@ -42,6 +42,12 @@ def test_parse_nested_tuple_and_bool():
     assert hash(s) == hash(S.parse_settings(list(reversed(s.as_args()))))  # frozen, order-free
 
 
+def test_a_user_controllers_run_records_the_hv_settings_that_drive_its_hvs():
+    s = S.parse_settings(["hv.min_gap_m=1.5"])
+    assert S.record(s, "docs/examples/right_hand_rule.py:RightHandRule")["changed"] == {"hv.min_gap_m": 1.5}
+    assert S.record(s, "sumo")["changed"] == {} and S.record(s, "follower")["changed"] == {}  # SUMO / IDM drive HVs
+
+
 def test_dependent_fields_of_one_dataclass_are_set_together():
     """cost_horizon_s must lie in [horizon_s, lookahead_s]: raising both at once must pass the
     check against the new lookahead, in either order on the command line; one alone is refused."""
