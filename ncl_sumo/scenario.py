@@ -154,24 +154,24 @@ def conflict_areas(streams: tuple[Stream, ...], length_m: float = VEHICLE_LENGTH
             a, b = streams[i], streams[j]
             if a.from_lane == b.from_lane:
                 continue  # a diverge: the two queue in one lane, the leader rule handles them
-            size = (length_m, width_m)
             overlap = swept[i].intersection(swept[j])
-            if overlap.area < MIN_CONFLICT_AREA_M2 and margin_m > 0:
-                size = (length_m + margin_m, width_m + margin_m)
+            near = overlap.area < MIN_CONFLICT_AREA_M2 and margin_m > 0  # only within the margin, if at all
+            if near:
                 overlap = grown_of(i).intersection(grown_of(j))
+            size = (length_m + margin_m, width_m + margin_m) if near else (length_m, width_m)
             if overlap.area < MIN_CONFLICT_AREA_M2:
                 continue  # bodies never meet (tools/describe_network.py lists SUMO foes like that)
             kind = "merge" if a.to_lane == b.to_lane else "crossing"
             sa = _interval_on(a, overlap, *size)
             sb = _interval_on(b, overlap, *size)
-            if size[0] != length_m:  # a near pair: no part of its area before the junction entry, where
+            if near:  # a near pair: no part of its area before the junction entry, where
                 # cars wait side by side at their lines within the margin of each other (two-lane four-arm net)
                 sa = (max(sa[0], a.junction_in_s_m), max(sa[1], a.junction_in_s_m))
                 sb = (max(sb[0], b.junction_in_s_m), max(sb[1], b.junction_in_s_m))
             if kind == "merge":  # after the merge the two share a lane: the area ends where the junction does
                 sa = (sa[0], a.junction_out_s_m)
                 sb = (sb[0], b.junction_out_s_m)
-            out.append(ConflictArea(len(out), a.stream_id, b.stream_id, kind, *sa, *sb, touching=size[0] == length_m))
+            out.append(ConflictArea(len(out), a.stream_id, b.stream_id, kind, *sa, *sb, touching=not near))
     return tuple(out)
 
 

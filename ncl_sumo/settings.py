@@ -316,11 +316,11 @@ def apply_separation(controller: str, params: Any, separation_s: float | None) -
     if separation_s is None:
         return params
     if controller in ("ncl", "cl"):
-        return _replace(params, ("lattice", "cav_gap_s"), separation_s)
+        return _replace_many(params, {("lattice", "cav_gap_s"): separation_s})
     if controller == "fcfs":
-        return _replace(params, ("grant", "buffer_s"), separation_s)
+        return _replace_many(params, {("grant", "buffer_s"): separation_s})
     if controller in ("batch", "optimal"):
-        return _replace(params, ("reservation", "grant", "buffer_s"), separation_s)
+        return _replace_many(params, {("reservation", "grant", "buffer_s"): separation_s})
     return params  # hv: HVs do not use it
 
 
@@ -333,12 +333,6 @@ def effective_separation(method: str, settings: Settings | None) -> float | None
     if method in ("ncl", "cl"):
         return float(params.lattice.cav_gap_s)
     return float(params.grant.buffer_s if method == "fcfs" else params.reservation.grant.buffer_s)
-
-
-def _replace(obj: Any, path: tuple[str, ...], value: Any) -> Any:
-    head, *rest = path
-    new = _replace(getattr(obj, head), tuple(rest), value) if rest else value
-    return dataclasses.replace(obj, **{head: new})
 
 
 def _replace_many(obj: Any, values: dict[tuple[str, ...], Any]) -> Any:

@@ -272,6 +272,12 @@ class HVController:
             self._conflicts[info.veh_id] = cached
         return cached
 
+    def _rows(self, world: World) -> tuple[np.ndarray, np.ndarray]:
+        """Every vehicle's conflict rows stacked: (owner (R,), rows (R, 5)), R = 0 when none."""
+        iv = [self._conflict_intervals(world, i) for i in range(world.n)]
+        owner = np.repeat(np.arange(world.n), [len(x) for x in iv])
+        return owner, (np.concatenate(iv) if iv else np.zeros((0, 5)))
+
     def conflict_distance(self, world: World, i: int) -> float:
         """Distance from vehicle i's front to its first conflict area not yet cleared [m] (∞: none)."""
         iv = self._conflict_intervals(world, i)
@@ -328,13 +334,11 @@ class HVController:
         """(P, A) penalty for passing, within the horizon or while braking (``brake_mps2``) after
         it, the stop position the junction norm gives each player (:mod:`ncl_sumo.models.hv_rules`)."""
         penalty = np.zeros(ro.s_m.shape[:2])
-        iv = [self._conflict_intervals(world, i) for i in range(world.n)]
-        if not any(len(x) for x in iv):
+        owner, rows = self._rows(world)
+        if not len(rows):
             self._commit_s.clear()
             self._claim_at_commit.clear()
             return penalty
-        owner = np.repeat(np.arange(world.n), [len(x) for x in iv])
-        rows = np.concatenate(iv)
         committed = committed_rows(world.s_m, speed, rows, owner, self.params.right_of_way)
         keys = [(world.ids[o], int(st)) for o, st in zip(owner, rows[:, STREAM])]
         rw = self.params.right_of_way
@@ -472,13 +476,13 @@ class HVController:
                                       Footprints(*now(gv), length[gv, None], width[gv, None]),
                                       self.params.contact_margin_m)[:, 0, None, None]
         worse = depth - depth_now
-        aside = self._waiting_for_committed(world, gu, gv)
-        if aside.any():
+        hit = np.flatnonzero((worse > 1e-9).any(axis=(1, 2)))  # pairs the margin penalises at all
+        k = hit[self._waiting_for_committed(world, gu[hit], gv[hit])] if hit.size else hit
+        if k.size:
             # A committed vehicle passing one that waits for it at its entry keeps real
             # clearance, not the margin: the margin held a right turn whose rear swings past the
             # car waiting beside it on the next lane, which waited for the turn for good (skewed
             # net, ROP 0.6, seed 2: nine vehicles deadlocked behind the two).
-            k = np.flatnonzero(aside)
             _, depth0 = self._pair_risk(ro, u[k], v[k], length[pl], width[pl], margin_m=0.0)
             depth0_now = box_contact_depth(Footprints(*now(gu[k]), length[gu[k], None], width[gu[k], None]),
                                            Footprints(*now(gv[k]), length[gv[k], None], width[gv[k], None]),
@@ -538,11 +542,9 @@ class HVController:
         if not self.params.keep_clear or len(a) == 0:
             return np.zeros(len(a), dtype=bool)
         rw, n = self.params.right_of_way, world.n
-        iv = [self._conflict_intervals(world, i) for i in range(n)]
-        if not any(len(x) for x in iv):
+        owner, rows = self._rows(world)
+        if not len(rows):
             return np.zeros(len(a), dtype=bool)
-        owner = np.repeat(np.arange(n), [len(x) for x in iv])
-        rows = np.concatenate(iv)
         speed = np.maximum(world.speed_mps, 0.0)
         rear = world.s_m[owner] - np.array([inf.length_m for inf in world.info])[owner]
         committed = np.bincount(owner, committed_rows(world.s_m, speed, rows, owner, rw) & (rear < rows[:, S_OUT]),
