@@ -112,3 +112,26 @@ def test_resolve_every_s_re_solves_instead_of_re_fitting():
                  time_s=w0.time_s + 0.1)
     c1 = ctrl.decide(w1, np.ones(2, dtype=bool))
     assert c1.events.get("optimal_solve") == 1 and "optimal_refit" not in c1.events
+
+
+def test_a_programme_highs_reports_a_solve_error_on_is_solved_on_its_shifted_twin():
+    """Found by Hypothesis 6.177 in CI: on this five-car scene SciPy 1.17's HiGHS returns "Solve
+    error" (status 4) for the warm-started programme, presolve on or off. The solver retries with
+    the time variables shifted to their lower bounds; the result must be the proven optimum, equal
+    to brute force over every crossing order."""
+    from test_optimal import brute_force
+
+    from ncl_sumo.models.arrival import SpeedLimits
+    from ncl_sumo.models.optimal import Occupied, Vehicle
+    lim = SpeedLimits(4.42)
+    spec = [("v0", 1.0, [1, 3, 5], 25.0, [30.5, 30.5, 31.0], 2), ("v1", 2.0, [2, 4, 5], 25.0, [30.5, 30.5, 31.0], 3),
+            ("v2", 1.0, [0, 3, 4], 15.0, [20.5] * 3, 1), ("v3", 1.0, [0, 1, 2], 16.0, [21.5] * 3, 0),
+            ("v4", 1.0, [0, 1, 2], 19.0, [24.5] * 3, 0)]
+    cars = [Vehicle(v, 0.0, v0, lim, a, [d] * 3, d_out, s, lane=s) for v, v0, a, d, d_out, s in spec]
+    occ = [Occupied.of([1], [4], [13.0], [14.0], 1.5)]
+    st = ProgrammeSettings(separation_s=1.0, crossing="fixed", horizon_s=60.0)
+    rank = list(np.random.default_rng(5).permutation(5).astype(float))
+    for r in (None, rank):
+        s = solve(cars, occ, st, rank=r)
+        assert s.status == "optimal"
+        assert s.total_delay_s == pytest.approx(brute_force(compile_programme(cars, occ, st, tighten=False)), abs=1e-5)

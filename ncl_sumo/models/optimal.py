@@ -557,7 +557,8 @@ class Schedule:
     """A solved programme.
 
     Attributes:
-        status: ``"optimal"`` or ``"time_limit"`` (feasible, optimality not proven).
+        status: ``"optimal"``, ``"time_limit"`` or ``"solver_error"`` (HiGHS failed even on the
+            shifted programme; the greedy incumbent); the last two are feasible, not proven optimal.
         gate_s: (n,) gate time of each vehicle [s, absolute] (relaxed: entry at its first area).
         windows: per vehicle, (Z, 2) [entry, exit] at its areas, in the vehicle's area order.
         delay_s: (n,) lateness of each vehicle (objective term, unweighted) [s].
@@ -661,6 +662,32 @@ def _matrix(all_rows: list[tuple[dict[int, float], float]], n_var: int) -> list[
     return [LinearConstraint(A, -np.inf, np.array([rhs for _, rhs in all_rows]))]
 
 
+def _milp(c: np.ndarray, integrality: np.ndarray, bounds: Bounds, constraints: list[LinearConstraint],
+          opts: dict, n_times: int):
+    """SciPy's milp, retried on an equivalent programme when HiGHS reports a solve error (status 4).
+
+    HiGHS 1.x as bundled with SciPy 1.17 fails with "Solve error" on some small, well-posed
+    programmes (a 17-variable one with a 40.85 s optimum found by enumeration is in
+    tests/test_optimal_warm.py); shifting the time variables to start at their lower bounds gives
+    the same programme other numerics, and HiGHS solves it."""
+    res = milp(c, integrality=integrality, bounds=bounds, constraints=constraints, options=opts)
+    if res.status != 4:
+        return res
+    shift = np.concatenate([bounds.lb[:n_times], np.zeros(len(c) - n_times)])
+    (con,) = constraints
+    shifted = milp(c, integrality=integrality, bounds=Bounds(bounds.lb - shift, bounds.ub - shift),
+                   constraints=[LinearConstraint(con.A, con.lb, con.ub - con.A @ shift)], options=opts)
+    if shifted.status == 4:
+        return res
+    if shifted.x is not None:
+        shifted.x = shifted.x + shift
+        shifted.fun = float(shifted.fun) + float(c @ shift)
+    dual = getattr(shifted, "mip_dual_bound", None)
+    if dual is not None:
+        shifted.mip_dual_bound = float(dual) + float(c @ shift)
+    return shifted
+
+
 def solve_programme(prog: Programme, settings: ProgrammeSettings = ProgrammeSettings()
                     ) -> tuple[str, np.ndarray, float, float, int]:
     """(status, node times, objective, dual bound, binaries) of the MILP; raises InfeasibleSchedule."""
@@ -680,16 +707,15 @@ def solve_programme(prog: Programme, settings: ProgrammeSettings = ProgrammeSett
     opts = {"mip_rel_gap": settings.mip_rel_gap, "presolve": True}
     if settings.time_limit_s is not None:
         opts["time_limit"] = settings.time_limit_s
-    res = milp(c, integrality=integrality, bounds=bounds, constraints=_matrix(out.rows + out.bin_rows, N + n_bin),
-               options=opts)
+    res = _milp(c, integrality, bounds, _matrix(out.rows + out.bin_rows, N + n_bin), opts, N)
     if res.status == 2:
         raise InfeasibleSchedule(f"no schedule meets the constraints ({res.message})")
     inc = prog.incumbent
     if res.x is None and inc is None:
         raise RuntimeError(f"HiGHS stopped without a schedule: {res.message}")
-    status = "optimal" if res.status == 0 else "time_limit"
+    status = {0: "optimal", 1: "time_limit"}.get(res.status, "solver_error")
     x, fun = (res.x[:N], float(res.fun) - const) if res.x is not None else (inc, np.inf)
-    if status == "time_limit" and inc is not None and objective(prog, inc) < fun:
+    if status != "optimal" and inc is not None and objective(prog, inc) < fun:
         x, fun = inc, objective(prog, inc)  # stopped early: the better of HiGHS's incumbent and the greedy one
     dual = getattr(res, "mip_dual_bound", None)
     dual = float(dual) - const if dual is not None and np.isfinite(dual) else (fun if status == "optimal" else 0.0)
