@@ -1,9 +1,16 @@
 """Shared fixtures: the bundled networks and short real-SUMO runs, cached per session."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# CI (HYPOTHESIS_PROFILE=ci, set by .ci/run) draws the same examples on every run, so a red CI
+# is a change in the code or in a dependency, never a lucky draw; locally the draws stay random.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 ROOT = Path(__file__).resolve().parent.parent
 XXJH = ROOT / "networks" / "xxjh.net.xml"
