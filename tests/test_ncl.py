@@ -563,3 +563,61 @@ def test_a_vehicle_that_commits_while_yielding_keeps_yielding() -> None:
         t_a, t_b = first_time(sim.trajectory("a0"), area.s_in_a_m), first_time(sim.trajectory("b0"), area.s_in_b_m)
         assert (t_b < t_a) is yielded
         assert not any(any_overlap(w) for w in sim.worlds) and sim.events.get("fallback", 0) == 0
+
+
+def test_a_car_committed_earlier_but_standing_keeps_behind_one_that_went_ahead_of_it() -> None:
+    """Found on the four-arm two-lane net (CL, ROP 0.6, seed 1): a car crept 3 mm past its hold
+    line at t = 111 s (committed from then on) and stood; a car committed at 112 s crossed in
+    front of its standstill; at 115 s the first set off, planned first by commitment time as if
+    the second were not there, and entered their area 0.47 s after it (a CAV–CAV PET of 0.47 s).
+    The last plans' order at the shared area comes before the commitment time."""
+    from ncl_sumo.controllers.ncl_frame import Frame, Memory
+
+    ctrl = NCLController(CROSS)
+    key_a = [r for r in ctrl.zones[A.stream_id] if r[3] == B.stream_id][0]
+    key = key_a[0]
+    sim = Sim(CROSS, ctrl)
+    hold = min(key_a[1] - ctrl.cfg.lattice.zone_margin_m, A.junction_in_s_m)
+    sim.add("a0", A, hold + 0.003, 0.0)  # standing just past its hold line: committed
+    sim.add("b0", B, key_a[1] - 3.0, CAV.vstar_mps)  # about to cross: committed, its plan goes first
+    sim.step(0.0)
+    world = sim.worlds[-1]
+    mem = Memory(committed_at={"a0": -4.0, "b0": -3.0},
+                 commit_stream={"a0": A.stream_id, "b0": B.stream_id},
+                 last_zone_entry={"a0": {key: np.inf}, "b0": {key: 0.5}})
+    frame = Frame(ctrl, world, np.ones(world.n, dtype=bool), mem)
+    a0, b0 = world.ids.index("a0"), world.ids.index("b0")
+    assert {a0, b0} <= frame.committed
+    assert frame._commit_order([a0, b0]) == [b0, a0]
+    frame.run()
+    entry_a = frame.final[a0].window(key)[0]
+    exit_b = frame.final[b0].window([r for r in ctrl.zones[B.stream_id] if r[3] == A.stream_id][0][0])[1]
+    assert entry_a >= exit_b + ctrl.cfg.lattice.cav_gap_s - 1e-6
+
+
+@pytest.mark.parametrize("cav_claim_s, bound", [(None, True), (1.0, True), (9.0, False)])
+def test_an_hv_whose_claim_is_old_reserves_its_area_except_for_older_claimants(cav_claim_s, bound) -> None:
+    """Found on the four-arm two-lane net (ROP 0.6): NCL took an HV standing at its line as
+    waiting (reserving nothing), so streams of CAVs kept it there for 30 s. An HV whose claim
+    under the HV norm is ``hv_claim_s`` old reserves its area as if it set off now; a CAV whose
+    own claim is older ignores it (the norm makes the HV wait for that CAV: a cycle otherwise)."""
+    zone_b = [r for r in NCLController(CROSS).zones[B.stream_id] if r[3] == A.stream_id][0]
+    claims = {"hv": 6.0} | ({} if cav_claim_s is None else {"cav": cav_claim_s})
+    ctrl = NCLController(CROSS, hv_claims=lambda: claims)
+    sim = Sim(CROSS, ctrl)
+    sim.add("hv", B, zone_b[1] - 2.5, 0.0, cav=False)  # standing at its line
+    zone_a = [r for r in ctrl.zones[A.stream_id] if r[3] == B.stream_id][0]
+    # moving towards the junction, or waiting at its own line
+    start = (20.0, CAV.vstar_mps) if cav_claim_s is None else (zone_a[1] - 2.5, 0.0)
+    sim.add("cav", A, *start)
+    for k in range(80):
+        sim.state["hv"][1] = 0.0  # the HV keeps waiting: the reservation slides with it
+        sim.step(k * DT)
+    entered = sim.trajectory("cav").s_m.max() >= zone_a[1]
+    assert entered != bound
+    # without the claims (another HV controller, or none) the standing HV reserves nothing
+    free = Sim(CROSS, NCLController(CROSS))
+    free.add("hv", B, zone_b[1] - 2.5, 0.0, cav=False)
+    free.add("cav", A, *start)
+    free.run(8.0)
+    assert free.trajectory("cav").s_m.max() >= zone_a[1]

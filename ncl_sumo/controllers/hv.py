@@ -237,6 +237,9 @@ class HVController:
         self._commit_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → when it committed
         self._claim_at_commit: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → overdue when it committed [s]
         self._waited_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → time waited at the entry
+        # The norm's claims of the last frame, per vehicle: how long past its patience it has
+        # waited at its entry [s] (< 0: no claim). The NCL game reads them (HV starvation).
+        self.claims_s: dict[str, float] = {}
 
     # --- per-vehicle data -------------------------------------------------------------
     def _path_table(self, paths: list[Path]) -> tuple[PathTable, np.ndarray]:
@@ -338,6 +341,7 @@ class HVController:
         if not len(rows):
             self._commit_s.clear()
             self._claim_at_commit.clear()
+            self.claims_s = {}
             return penalty
         committed = committed_rows(world.s_m, speed, rows, owner, self.params.right_of_way)
         keys = [(world.ids[o], int(st)) for o, st in zip(owner, rows[:, STREAM])]
@@ -346,6 +350,10 @@ class HVController:
         patience = np.array([rw.patience_s * world.info[o].driver.theta[SAFETY] / safety_normal for o in owner])
         commit_time, claim_at_commit = self._commitments(world.time_s, keys, committed, patience)
         overdue = self._overdue(world, keys, rows, owner, committed, patience, speed, length, leader, lead_s)
+        self.claims_s = {}
+        for o, c in zip(owner, overdue):
+            vid = world.ids[o]
+            self.claims_s[vid] = max(self.claims_s.get(vid, -np.inf), float(c))
         vstar = np.array([inf.driver.vstar_mps for inf in world.info])
         is_cav = np.array([inf.is_cav for inf in world.info])
         aside = is_cav & (speed < rw.waiting_speed_mps)

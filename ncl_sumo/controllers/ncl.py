@@ -41,8 +41,8 @@ Liveness — why plans cannot wait on each other in a cycle (CAVs among themselv
   is cleared [D12]. So a vehicle inside the junction is committed, and a waiting vehicle
   blocks no area. (Waiting past the junction entry, short of the first area, looked committed
   to the HVs' norm, which then waited for the CAV while it waited for them: a gridlock.)
-- Committed vehicles are planned first, in one total order that later frames keep (when each
-  committed, then the order their previous plans held at every area they share), each
+- Committed vehicles are planned first, in one total order that later frames keep (the order
+  their previous plans held at every area they share, then when each committed), each
   around those before it only. The first of them avoids nobody but its same-lane leader, so it
   always has a plan through; each next one committed behind the earlier ones when its previous
   plan went through behind them, so that order is a total order at every area. When a real
@@ -57,8 +57,10 @@ Liveness — why plans cannot wait on each other in a cycle (CAVs among themselv
   waiting; the guard gives a stream whose front waited ``starvation_s`` level 0 (not in the paper).
 
 With HVs the argument is weaker, because HVs follow their own game: CAVs avoid predicted HV
-occupancy, an HV standing or crawling before an area is taken as waiting (it reserves nothing),
-and a committed CAV ignores HVs that can still stop (the HV norm lets it go first). An HV whose
+occupancy, an HV standing or crawling before an area is taken as waiting (it reserves nothing)
+until its claim under the HV norm is ``hv_claim_s`` old (then it reserves its areas against every
+uncommitted CAV with a younger claim, the vehicles the norm does not make it wait for), and a
+committed CAV ignores HVs that can still stop (the HV norm lets it go first). An HV whose
 game stops it inside the junction reserves its area for good; that can still hold CAVs, and the
 sweeps count such deadlocks (docs/results).
 
@@ -69,11 +71,11 @@ plans they avoid, so allocations that pose a vehicle the same problem share its 
 
 import dataclasses
 import time
-from collections.abc import Hashable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 
 import numpy as np
 
-from ncl_sumo.config import STEP_S
+from ncl_sumo.config import ACCEL_MPS2, STEP_S
 from ncl_sumo.controllers.ncl_frame import Frame, Memory
 from ncl_sumo.controllers.ncl_game import GameConfig, GameVehicle, allocations, objective, straight_equivalent_m
 from ncl_sumo.controllers.ncl_paths import PathMaps, earliest_s, stream_zones
@@ -97,8 +99,13 @@ class NCLController:
     scenario and the settings, or a cache of pure functions of them.
     """
 
-    def __init__(self, scenario: Scenario, normalized: bool = True, config: GameConfig | None = None):
+    def __init__(self, scenario: Scenario, normalized: bool = True, config: GameConfig | None = None,
+                 hv_claims: Callable[[], Mapping[str, float]] | None = None):
+        """``hv_claims``: the HV norm's claims of the last frame per vehicle id (the HV
+        controller's ``claims_s``); without it no HV reserves while it waits (see
+        :meth:`static_rows`)."""
         self.cfg = dataclasses.replace(config if config is not None else GameConfig(), normalized=normalized)
+        self.hv_claims = hv_claims
         self.scenario = scenario
         self.allocation_log: list[tuple[float, str, dict[str, int]]] = []
         self.frame_ms: list[float] = []
@@ -145,10 +152,12 @@ class NCLController:
         return exits
 
     def static_rows(self, world: World, vehs: list[GameVehicle], mask: np.ndarray, queued: np.ndarray,
-                    exits: Mapping[tuple[str, Hashable], tuple[float, str]]) -> dict[tuple[Hashable, str], list]:
-        """Rows (veh, t_enter, t_exit, gap, yields) per (zone, stream of the occupant): predicted
-        HVs and recent exits of everybody; ``yields``: an HV that can still stop before its
-        junction entry (see :meth:`_static_for`).
+                    exits: Mapping[tuple[str, Hashable], tuple[float, str]],
+                    starving: Mapping[int, float] | None = None) -> dict[tuple[Hashable, str], list]:
+        """Rows (veh, t_enter, t_exit, gap, yields, claim) per (zone, stream of the occupant):
+        predicted HVs and recent exits of everybody; ``yields``: an HV that can still stop before
+        its junction entry (see :meth:`static_for`); ``claim``: only vehicles with a shorter claim
+        under the HV norm plan around the row (∞: everybody).
 
         An HV leaves a zone as at constant speed; a free one (``queued`` False) may also arrive
         early by speeding up to its v*. A queued HV is held by its leader, so its arrival is taken
@@ -159,24 +168,42 @@ class NCLController:
         known and it starts from rest, so it reserves nothing there. Predicting it at its crawl
         (arriving early, leaving at 0.1 m/s after minutes) held committed CAVs in the junction
         while those HVs waited for them (case2 gridlocks).
+
+        Waiting must end, though: on a busy net the CAV streams, planning around nothing, could
+        keep one HV at its line for a minute (the nets sweep's remaining deadlocks). An HV in
+        ``starving`` (index → its claim under the HV norm, :mod:`ncl_sumo.models.hv_rules`:
+        before its junction entry, its claim at least ``hv_claim_s`` old) reserves its areas as
+        if it set off now from rest — entering no earlier than at full acceleration, leaving no
+        later than at half of it — so CAVs yield and its game sees the gap it waits for. Two
+        kinds of CAV ignore it, because the norm makes the HV wait for them and a CAV waiting
+        for it would close a cycle: committed ones (``yields``) and those whose own claim is at
+        least as old (``claim``). The claims are the HV controller's own (last frame), not an
+        estimate: waiting times measured here differ from the norm's (a car creeping at its line
+        keeps its claim there), and on the corridor net that difference locked a CAV and an HV
+        that each waited for the other.
         """
         lat = self.cfg.lattice
         rows: dict[tuple[Hashable, str], list] = {}
         for (vid, key), (t_exit, sid) in exits.items():
-            rows.setdefault((key, sid), []).append((vid, -np.inf, t_exit - world.time_s, None, False))
+            rows.setdefault((key, sid), []).append((vid, -np.inf, t_exit - world.time_s, None, False, np.inf))
+        starving = starving or {}
         for vh in vehs:
             if mask[vh.i] or vh.stream is None:
                 continue
             s, v, L = float(world.s_m[vh.i]), max(float(world.speed_mps[vh.i]), 0.0), world.info[vh.i].length_m
             vmax = max(world.info[vh.i].driver.vstar_mps, v)
             yields = s + v * v / (2.0 * self.cfg.hv_commit_decel_mps2) < vh.junction_in_s_m
+            claim = starving.get(vh.i, np.inf)
             for z in vh.zones:
                 lo, hi = z.s_in_m - lat.hv_margin_m, z.s_out_m + lat.hv_margin_m + L  # front enters / rear leaves
                 if s >= hi:
                     continue
                 if s < z.s_in_m and v < self.cfg.hv_crawl_mps:
-                    continue  # standing or crawling before it: waiting, its position is known
-                if v <= 1e-3:  # standing in the zone: there for good
+                    if vh.i not in starving:
+                        continue  # standing or crawling before it: waiting, its position is known
+                    te = earliest_s(max(lo - s, 0.0), v, vmax, ACCEL_MPS2) if s < lo else -np.inf
+                    tx = earliest_s(hi - s, v, vmax, 0.5 * ACCEL_MPS2)
+                elif v <= 1e-3:  # standing in the zone: there for good
                     te, tx = -np.inf, np.inf
                 else:
                     if s >= lo:
@@ -184,25 +211,27 @@ class NCLController:
                     else:
                         te = (lo - s) / v if queued[vh.i] else earliest_s(lo - s, v, vmax, lat.accel_max_mps2)
                     tx = (hi - s) / v
-                rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s, yields))
+                rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s, yields, claim))
         return rows
 
     def static_for(self, vid: str, s_m: float, vh: GameVehicle, rows: dict, mask_cav: dict[str, bool],
-                    committed: bool) -> Reservations:
+                    committed: bool, claim_s: float = -np.inf) -> Reservations:
         """The static rows that concern vehicle ``vid`` at ``s_m``. Zones it has entered are
         skipped: the gap to whoever left before was checked when it entered. A committed CAV
         [D12] does not plan around HVs that can still stop before their junction entry: under
         the HV norm (:mod:`ncl_sumo.models.hv_rules`) they wait there for a committed vehicle,
         and a CAV that cannot stop any more has no plan that would give them the area (it
-        fell back to emergency braking inside the junction, where it then blocked everyone)."""
+        fell back to emergency braking inside the junction, where it then blocked everyone).
+        ``claim_s``: the vehicle's own claim under the HV norm (−∞: none), for the rows of
+        starving HVs (see :meth:`static_rows`)."""
         lat = self.cfg.lattice
         slack = 0.0 if committed else self.cfg.plan_slack_s
         z_idx, te, tx, gap = [], [], [], []
         for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
             if s_m >= z.s_in_m:
                 continue
-            for owner, a, b, g, yields in rows.get((z.key, other), ()):
-                if owner == vid or (committed and yields):
+            for owner, a, b, g, yields, claim in rows.get((z.key, other), ()):
+                if owner == vid or (committed and yields) or claim_s >= claim:
                     continue
                 z_idx.append(k)
                 te.append(a)

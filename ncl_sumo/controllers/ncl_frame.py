@@ -92,15 +92,32 @@ class Frame:
         """Every planned vehicle's lattice (``self.planners``) with its static reservations
         (``self.statics``); returns those committed by their own state [D12]."""
         w, ctrl = self.w, self.c
-        rows = ctrl.static_rows(w, self.vehs, self.mask, self._queued(), self.exits)
+        queued = self._queued()
+        self._claims = ctrl.hv_claims() if ctrl.hv_claims is not None else {}
+        rows = ctrl.static_rows(w, self.vehs, self.mask, queued, self.exits, self._starving_hvs(queued))
         mask_cav = {w.ids[i]: bool(self.mask[i]) for i in range(w.n)}
         egos = [self._ego(i) for i in self.planned]
         committed = [self._committed_ego(e) for e in egos]
-        statics = [ctrl.static_for(w.ids[i], float(w.s_m[i]), self.vehs[i], rows, mask_cav, c)
+        claims = self._claims
+        statics = [ctrl.static_for(w.ids[i], float(w.s_m[i]), self.vehs[i], rows, mask_cav, c,
+                                   claims.get(w.ids[i], -np.inf))
                    for i, c in zip(self.planned, committed)]
         self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
         self.statics = dict(zip(self.planned, statics))
         return {i for i, c in zip(self.planned, committed) if c}
+
+    def _starving_hvs(self, queued: np.ndarray) -> dict[int, float]:
+        """HVs before their junction entry, not queued, whose claim under the HV norm is at least
+        ``hv_claim_s`` old → that claim (they reserve their areas, see
+        ``NCLController.static_rows``)."""
+        w, limit = self.w, self.c.cfg.hv_claim_s
+        out = {}
+        for i in range(w.n):
+            claim = self._claims.get(w.ids[i], -np.inf)
+            if (claim >= limit and not self.mask[i] and not queued[i] and self.vehs[i].stream is not None
+                    and float(w.s_m[i]) < self.vehs[i].junction_in_s_m):
+                out[i] = claim
+        return out
 
     def _queued(self) -> np.ndarray:
         """(n,) uncontrolled vehicles close behind their leader (see ``NCLController.static_rows``)."""
@@ -306,11 +323,19 @@ class Frame:
         return by_junction, free
 
     def _commit_order(self, members: list[int]) -> list[int]:
-        """The fixed order in which committed vehicles [D12] are planned: by when they became
-        committed (a later commitment never reorders, hence never slows, an earlier one), and
-        among those committed in the same frame by who their last plans had first at every
-        conflict area they share (those plans were separated when they were made, so this
-        order keeps them feasible); then by first entry, then furthest past the commitment point."""
+        """The fixed order in which committed vehicles [D12] are planned: first by who their last
+        plans had first at every conflict area they share (those plans were separated when they
+        were made, so this order keeps them feasible), otherwise by when they became committed
+        (a later commitment never reorders, hence never slows, an earlier one), then by first
+        entry, then furthest past the commitment point.
+
+        The last plans' order comes first because a later-committed vehicle may have gone ahead
+        of an earlier one: past a committed car standing at its hold line (everyone planned
+        before it avoids its standstill, see :meth:`_plan_committed`), or into a gap its slower
+        plan left. Ordered by commitment alone, the earlier car then planned as if the later one
+        were not there (four-arm two-lane net, CL, seed 1: a car standing 3 mm past its hold line
+        since t = 111 s set off at 115 s into the area a car committed at 112 s was crossing; CAV–
+        CAV PET 0.47 s)."""
         w, m = self.w, self.mem
         entry = {i: m.last_zone_entry.get(w.ids[i], {}) for i in members}
 
@@ -320,16 +345,12 @@ class Frame:
         def before(j: int, i: int) -> bool:  # j's last plan entered a zone shared with i first
             return any(t < entry[i][k] for k, t in entry[j].items() if k in entry[i])
 
-        groups: dict[float, list[int]] = {}
-        for i in members:
-            groups.setdefault(self.committed_at.get(w.ids[i], w.time_s), []).append(i)
+        todo = sorted(members, key=lambda i: (self.committed_at.get(w.ids[i], w.time_s), key(i)))
         order: list[int] = []
-        for t in sorted(groups):
-            todo = sorted(groups[t], key=key)
-            while todo:  # topological order of "before"; a cycle (rare) falls back to the key
-                head = next((i for i in todo if not any(before(j, i) for j in todo if j != i)), todo[0])
-                order.append(head)
-                todo.remove(head)
+        while todo:  # topological order of "before"; a cycle (rare) falls back to commitment
+            head = next((i for i in todo if not any(before(j, i) for j in todo if j != i)), todo[0])
+            order.append(head)
+            todo.remove(head)
         return order
 
     def _plan_committed(self, members: list[int]) -> None:

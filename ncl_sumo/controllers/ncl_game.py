@@ -35,6 +35,10 @@ class GameConfig:
     # commitment, hv_rules.RightOfWayParams.commit_decel_mps2) yields to committed CAVs
     hv_commit_decel_mps2: float = DECEL_MPS2
     hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController.static_rows)
+    # An HV whose claim under the HV norm (hv_rules: how long past its patience it has waited at its
+    # entry) is this old reserves its areas as if it started now (inf: off; see
+    # NCLController.static_rows): the HVs' counterpart of starvation_s, not in the paper.
+    hv_claim_s: float = 4.0
     # An uncommitted vehicle plans with this much more than the separation, a committed one with
     # the separation itself: the slack absorbs the difference between a plan and what the other
     # vehicle then does (a late exit), so that commitment rarely finds the separation broken.
@@ -43,8 +47,9 @@ class GameConfig:
 
     def __post_init__(self) -> None:
         if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0 \
-                or not self.plan_slack_s >= 0:
-            raise UserError("NCL game: turn_slope, min_distance_m, starvation_s must be > 0, exit_memory_s, plan_slack_s >= 0")
+                or not self.plan_slack_s >= 0 or not self.hv_claim_s >= 0:
+            raise UserError("NCL game: turn_slope, min_distance_m, starvation_s must be > 0, "
+                            "exit_memory_s, plan_slack_s, hv_claim_s >= 0")
 
 
 def allocations(stream_ids: Sequence[str]) -> list[dict[str, int]]:

@@ -35,10 +35,11 @@ def build_controllers(method: AnyMethod, scenario: Scenario,
     if method is Method.OPTIMAL:
         return OptimalController(scenario, params_for("optimal", settings)), HVController(scenario, params_for("hv", settings))
     params = params_for(method.value, settings)
+    hv = HVController(scenario, params_for("hv", settings))
     if method in (Method.NCL, Method.CL):
-        cav = NCLController(scenario, normalized=method is Method.NCL, config=params)
+        cav = NCLController(scenario, normalized=method is Method.NCL, config=params, hv_claims=lambda: hv.claims_s)
     elif method is Method.FCFS:
         cav = FCFSController(scenario, params)
     else:
         cav = BatchController(scenario, params)
-    return cav, HVController(scenario, params_for("hv", settings))
+    return cav, hv
