@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -38,6 +39,7 @@ from ncl_sumo.calibration.pipeline import calibrate
 from ncl_sumo.calibration.recovery import RECOVERY_SETTINGS, compare, export_runs, simulate
 from ncl_sumo.cli import main as cli_main
 from ncl_sumo.config import DriverPopulation
+from ncl_sumo.controllers.hv import DecisionRecord, recording
 from ncl_sumo.errors import UserError
 
 
@@ -105,3 +107,19 @@ def test_types_are_recovered_with_ari_0_8(recovered) -> None:
                    strict=False)
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok
+
+
+def test_recording_the_game_changes_no_trajectory(tmp_path: Path, xxjh_net: Path) -> None:
+    """The diagnosis hook only reads: the same run with and without it is byte-identical, and what it
+    records adds up to the payoffs the HVs chose from."""
+    plain = simulate(xxjh_net, tmp_path / "plain", seed=1, duration_s=30.0)
+    records: list[DecisionRecord] = []
+    with recording(records.append):
+        seen = simulate(xxjh_net, tmp_path / "seen", seed=1, duration_s=30.0)
+    assert (plain / "trajectories.csv").read_bytes() == (seen / "trajectories.csv").read_bytes()
+    assert len(records) > 100
+    for r in records:
+        th = np.asarray(r.theta)
+        rebuilt = th[0] * r.f_eff + th[1] * r.f_comf + th[2] * r.f_safe - r.rules - r.pair_penalty
+        np.testing.assert_allclose(r.payoff, rebuilt, atol=1e-9)
+        assert r.xy.shape == (6, 10, 2) and r.others_xy.shape == (len(r.others), 10, 2)

@@ -4,8 +4,10 @@ At decision point p the driver chose among M candidate trajectories with feature
 ``f[p, m] ∈ R³`` (efficiency, comfort, safety); the expert's own is ``m = e_p``. With R = θ·f,
 
     P(ζ_m | θ) = exp(θ·f_m) / Σ_j exp(θ·f_j)                                  Eqs. 5, 6
-    L(θ)  = (1/P) Σ_p log P(ζ_{e_p} | θ) − λ‖θ‖²                               Eqs. 7, 9
-    ∇L(θ) = (1/P) Σ_p (f[p, e_p] − E_{P(·|θ)}[f[p, ·]]) − 2λθ                   Eqs. 8, 10
+    L(θ)  = (1/P) Σ_p log P(ζ_{e_p} | θ) − λ Σ_k (s_k θ_k)²                    Eqs. 7, 9
+    ∇L(θ) = (1/P) Σ_p (f[p, e_p] − E_{P(·|θ)}[f[p, ·]]) − 2λ s² θ               Eqs. 8, 10
+
+with s_k the spread of feature k within the candidate sets (:func:`feature_scale`).
 
 Candidates may carry a count c_m (several of the driver's actions lead to the same one, as
 "maintain", "decelerate" and "brake" at a standstill): P ∝ c_m exp(θ·f_m), the likelihood of
@@ -22,7 +24,15 @@ recorded choice noise, and ratios (between weights, between types) are scale-fre
 drop the feature factor from the expectation; the forms above are the standard ones.
 The penalty is on the *mean* log-likelihood (per decision point): with it on the sum, as
 before, the estimate's scale grew with the amount of data (a fit on four recordings gave
-θ_efficiency ≈ 85 where one gave ≈ 50). L is concave, so the default solver is scipy's
+θ_efficiency ≈ 85 where one gave ≈ 50). And it is on θ_k in units of its feature's spread
+s_k (the root mean within-set standard deviation): the information a decision point carries
+about θ_k is about s_k², and the spreads differ by orders of magnitude (simulated
+traffic, 180 s: 0.005 for f_eff, 0.0006 for f_comf, 0.03 for f_safe), so a plain λ‖θ‖² with λ =
+1e-5 was as strong as the data on θ_efficiency and halved it (θ / T = 82 came out 42 on the HV
+game's own features and choice sets, 85 with λ = 0). λ = 1e-5 on s·θ: at the optimum a
+point's information is far below s_k² (the choice is peaked), and on the game's own features
+the conservative θ_safety (θ / T = 84.4) came out 65.0 with λ = 1e-3, 78.9 with 1e-4, 81.7 with
+1e-5 and 82.1 with λ = 0. L is concave, so the default solver is scipy's
 L-BFGS-B on −L with bounds θ ≥ 0 (the reward weights are non-negative, SPEC §2).
 ``method="gradient"`` runs Algorithm 1 instead: projected gradient ascent
 ``θ ← max(θ + α ∇L, 0)`` from ``|N(0, 0.05)|``; the default step α = 1/C, C an upper bound on
@@ -47,7 +57,7 @@ from scipy.optimize import minimize
 from scipy.special import logsumexp
 
 N_FEATURES = 3
-DEFAULT_L2 = 1e-5  # λ per decision point: its curvature 2λ is < 1 % of a feature's per-point information (variance ~1e-2)
+DEFAULT_L2 = 1e-5  # λ per decision point on s·θ (s: feature spreads), as weak as keeps θ finite (module docstring)
 BOOTSTRAP_SAMPLES = 40
 CV_FOLDS = 5
 PENALTY_SHIFT = 0.1  # a refit with λ/10 moving a weight by more than this share: the penalty, not the data, sets it
@@ -125,23 +135,41 @@ class Demonstrations:
             np.concatenate([pad(ones(p), 1.0) for p in parts]) if counted else None)
 
 
+def feature_scale(demos: Demonstrations) -> np.ndarray:
+    """(3,) s_k: root mean over decision points of the standard deviation of feature k among the
+    point's valid candidates (unweighted); 1 for a feature that never varies (its θ then has no
+    information and no penalty would hold it either way)."""
+    if demos.n_points == 0:
+        return np.ones(N_FEATURES)
+    v = demos.valid[..., None]
+    n = np.maximum(demos.valid.sum(axis=1), 1)[:, None]
+    f = np.where(v, demos.features, 0.0)
+    mean = f.sum(axis=1) / n
+    var = np.where(v, (demos.features - mean[:, None]) ** 2, 0.0).sum(axis=1) / n
+    s = np.sqrt(var.mean(axis=0))
+    return np.where(s > 1e-12, s, 1.0)
+
+
 def choice_probabilities(theta: np.ndarray, demos: Demonstrations) -> np.ndarray:
     """(P, M) P(ζ_m | θ) of Eq. 6 (zero for invalid candidates)."""
     logits = demos.logits(theta)
     return np.exp(logits - logsumexp(logits, axis=1, keepdims=True))
 
 
-def objective(theta: np.ndarray, demos: Demonstrations, l2: float = DEFAULT_L2) -> tuple[float, np.ndarray]:
-    """(L(θ), ∇L(θ)) of Eqs. 9–10 with [D8]: mean log-likelihood per decision point − λ‖θ‖²."""
+def objective(theta: np.ndarray, demos: Demonstrations, l2: float = DEFAULT_L2,
+              scale: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+    """(L(θ), ∇L(θ)) of Eqs. 9–10 with [D8]: mean log-likelihood per decision point − λ‖s·θ‖²
+    (``scale`` s, default :func:`feature_scale` of ``demos``)."""
     theta = np.asarray(theta, float)
+    s2 = (feature_scale(demos) if scale is None else np.asarray(scale, float)) ** 2
     n = max(demos.n_points, 1)
     logits = demos.logits(theta)
     log_z = logsumexp(logits, axis=1)
     rows = np.arange(demos.n_points)
-    value = float(np.sum(logits[rows, demos.expert] - log_z) / n - l2 * theta @ theta)
+    value = float(np.sum(logits[rows, demos.expert] - log_z) / n - l2 * theta @ (s2 * theta))
     prob = np.exp(logits - log_z[:, None])
     expected = np.einsum("pm,pmk->pk", prob, np.where(demos.valid[..., None], demos.features, 0.0))
-    grad = (demos.features[rows, demos.expert] - expected).sum(axis=0) / n - 2.0 * l2 * theta
+    grad = (demos.features[rows, demos.expert] - expected).sum(axis=0) / n - 2.0 * l2 * s2 * theta
     return value, grad
 
 
@@ -166,7 +194,7 @@ class IrlResult:
     """Fitted weights θ = (efficiency, comfort, safety) and how the fit went."""
 
     theta: np.ndarray
-    objective: float  # L(θ): mean log-likelihood − λ‖θ‖²
+    objective: float  # L(θ): mean log-likelihood − λ‖s·θ‖²
     mean_log_likelihood: float  # without the penalty
     n_points: int
     iterations: int
@@ -183,11 +211,13 @@ def _curvature_bound(demos: Demonstrations) -> float:
 
 def fit_theta(demos: Demonstrations, l2: float = DEFAULT_L2, method: str = "lbfgs",
               theta0: np.ndarray | None = None, rng: np.random.Generator | None = None,
-              learning_rate: float | None = None, epochs: int = 20000, tol: float = 1e-6) -> IrlResult:
+              learning_rate: float | None = None, epochs: int = 20000, tol: float = 1e-6,
+              scale: np.ndarray | None = None) -> IrlResult:
     """Maximise L(θ) subject to θ ≥ 0 (module docstring).
 
     Args:
-        l2: λ of Eq. 9, per decision point (> 0 keeps θ finite when the experts always pick the best candidate).
+        l2: λ of Eq. 9, per decision point, on s·θ (> 0 keeps θ finite when the experts always
+            pick the best candidate); ``scale`` s (default :func:`feature_scale` of ``demos``).
         method: ``"lbfgs"`` (scipy L-BFGS-B) or ``"gradient"`` (Algorithm 1).
         theta0: start; default zeros (lbfgs) or |N(0, 0.05)| from ``rng`` (gradient).
         learning_rate, epochs: Algorithm 1's α (default 1/curvature bound) and E.
@@ -198,25 +228,26 @@ def fit_theta(demos: Demonstrations, l2: float = DEFAULT_L2, method: str = "lbfg
     if not l2 >= 0.0:
         raise ValueError(f"l2 must be >= 0, got {l2}")
     n = demos.n_points
+    scale = feature_scale(demos) if scale is None else np.asarray(scale, float)
 
     def done(theta: np.ndarray, iterations: int, converged: bool) -> IrlResult:
-        return IrlResult(theta, objective(theta, demos, l2)[0], float(point_log_likelihood(theta, demos).mean()), n,
-                         iterations, converged, method)
+        return IrlResult(theta, objective(theta, demos, l2, scale)[0], float(point_log_likelihood(theta, demos).mean()),
+                         n, iterations, converged, method)
 
     if method == "lbfgs":
         x0 = np.zeros(N_FEATURES) if theta0 is None else np.asarray(theta0, float)
-        neg = lambda th: tuple(-x for x in objective(th, demos, l2))  # noqa: E731
+        neg = lambda th: tuple(-x for x in objective(th, demos, l2, scale))  # noqa: E731
         res = minimize(neg, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, None)] * N_FEATURES,
                        options={"maxiter": 1000, "gtol": tol, "ftol": 1e-14})
         return done(np.asarray(res.x, float), int(res.nit), bool(res.success))
     if method == "gradient":
         rng = rng if rng is not None else np.random.default_rng(0)
         theta = np.abs(rng.normal(0.0, 0.05, N_FEATURES)) if theta0 is None else np.asarray(theta0, float).copy()
-        alpha = learning_rate if learning_rate is not None else 1.0 / (_curvature_bound(demos) + 2.0 * l2)
+        alpha = learning_rate if learning_rate is not None else 1.0 / (_curvature_bound(demos) + 2.0 * l2 * scale.max() ** 2)
         converged = False
         epoch = 0
         for _epoch in range(1, epochs + 1):
-            grad = objective(theta, demos, l2)[1]
+            grad = objective(theta, demos, l2, scale)[1]
             new = np.maximum(theta + alpha * grad, 0.0)
             step = new - theta
             theta = new
@@ -319,9 +350,10 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
     theta = np.asarray(fit.theta, float)
     vehicles, inverse = np.unique(vehicle_of, return_inverse=True)
     rows_of = [np.flatnonzero(inverse == k) for k in range(len(vehicles))]
-    refit = lambda d: fit_theta(d, l2, "lbfgs", theta0=theta).theta  # noqa: E731
+    scale = feature_scale(demos)  # every refit keeps the full data's penalty
+    refit = lambda d: fit_theta(d, l2, "lbfgs", theta0=theta, scale=scale).theta  # noqa: E731
 
-    info = -mean_log_likelihood_hessian(theta, demos) * demos.n_points + 2.0 * l2 * demos.n_points * np.eye(N_FEATURES)
+    info = -mean_log_likelihood_hessian(theta, demos) * demos.n_points + 2.0 * l2 * demos.n_points * np.diag(scale ** 2)
     try:
         se = np.sqrt(np.clip(np.diag(np.linalg.inv(info)), 0.0, None))
         if np.linalg.cond(info) > 1e12:
@@ -352,7 +384,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
             un.append(_uniform(demos.subset(test)))
         held, uni = float(np.concatenate(ll).mean()), float(np.concatenate(un).mean())
 
-    loose = fit_theta(demos, l2 / 10.0, "lbfgs", theta0=theta).theta if l2 > 0.0 else theta
+    loose = fit_theta(demos, l2 / 10.0, "lbfgs", theta0=theta, scale=scale).theta if l2 > 0.0 else theta
     quality = IrlQuality(
         demos.n_points, len(vehicles), fit.mean_log_likelihood, float(_uniform(demos).mean()), top1_rate(theta, demos),
         float(np.mean(1.0 / demos.valid.sum(axis=1))), se, lo, hi, len(boots_arr), held, uni, k,

@@ -49,7 +49,9 @@ then wait 30 s and more at their stop lines, which the SPEC §7 metric counts as
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Callable, Iterator
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -92,6 +94,62 @@ from ncl_sumo.models.nash import PairwiseGame
 from ncl_sumo.world import Commands, Scenario, World
 
 LEADER_PENALTY = 1e3  # per violation and per metre of it; far above |R| ≤ Σθ
+
+
+@dataclass(frozen=True, eq=False)
+class DecisionRecord:
+    """One HV's decision in one frame as its game saw it (:func:`recording`; diagnosis and tests only).
+
+    Per-action arrays are (A,) over Table 2's actions; ``payoff`` = θ·[f_eff, f_comf, f_safe] −
+    ``rules`` − ``pair_penalty`` is what the HV chose from; ``rules`` are its own hard rules
+    (``detour``: the detour and skew bounds, the rest the junction norm), ``pair_penalty`` the
+    no-contact and leader rules (its own θ, the others at their
+    equilibrium actions ``others_actions``). ``state`` is (x, y, yaw, speed, s, d) of the world the
+    game decided on (speed clamped at v*); ``xy``/``yaw``/``speed`` (A, T[, 2]) the own rollouts,
+    ``others_xy``/``others_yaw``/``others_speed`` (N, T[, 2]) the neighbours' rollouts of their
+    equilibrium actions, ``others_size`` (N, 2) their (length, width).
+    """
+
+    time_s: float
+    veh_id: str
+    action: int
+    equilibrium: int
+    converged: bool
+    theta: tuple[float, float, float]
+    f_eff: np.ndarray
+    f_comf: np.ndarray
+    f_safe: np.ndarray
+    rules: np.ndarray
+    detour: np.ndarray
+    pair_penalty: np.ndarray
+    payoff: np.ndarray
+    state: np.ndarray
+    path_length_m: float
+    vstar_mps: float
+    xy: np.ndarray
+    yaw: np.ndarray
+    speed: np.ndarray
+    others: tuple[str, ...]
+    others_actions: tuple[int, ...]
+    others_xy: np.ndarray
+    others_yaw: np.ndarray
+    others_speed: np.ndarray
+    others_size: np.ndarray
+
+
+_recorders: list[Callable[[DecisionRecord], None]] = []
+
+
+@contextmanager
+def recording(sink: Callable[[DecisionRecord], None]) -> Iterator[None]:
+    """Within the block every HVController hands each HV decision to ``sink`` as a
+    :class:`DecisionRecord`. Recording only reads what the game computed anyway: runs are the
+    same with and without it (tests/test_calibration_recovery.py checks trajectories.csv)."""
+    _recorders.append(sink)
+    try:
+        yield
+    finally:
+        _recorders.remove(sink)
 
 
 @dataclass(frozen=True)
@@ -403,7 +461,7 @@ class HVController:
             f_comf = comfort_feature(ro.d_m, p.features)
             edges, risk, penalty = self._pair_tables(world, ro, und, local, followers, leader, lead_s,
                                                      length, width, pl)
-            rules = off_path_penalty(ro.d_m, world.d_m[pl], p.max_offset_m) + self._skew_penalty(table, pidx[pl], ro)
+            rules = detour = off_path_penalty(ro.d_m, world.d_m[pl], p.max_offset_m) + self._skew_penalty(table, pidx[pl], ro)
             if p.keep_clear:
                 rules = rules + self._right_of_way(world, local, ro, length, speed, leader, lead_s)
             theta_n = np.asarray(p.assumed_theta, dtype=float)
@@ -421,7 +479,12 @@ class HVController:
             if p.choice_temperature > 0.0:  # one draw per vehicle and frame (reproducible)
                 frame = int(round(world.time_s / p.tracking.dt_s))
                 uniform = np.random.default_rng([p.choice_seed, frame]).random(world.n)[pl]
-            not_converged = self._equilibria(game, und, deciders[pl], done[pl], dist, variants, choice, uniform)
+            profiles: dict[int, tuple[np.ndarray, bool]] | None = {} if _recorders else None
+            not_converged = self._equilibria(game, und, deciders[pl], done[pl], dist, variants, choice, uniform,
+                                             profiles)
+            if profiles:
+                self._record(world, pl, ro, game, und, variants, profiles, choice, (f_eff, f_comf, rules, detour),
+                             length, width)
 
         # 5. Commands: the first frame of each HV's chosen action; used-up paths go straight.
         idx = np.flatnonzero(mask)
@@ -508,11 +571,13 @@ class HVController:
 
     def _equilibria(self, game: PairwiseGame, und: np.ndarray, deciding: np.ndarray, fixed: np.ndarray,
                     dist: np.ndarray, variants: dict[int, tuple[np.ndarray, float]], choice: np.ndarray,
-                    uniform: np.ndarray | None = None) -> int:
+                    uniform: np.ndarray | None = None,
+                    profiles: dict[int, tuple[np.ndarray, bool]] | None = None) -> int:
         """Solve each connected group of players; write the HVs' actions into ``choice``: their
         equilibrium actions, or with ``uniform`` (one draw per player) their logit responses to
         the others' equilibrium actions. Returns how many HVs fell back to maximin
-        (``nash_not_converged``)."""
+        (``nash_not_converged``). ``profiles`` (recording): each HV's equilibrium profile and
+        whether it converged."""
         n = game.n_players
         graph = coo_matrix((np.ones(len(und)), (und[:, 0], und[:, 1])), shape=(n, n))
         n_comp, comp = connected_components(graph, directed=False)
@@ -531,7 +596,38 @@ class HVController:
                 choice[k] = r.actions[k] if uniform is None else \
                     self._logit_choice(game, int(k), r.actions, variants.get(int(k)), float(uniform[k]))
                 not_converged += 0 if r.converged else 1
+                if profiles is not None:
+                    profiles[int(k)] = (r.actions, bool(r.converged))
         return not_converged
+
+    def _record(self, world: World, pl: np.ndarray, ro: Rollout, game: PairwiseGame, und: np.ndarray,
+                variants: dict[int, tuple[np.ndarray, float]], profiles: dict[int, tuple[np.ndarray, bool]],
+                choice: np.ndarray, own_terms: tuple[np.ndarray, ...], length: np.ndarray,
+                width: np.ndarray) -> None:
+        """Hand every deciding HV's decision to the recorders (:func:`recording`); reads only."""
+        f_eff, f_comf, rules, detour = own_terms
+        nbrs = {int(k): np.r_[und[und[:, 0] == k, 1], und[und[:, 1] == k, 0]] for k in profiles}
+        for k, (profile, converged) in profiles.items():
+            g = int(pl[k])
+            th = np.asarray(world.info[g].driver.theta, dtype=float)
+            base, weight = variants.get(k, (None, None))
+            payoff = np.asarray(game.payoffs(k, profile, base, weight), dtype=float)
+            worst, pen = game.terms(k, profile)
+            js = np.sort(nbrs[k])
+            acts = profile[js]
+            rec = DecisionRecord(
+                float(world.time_s), world.ids[g], int(choice[k]), int(profile[k]), converged,
+                (float(th[0]), float(th[1]), float(th[2])), f_eff[k].copy(), f_comf[k].copy(), -worst,
+                rules[k].copy(), detour[k].copy(), pen, payoff,
+                np.array([world.x_m[g], world.y_m[g], world.yaw_rad[g],
+                          min(world.speed_mps[g], world.info[g].driver.vstar_mps), world.s_m[g], world.d_m[g]]),
+                float(world.info[g].path.length_m), float(world.info[g].driver.vstar_mps),
+                np.stack([ro.x_m[k], ro.y_m[k]], axis=-1), ro.yaw_rad[k].copy(), ro.speed_mps[k].copy(),
+                tuple(world.ids[int(pl[j])] for j in js), tuple(int(a) for a in acts),
+                np.stack([ro.x_m[js, acts], ro.y_m[js, acts]], axis=-1), ro.yaw_rad[js, acts], ro.speed_mps[js, acts],
+                np.column_stack([length[pl[js]], width[pl[js]]]))
+            for sink in _recorders:
+                sink(rec)
 
     def _logit_choice(self, game: PairwiseGame, k: int, profile: np.ndarray,
                       variant: tuple[np.ndarray, float] | None, u: float) -> int:

@@ -279,6 +279,19 @@ class PairwiseGame:
                 cost = [c + q for c, q in zip(cost, pens[k][aj])]
         return [b - w * r - c for b, r, c in zip(base, worst, cost)]
 
+    def terms(self, i: int, profile: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(A,) the pieces of :meth:`payoffs` besides ``base``: the worst risk over the neighbours
+        and the summed penalties, the neighbours at ``profile`` (for recording decisions; the
+        solver never calls it)."""
+        A = self.base.shape[1]
+        worst, cost = np.zeros(A), np.zeros(A)
+        for k, j in enumerate(self._nbrs[i]):
+            worst = np.maximum(worst, np.asarray(self._risk_rows[i][k][profile[j]]))
+            pen = self._pen_rows[i][k]
+            if pen is not None:
+                cost = cost + np.asarray(pen[profile[j]])
+        return worst, cost
+
     def security(self, i: int, base_i: Sequence[float] | None = None, weight_i: float | None = None) -> np.ndarray:
         """(A,) a lower bound of min over the others' actions of R_i (exact without penalties).
 
