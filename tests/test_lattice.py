@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from ncl_sumo.config import CAV
 from ncl_sumo.geometry import Path
+from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s
 from ncl_sumo.models.lattice import (
     CHECKS,
     Ego,
@@ -23,11 +24,15 @@ from ncl_sumo.models.lattice import (
     Occupancy,
     Reservations,
     Zone,
+    _build_batch,
+    _first_separated,
+    _sample_rows,
     braking_distance_m,
     crossing_times,
     make_planners,
     plan_to_arrive,
     plan_trajectory,
+    separated,
 )
 from ncl_sumo.models.polynomials import evaluate, quartic, quintic
 
@@ -344,3 +349,100 @@ def test_config_checks() -> None:
         LatticeConfig(horizons_s=(12.0,))
     with pytest.raises(UserError):
         LatticeConfig(accel_min_mps2=1.0)
+
+
+# --- speed-ups that must not change a bit (issue 12) -------------------------------------------
+def _arrival_reference(d_m, v0_mps, T: np.ndarray, lim) -> tuple[np.ndarray, ...]:
+    """The regime-by-regime arrival_profiles as it was before the speed-up (masked assignment
+    per regime; the first regime that fits a row fills it): the bit-exact reference."""
+    k, (a, b, vs) = T.size, (lim.accel_mps2, lim.decel_mps2, lim.vstar_mps)
+    v0 = np.broadcast_to(np.clip(np.asarray(v0_mps, dtype=float), 0.0, vs), (k,))
+    D = np.broadcast_to(np.asarray(d_m, dtype=float), (k,))
+    dur, v, acc = np.zeros((k, 4)), np.zeros((k, 4)), np.zeros((k, 4))
+    past = D <= 0.0
+    dur[past, 3], v[past, :], acc[past, 3] = ((vs - v0) / a)[past], v0[past, None], a
+    done = past & (T <= 1e-6)
+    free = ~past & (T >= earliest_arrival_s(D, v0, lim) - 1e-6)
+
+    def put(mask, vm, rate1, c, vt) -> None:
+        m = mask & ~done & free
+        vm, rate1, c, vt = (np.broadcast_to(np.asarray(x, dtype=float), (k,))[m] for x in (vm, rate1, c, vt))
+        dur[m, 0], v[m, 0], acc[m, 0] = np.abs(vm - v0[m]) / rate1, v0[m], np.where(vm >= v0[m], rate1, -rate1)
+        dur[m, 1], v[m, 1] = c, vm
+        dur[m, 2], v[m, 2], acc[m, 2] = (vt - vm) / a, vm, a
+        dur[m, 3], v[m, 3], acc[m, 3] = (vs - vt) / a, vt, a
+        done[m] = True
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d_acc = (vs * vs - v0 * v0) / (2.0 * a)
+        c1 = T - (vs - v0) / a
+        vm1 = np.where(c1 > 1e-9, (D - d_acc) / np.where(c1 > 1e-9, c1, 1.0), np.inf)
+        put((D >= d_acc) & (vm1 >= v0 - 1e-6) & (vm1 <= vs + 1e-6), np.clip(vm1, v0, vs), a, np.maximum(c1, 0.0), vs)
+        alpha, beta = 0.5 * (1.0 / a + 1.0 / b), T - v0 / b - vs / a
+        disc = beta * beta - 4.0 * alpha * (v0 * v0 / (2.0 * b) + vs * vs / (2.0 * a) - D)
+        vm2 = (-beta + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * alpha)
+        ok2 = (disc >= 0.0) & (vm2 >= -1e-6) & (vm2 <= v0 + 1e-6)
+        vm2 = np.clip(vm2, 0.0, v0)
+        c2 = T - (v0 - vm2) / b - (vs - vm2) / a
+        put(ok2 & (c2 >= -1e-6), vm2, b, np.maximum(c2, 0.0), vs)
+        q = a * (T - v0 / b)
+        A, B, C = a * (a + b) / b, 2.0 * (a + b) * q, b * q * q + a * v0 * v0 - 2.0 * a * b * D
+        disc3 = B * B - 4.0 * A * C
+        for sign in (1.0, -1.0):
+            vm3 = (-B + sign * np.sqrt(np.maximum(disc3, 0.0))) / (2.0 * A)
+            vt3 = vm3 * (1.0 + a / b) + q
+            ok3 = ((disc3 >= 0.0) & (vm3 >= -1e-6) & (vm3 <= v0 + 1e-6) & (vt3 >= vm3 - 1e-6) & (vt3 <= vs + 1e-6)
+                   & (vt3 >= 0.05))
+            vm3c = np.clip(vm3, 0.0, v0)
+            put(ok3, vm3c, b, 0.0, np.clip(vt3, vm3c, vs))
+        vt4 = np.sqrt(2.0 * a * np.maximum(D - v0 * v0 / (2.0 * b), 0.0))
+        w = T - v0 / b - vt4 / a
+        put((vt4 >= 0.05) & (vt4 < vs) & (w >= -1e-6), 0.0, b, np.maximum(w, 0.0), vt4)
+    return dur, v, acc, done
+
+
+def test_arrival_profiles_are_bit_identical_to_the_regime_by_regime_reference() -> None:
+    rng = np.random.default_rng(7)
+    regimes = set()
+    for it in range(300):
+        lim = SpeedLimits(float(rng.choice([VSTAR, rng.uniform(2.0, 20.0)])), float(rng.uniform(0.5, 3.0)),
+                          float(rng.uniform(0.5, 4.0)))
+        k = int(rng.integers(1, 50))
+        d = rng.uniform(-2.0, 80.0, k) if it % 3 else float(rng.uniform(-1.0, 40.0))
+        v0 = rng.choice([0.0, 0.05, lim.vstar_mps, 3.0, 25.0], k) if it % 2 else rng.uniform(-1.0, 20.0, k)
+        earliest = earliest_arrival_s(np.broadcast_to(d, (k,)), v0, lim)
+        T = earliest + rng.choice([0.0, 1e-7, -0.5, 0.5, 2.0, 6.0], k) + rng.uniform(0.0, 5.0, k) * (it % 4 == 0)
+        ref = _arrival_reference(d, v0, T, lim)
+        for prof in (arrival_profiles(d, v0, T, lim), arrival_profiles(d, v0, T, lim, earliest)):
+            for x, y in zip(ref, (prof.dur_s, prof.v_mps, prof.acc_mps2, prof.valid)):
+                assert x.dtype == y.dtype and x.tobytes() == y.tobytes()
+        regimes |= {(bool(c > 0), bool(r < 0)) for c, r in zip(ref[0][:, 1], ref[2][:, 0])}
+    assert len(regimes) == 4  # cruising and not, speeding up and slowing down: every branch was met
+
+
+def test_first_separated_finds_the_cheapest_candidate_that_keeps_the_windows() -> None:
+    ego = Ego(ROAD, 10.0, 6.0, zones=(ZONE, Zone("Y", 40.0, 42.0)))
+    planner = EgoPlanner(ego)
+    c = planner._candidates(False)
+    ranked = planner._ranked(c, None)
+    for t_enter in np.arange(0.0, 8.0, 0.25):
+        res = Reservations.of([0, 1], [t_enter, t_enter + 1.0], [t_enter + 1.0, t_enter + 2.0], 1.5)
+        passed = [separated(c.windows[k:k + 1], res)[0] for k in ranked.rows]
+        expect = passed.index(True) if any(passed) else None
+        assert _first_separated(ranked, c.windows, res) == expect
+
+
+def test_sampled_rows_and_lattices_of_a_batch_equal_those_of_single_egos() -> None:
+    egos = [Ego(ROAD, 10.0, 3.0, 0.5, zones=(ZONE,), junction_out_s_m=36.0, stop_points_m=(20.0,),
+                follow_speeds_mps=(2.0,), follow_rear_m=(25.0,)),
+            Ego(ROAD, 22.0, 0.0, zones=(ZONE, Zone("Y", 40.0, 41.0)), junction_out_s_m=45.0),
+            Ego(ROAD, 5.0, 9.0, -1.0)]
+    for wide in (False, True):
+        batch = _build_batch(egos, [Reservations()] * len(egos), CFG, wide)
+        for e, b in zip(egos, batch):
+            one = _build_batch([e], [Reservations()], CFG, wide)[0]
+            for name in ("s", "v", "a", "ok", "cost"):
+                assert np.allclose(getattr(b, name), getattr(one, name), rtol=0.0, atol=1e-9, equal_nan=True)
+        rows = _sample_rows(egos, CFG, wide)
+        assert rows.kind.dtype == rows.owner.dtype and rows.T.size == rows.target.size == rows.v_end.size == rows.kind.size
+        assert (np.bincount(rows.owner) == rows.n_rows).all()

@@ -38,6 +38,9 @@ import numpy as np
 from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, DECEL_MPS2
 
 _EPS = 1e-9
+# np.clip of float arrays with both bounds is this ufunc (numpy/_core/_methods.py:_clip);
+# called directly, it skips the Python wrapper (the profiles have a few dozen rows).
+_clip = getattr(getattr(np, "_core", None), "umath", np).clip
 _TOL_MPS = 1e-6
 # R3/R4 must still be moving at the gate: one standing on it would be "there" before T
 _V_GATE_MIN_MPS = 0.05
@@ -199,74 +202,98 @@ def stop_profile(d_stop_m: float, v0_mps: float, lim: SpeedLimits, brake_max_mps
     return Profiles(dur, v, acc, np.ones(1, dtype=bool)), rate
 
 
-def arrival_profiles(d_m, v0_mps, t_arrive_s: np.ndarray, lim: SpeedLimits) -> Profiles:
+def arrival_profiles(d_m, v0_mps, t_arrive_s: np.ndarray, lim: SpeedLimits,
+                     earliest_s: np.ndarray | None = None) -> Profiles:
     """Profiles reaching ``d_m`` ahead exactly at each ``t_arrive_s`` (K,) [s from now].
 
     ``d_m`` and ``v0_mps`` are scalars or (K,) arrays (one start per profile: the lattice asks
     for many vehicles' slots in one call). ``valid`` is False where ``T`` is earlier than
     :func:`earliest_arrival_s` or cannot be met with the planning deceleration (the vehicle is
-    too close to slow down that much).
+    too close to slow down that much). ``earliest_s``: that earliest arrival of each profile,
+    if the caller has it already (the same values; it saves computing them twice).
     """
     T = np.atleast_1d(np.asarray(t_arrive_s, dtype=float))
     k = T.size
     a, b, vs = lim.accel_mps2, lim.decel_mps2, lim.vstar_mps
     v0 = np.broadcast_to(np.clip(np.asarray(v0_mps, dtype=float), 0.0, vs), (k,))
     D = np.broadcast_to(np.asarray(d_m, dtype=float), (k,))
-    dur, v, acc = _empty(k)
-    done = np.zeros(k, dtype=bool)
     past = D <= 0.0  # at or past the gate: only "go now" exists, valid at T = 0
-    dur[past, 3], v[past, :], acc[past, 3] = ((vs - v0) / a)[past], v0[past, None], a
-    done[past] = T[past] <= 1e-6
-    blocked = past.copy()  # rows no regime may fill
-    reachable = T >= earliest_arrival_s(D, v0, lim) - 1e-6
-    d_acc = (vs * vs - v0 * v0) / (2.0 * a)
-
-    def put(mask: np.ndarray, vm, rate1, c, vt) -> None:
-        m = mask & ~done & ~blocked & reachable
-        if not m.any():
-            return
-        vm, rate1, c, vt = (np.broadcast_to(np.asarray(x, dtype=float), (k,))[m] for x in (vm, rate1, c, vt))
-        v0m = v0[m]
-        dur[m, 0] = np.abs(vm - v0m) / rate1
-        v[m, 0], acc[m, 0] = v0m, np.where(vm >= v0m, rate1, -rate1)
-        dur[m, 1], v[m, 1] = c, vm
-        dur[m, 2], v[m, 2], acc[m, 2] = (vt - vm) / a, vm, a
-        dur[m, 3], v[m, 3], acc[m, 3] = (vs - vt) / a, vt, a
-        done[m] = True
-
+    if earliest_s is None:
+        earliest_s = earliest_arrival_s(D, v0, lim)
+    free = ~past & (T >= earliest_s - 1e-6)  # rows a regime may fill: reachable, before the gate
     with np.errstate(divide="ignore", invalid="ignore"):
-        # R1: accelerate to v_m ≥ v0, cruise, accelerate to v* at the gate
-        c1 = T - (vs - v0) / a
-        vm1 = np.where(c1 > _EPS, (D - d_acc) / np.where(c1 > _EPS, c1, 1.0), np.inf)
-        ok1 = (D >= d_acc) & (vm1 >= v0 - _TOL_MPS) & (vm1 <= vs + _TOL_MPS)
-        vm1 = np.clip(vm1, v0, vs)
-        put(ok1, vm1, a, np.maximum(c1, 0.0), vs)
-        # R2: slow down to v_m ≤ v0, creep, accelerate to v* at the gate
-        alpha = 0.5 * (1.0 / a + 1.0 / b)
-        beta = T - v0 / b - vs / a
-        gamma = v0 * v0 / (2.0 * b) + vs * vs / (2.0 * a) - D
-        disc = beta * beta - 4.0 * alpha * gamma
-        vm2 = (-beta + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * alpha)
-        ok2 = (disc >= 0.0) & (vm2 >= -_TOL_MPS) & (vm2 <= v0 + _TOL_MPS)
-        vm2 = np.clip(vm2, 0.0, v0)
-        c2 = T - (v0 - vm2) / b - (vs - vm2) / a
-        put(ok2 & (c2 >= -1e-6), vm2, b, np.maximum(c2, 0.0), vs)
-        # R3: slow down to v_m, accelerate to v_T < v* at the gate (no cruise)
-        q = a * (T - v0 / b)
-        A = a * (a + b) / b
-        B = 2.0 * (a + b) * q
-        C = b * q * q + a * v0 * v0 - 2.0 * a * b * D
-        disc3 = B * B - 4.0 * A * C
-        for sign in (1.0, -1.0):
-            vm3 = (-B + sign * np.sqrt(np.maximum(disc3, 0.0))) / (2.0 * A)
-            vt3 = vm3 * (1.0 + a / b) + q
-            ok3 = ((disc3 >= 0.0) & (vm3 >= -_TOL_MPS) & (vm3 <= v0 + _TOL_MPS) & (vt3 >= vm3 - _TOL_MPS)
-                   & (vt3 <= vs + _TOL_MPS) & (vt3 >= _V_GATE_MIN_MPS))
-            vm3c = np.clip(vm3, 0.0, v0)
-            put(ok3, vm3c, b, 0.0, np.clip(vt3, vm3c, vs))
-        # R4: stop, wait, accelerate from standstill through the gate (farther out R2 covers every T)
-        d_stop = v0 * v0 / (2.0 * b)
-        vt4 = np.sqrt(2.0 * a * np.maximum(D - d_stop, 0.0))
-        w = T - v0 / b - vt4 / a
-        put((vt4 >= _V_GATE_MIN_MPS) & (vt4 < vs) & (w >= -1e-6), 0.0, b, np.maximum(w, 0.0), vt4)
-    return Profiles(dur, v, acc, done)
+        conds, vm, c, vt = _regimes(D, v0, T, lim, free)
+        # The first regime that fits, per row.
+        sel = conds[0] | conds[1] | conds[2] | conds[3] | conds[4]
+        vm, c, vt = _first(conds, vm), _first(conds, c), _first(conds, vt)
+        rate1 = np.where(conds[0], a, b)
+        dur = np.column_stack([np.where(sel, np.abs(vm - v0) / rate1, 0.0), np.where(sel, c, 0.0),
+                               np.where(sel, (vt - vm) / a, 0.0),
+                               np.where(sel, (vs - vt) / a, np.where(past, (vs - v0) / a, 0.0))])
+    v_past = np.where(past, v0, 0.0)
+    v_mid = np.where(sel, vm, v_past)
+    v = np.column_stack([np.where(sel, v0, v_past), v_mid, v_mid, np.where(sel, vt, v_past)])
+    acc = np.column_stack([np.where(sel, np.where(vm >= v0, rate1, -rate1), 0.0), np.zeros(k),
+                           np.where(sel, a, 0.0), np.where(sel | past, a, 0.0)])
+    return Profiles(dur, v, acc, sel | (past & (T <= 1e-6)))
+
+
+def _first(conds: list[np.ndarray], values: list) -> np.ndarray:
+    """Per row, the value of the first condition that holds (0 where none does): ``np.select``
+    without its overhead."""
+    out = np.where(conds[-1], values[-1], 0.0)
+    for cond, value in zip(conds[-2::-1], values[-2::-1]):
+        out = np.where(cond, value, out)
+    return out
+
+
+def _regimes(D: np.ndarray, v0: np.ndarray, T: np.ndarray, lim: SpeedLimits, free: np.ndarray
+             ) -> tuple[list[np.ndarray], list, list, list]:
+    """Per regime R1, R2, R3 (both roots), R4 (module docstring), in this order: the rows it
+    fits (within ``free``), and its cruise speed v_m, cruise duration c and gate speed v_T."""
+    a, b, vs = lim.accel_mps2, lim.decel_mps2, lim.vstar_mps
+    d_acc = (vs * vs - v0 * v0) / (2.0 * a)
+    # R1: accelerate to v_m ≥ v0, cruise, accelerate to v* at the gate
+    c1 = T - (vs - v0) / a
+    vm1 = np.where(c1 > _EPS, (D - d_acc) / np.where(c1 > _EPS, c1, 1.0), np.inf)
+    ok1 = (D >= d_acc) & (vm1 >= v0 - _TOL_MPS) & (vm1 <= vs + _TOL_MPS)
+    conds, vms, cs, vts = [free & ok1], [_clip(vm1, v0, vs)], [np.maximum(c1, 0.0)], [vs]
+    # R2: slow down to v_m ≤ v0, creep, accelerate to v* at the gate
+    alpha = 0.5 * (1.0 / a + 1.0 / b)
+    beta = T - v0 / b - vs / a
+    gamma = v0 * v0 / (2.0 * b) + vs * vs / (2.0 * a) - D
+    disc = beta * beta - 4.0 * alpha * gamma
+    vm2 = (-beta + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * alpha)
+    ok2 = (disc >= 0.0) & (vm2 >= -_TOL_MPS) & (vm2 <= v0 + _TOL_MPS)
+    vm2 = _clip(vm2, 0.0, v0)
+    c2 = T - (v0 - vm2) / b - (vs - vm2) / a
+    conds.append(free & ok2 & (c2 >= -1e-6))
+    vms.append(vm2)
+    cs.append(np.maximum(c2, 0.0))
+    vts.append(vs)
+    # R3: slow down to v_m, accelerate to v_T < v* at the gate (no cruise)
+    q = a * (T - v0 / b)
+    A = a * (a + b) / b
+    B = 2.0 * (a + b) * q
+    C = b * q * q + a * v0 * v0 - 2.0 * a * b * D
+    disc3 = B * B - 4.0 * A * C
+    root3 = np.sqrt(np.maximum(disc3, 0.0))
+    for sign in (1.0, -1.0):
+        vm3 = (-B + sign * root3) / (2.0 * A)
+        vt3 = vm3 * (1.0 + a / b) + q
+        ok3 = ((disc3 >= 0.0) & (vm3 >= -_TOL_MPS) & (vm3 <= v0 + _TOL_MPS) & (vt3 >= vm3 - _TOL_MPS)
+               & (vt3 <= vs + _TOL_MPS) & (vt3 >= _V_GATE_MIN_MPS))
+        vm3c = _clip(vm3, 0.0, v0)
+        conds.append(free & ok3)
+        vms.append(vm3c)
+        cs.append(0.0)
+        vts.append(_clip(vt3, vm3c, vs))
+    # R4: stop, wait, accelerate from standstill through the gate (farther out R2 covers every T)
+    d_stop = v0 * v0 / (2.0 * b)
+    vt4 = np.sqrt(2.0 * a * np.maximum(D - d_stop, 0.0))
+    w = T - v0 / b - vt4 / a
+    conds.append(free & (vt4 >= _V_GATE_MIN_MPS) & (vt4 < vs) & (w >= -1e-6))
+    vms.append(0.0)
+    cs.append(np.maximum(w, 0.0))
+    vts.append(vt4)
+    return conds, vms, cs, vts

@@ -48,7 +48,7 @@ import numpy as np
 
 from ncl_sumo.config import CAV, VEHICLE_LENGTH_M
 from ncl_sumo.geometry import Path
-from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s
+from ncl_sumo.models.arrival import Profiles, SpeedLimits, arrival_profiles, earliest_arrival_s
 from ncl_sumo.models.lattice_types import (
     _TOL,
     Ego,
@@ -120,12 +120,14 @@ def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> list[tuple[np.ndarray
         idx = [i for i, _ in rows]
         d = np.repeat([x for _, x in rows], n_t)
         v0 = np.repeat([max(egos[i].v_mps, 0.0) for i in idx], n_t)
-        T = earliest_arrival_s(d, v0, lim) + np.tile(np.arange(n_t) * cfg.slot_step_s, len(idx))
-        prof = arrival_profiles(d, v0, T, lim)
-        s, v, a = prof.state_at(cfg.t_s)
+        earliest = earliest_arrival_s(d, v0, lim)
+        prof = arrival_profiles(d, v0, earliest + _tile(np.arange(n_t) * cfg.slot_step_s, len(idx)), lim, earliest)
         valid = prof.valid
-        s = (np.repeat([egos[i].s_m for i in idx], n_t)[:, None] + s)[valid]
-        v, a = v[valid], a[valid]
+        if not valid.any():
+            continue
+        # Only the valid profiles are evaluated (rows are independent).
+        s, v, a = Profiles(prof.dur_s[valid], prof.v_mps[valid], prof.acc_mps2[valid], valid[valid]).state_at(cfg.t_s)
+        s = np.repeat([egos[i].s_m for i in idx], n_t)[valid][:, None] + s
         cut = np.concatenate([[0], np.cumsum(valid.reshape(len(idx), n_t).sum(1))]).tolist()
         for k, i in enumerate(idx):
             if cut[k + 1] > cut[k]:
@@ -179,12 +181,22 @@ class _Rows:
     v_end: np.ndarray
 
 
-def _targets(egos: list[Ego], cfg: LatticeConfig, wide: bool, Ts: np.ndarray) -> tuple[list, list, list]:
-    """Per ego: target speeds, stop points and following end conditions (position, speed)."""
+@functools.lru_cache(maxsize=16)
+def _grid_lists(cfg: LatticeConfig, wide: bool) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """The sampled durations, stop durations [s] and target speeds (fractions of v*) as plain floats."""
     unit = np.linspace(0.0, 1.0, cfg.wide_n_speeds if wide else cfg.n_speeds)
-    speeds = [np.concatenate([unit * e.vstar_mps, [min(max(x, 0.0), e.vstar_mps) for x in e.follow_speeds_mps]])
+    Ts = cfg.wide_horizons_s if wide else cfg.horizons_s
+    Tstop = cfg.wide_stop_horizons_s if wide else cfg.stop_horizons_s
+    return tuple(float(x) for x in Ts), tuple(float(x) for x in Tstop), tuple(unit.tolist())
+
+
+def _targets(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> tuple[list, list, list]:
+    """Per ego: target speeds, stop points and following end conditions (position, speed), as
+    lists of floats."""
+    Ts, _, unit = _grid_lists(cfg, wide)
+    speeds = [[u * e.vstar_mps for u in unit] + [min(max(x, 0.0), e.vstar_mps) for x in e.follow_speeds_mps]
               for e in egos]
-    stops = [_stop_points(e, cfg, wide) for e in egos]
+    stops = [_stop_points(e, cfg, wide).tolist() for e in egos]
     # Following quintics (Werling et al.'s following mode): end at the leader's speed at the
     # required gap behind where its rear will be (constant-speed leader), over the quartics' durations.
     follow = [[(r + vl * T - cfg.min_gap_m - cfg.headway_s * vl - cfg.follow_margin_m, vl) for r, vl in
@@ -200,31 +212,34 @@ def _tile(x: np.ndarray, n: int) -> np.ndarray:
 def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     """Sample end conditions. Per ego: quartics (duration-major, then target speed), quintics
     (stop-major, then duration), constant-deceleration stops (a quadratic ending at rest, its
-    duration on the grid so that the evaluation basis is cached across frames), following quintics."""
+    duration on the grid so that the evaluation basis is cached across frames), following quintics.
+    The columns are built as lists of floats (a few hundred rows: cheaper than many small arrays)."""
     E = len(egos)
-    Ts = np.asarray(cfg.wide_horizons_s if wide else cfg.horizons_s)
-    Tstop = np.asarray(cfg.wide_stop_horizons_s if wide else cfg.stop_horizons_s)
+    Ts, Tstop, _ = _grid_lists(cfg, wide)
     s0, v0, vstar = (np.array([getattr(e, f) for e in egos], dtype=float) for f in ("s_m", "v_mps", "vstar_mps"))
     # A nearly stopped vehicle's braking is not carried into the plan (it would drive every
     # polynomial below zero speed): the initial deceleration may stop it in no less than 0.5 s.
     a0 = np.clip([max(e.a_mps2, -2.0 * max(e.v_mps, 0.0)) for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
-    speeds, stops, follow = _targets(egos, cfg, wide, Ts)
+    speeds, stops, follow = _targets(egos, cfg, wide)
     brakes = np.asarray(cfg.brake_decels_mps2)
     T_brake = np.maximum(np.ceil(np.maximum(v0, 0.0)[:, None] / brakes[None, :] / cfg.step_s - 1e-9), 1.0) * cfg.step_s
-    n_q = Ts.size * np.array([v.size for v in speeds], dtype=int)
-    n_p = Tstop.size * np.array([x.size for x in stops], dtype=int)
+    n_q = np.array([len(Ts) * len(v) for v in speeds], dtype=int)
+    n_p = np.array([len(Tstop) * len(x) for x in stops], dtype=int)
     n_f = np.array([len(f) for f in follow], dtype=int)
     n_rows = n_q + n_p + brakes.size + n_f
-    # One concatenation per column over every ego's blocks (rows ego-major).
-    kind = np.repeat(np.tile([0, 1, 2, 1], E), np.column_stack([n_q, n_p, np.full(E, brakes.size), n_f]).ravel())
-    T_all = np.concatenate([part for v, x, tb, f in zip(speeds, stops, T_brake, n_f)
-                            for part in (np.repeat(Ts, v.size), _tile(Tstop, x.size), tb, _tile(Ts, f // Ts.size))])
-    zeros = np.zeros(brakes.size)
-    target = np.concatenate([part for v, x, fo in zip(speeds, stops, follow)
-                             for part in (_tile(v, Ts.size), np.repeat(x, Tstop.size), zeros, np.array([p[0] for p in fo]))])
-    v_end = np.concatenate([part for q, p_, fo in zip(n_q, n_p, follow)
-                            for part in (np.zeros(q + p_ + brakes.size), np.array([p[1] for p in fo]))])
-    return _Rows(s0, v0, a0, vstar, n_rows, np.repeat(np.arange(E), n_rows), kind, T_all, target, v_end)
+    # One column per field over every ego's blocks (rows ego-major).
+    kind: list[int] = []
+    T_col: list[float] = []
+    target: list[float] = []
+    v_end: list[float] = []
+    zeros = [0.0] * brakes.size
+    for v, x, tb, fo in zip(speeds, stops, T_brake.tolist(), follow):
+        kind += [0] * (len(Ts) * len(v)) + [1] * (len(Tstop) * len(x)) + [2] * brakes.size + [1] * len(fo)
+        T_col += [T for T in Ts for _ in v] + list(Tstop) * len(x) + tb + list(Ts) * (len(fo) // len(Ts))
+        target += v * len(Ts) + [p for p in x for _ in Tstop] + zeros + [p[0] for p in fo]
+        v_end += [0.0] * (len(Ts) * len(v) + len(Tstop) * len(x) + brakes.size) + [p[1] for p in fo]
+    return _Rows(s0, v0, a0, vstar, n_rows, np.repeat(np.arange(E), n_rows), np.array(kind, dtype=int), np.array(T_col),
+                 np.array(target), np.array(v_end))
 
 
 def _fit(rows: _Rows, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -255,6 +270,11 @@ def _append_extra(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np
 
 
 # --- the named feasibility checks: (R,) True where a candidate passes -------------------------
+def _mean_rows(x: np.ndarray) -> np.ndarray:
+    """``np.mean(x, axis=1)`` of a float array: the same sum and division, without the wrapper."""
+    return np.add.reduce(x, axis=1) / x.shape[1]
+
+
 def _speed_ok(v: np.ndarray, vmax: np.ndarray) -> np.ndarray:
     """v ∈ [0, max(v*, v0)] on the whole grid [D2]."""
     return ((v >= -_TOL) & (v <= vmax[:, None] + _TOL)).all(1)
@@ -297,7 +317,9 @@ def _zone_windows(egos: list[Ego], cfg: LatticeConfig, s: np.ndarray, v: np.ndar
         thr[i, Zmax:Zmax + Z] = [z.s_out_m + e.length_m + cfg.zone_margin_m for z in e.zones]
     tc = crossing_times(s, v[:, -1], cfg.t_s, thr[owner])
     enter, leave = tc[:, :Zmax], tc[:, Zmax:]
-    return np.stack([np.where(leave == -np.inf, -np.inf, enter), leave], axis=-1)
+    out = np.empty(enter.shape + (2,))
+    out[..., 0], out[..., 1] = np.where(leave == -np.inf, -np.inf, enter), leave
+    return out
 
 
 def _base_cost(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np.ndarray, np.ndarray],
@@ -312,7 +334,7 @@ def _base_cost(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np.nd
     # put its stop off forever, always choosing the longest polynomial that ends there).
     mean_s = time_mean(s[:, : k_end + 1], t[: k_end + 1])
     return (th_eff * ((D - s[:, k_end] + lag) + cfg.progress_weight * (D - mean_s)) / D
-            + cfg.accel_weight * np.mean(a[:, : cfg.n_horizon + 1] ** 2, axis=1))
+            + cfg.accel_weight * _mean_rows(a[:, : cfg.n_horizon + 1] ** 2))
 
 
 def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfig, wide: bool) -> list[_Candidates]:
@@ -368,7 +390,7 @@ def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost, chec
     bad = (np.abs(kappa) > cfg.curvature_max_1pm) & (np.abs(kappa) > np.abs(kappa_path) + _TOL)
     curvature_ok = ~bad.any(-1)
     ok = (ok[:, None] & curvature_ok).ravel()
-    comf = ego.theta[1] * np.mean(np.abs(d[:, : h + 1]), axis=1) / cfg.lane_half_width_m
+    comf = ego.theta[1] * _mean_rows(np.abs(d[:, : h + 1])) / cfg.lane_half_width_m
     cost = (cost[:, None] + comf[None, :]).ravel()
 
     def rep(x: np.ndarray) -> np.ndarray:
@@ -390,26 +412,28 @@ class _Ranked:
     """The candidates of one lattice feasible behind one leader track, in the order of their
     cost (with the leader's terms), and those costs; ``plans``: the plan made of each position,
     so that the same choice behind the same leader is the same object (the game's caches,
-    keyed by plan, then hit: a follower behind it gets the same track, and so on)."""
+    keyed by plan, then hit: a follower behind it gets the same track, and so on); ``win``:
+    their windows in that order (gathered at the first query with windows)."""
 
-    __slots__ = ("lead", "rows", "cost", "plans")
+    __slots__ = ("lead", "rows", "cost", "plans", "win")
 
     def __init__(self, lead: LeaderTrack | None, rows: np.ndarray, cost: np.ndarray):
         self.lead, self.rows, self.cost = lead, rows, cost
         self.plans: dict[int, Plan] = {}
+        self.win: np.ndarray | None = None
 
 
-def _first_separated(windows: np.ndarray, rows: np.ndarray, res: Reservations, first: int = 16) -> int | None:
-    """Position in ``rows`` (ranked by cost) of the first candidate whose windows keep ``res``
-    (None if none does): checked in growing chunks, since the best feasible candidate is
-    usually among the cheapest few."""
-    lo, n = 0, first
-    while lo < rows.size:
-        passed = separated(windows[rows[lo:lo + n]], res)
-        if passed.any():
-            return lo + int(np.argmax(passed))
-        lo, n = lo + n, 4 * n
-    return None
+def _first_separated(r: _Ranked, windows: np.ndarray, res: Reservations) -> int | None:
+    """Position in ``r.rows`` (ranked by cost) of the first candidate whose windows (``windows``,
+    all the lattice's) keep ``res`` (None if none does). All ranked rows are judged in one
+    call: a call costs more than the rows (the first fit lies beyond the 16 cheapest in about
+    half of the queries)."""
+    if not r.rows.size:
+        return None
+    if r.win is None:
+        r.win = windows[r.rows]
+    passed = separated(r.win, res)
+    return int(passed.argmax()) if passed.any() else None
 
 
 class EgoPlanner:
@@ -464,7 +488,7 @@ class EgoPlanner:
         hit = self._lead.get(key)
         if hit is not None and hit.lead is lead:
             return hit
-        rows = np.flatnonzero(c.ok)
+        rows = c.ok.nonzero()[0]
         cost = c.cost[rows]
         if lead is not None and rows.size:
             rows, cost = self._behind(c, lead, rows, cost)
@@ -500,7 +524,7 @@ class EgoPlanner:
 
     def _select(self, c: _Candidates, occ: Occupancy) -> Plan | None:
         r = self._ranked(c, occ.leader)
-        j = _first_separated(c.windows, r.rows, occ.windows) if occ.windows.size else (0 if r.rows.size else None)
+        j = _first_separated(r, c.windows, occ.windows) if occ.windows.size else (0 if r.rows.size else None)
         if j is None:
             return None
         p = r.plans.get(j)

@@ -14,6 +14,9 @@ from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import Path
 
 _TOL = 1e-3
+# np.clip of a float array with both bounds is this ufunc (numpy/_core/_methods.py:_clip); called
+# directly it skips the Python wrapper.
+_clip = getattr(getattr(np, "_core", None), "umath", np).clip
 
 
 @dataclass(frozen=True)
@@ -334,7 +337,9 @@ def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thre
     the end speed after it, +inf if never.
     """
     C, N = s_m.shape
-    thr = np.broadcast_to(np.asarray(thresholds_m, dtype=float), (C, np.shape(thresholds_m)[-1]))
+    thr = np.asarray(thresholds_m, dtype=float)
+    if thr.shape != (C, thr.shape[-1]):
+        thr = np.broadcast_to(thr, (C, thr.shape[-1]))
     # One searchsorted over all rows: each row is shifted by row · span, so that the rows are
     # sorted one after another (a running maximum absorbs tolerance-sized dips in s).
     s_m = np.maximum.accumulate(s_m, axis=1)
@@ -345,12 +350,12 @@ def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thre
     shift = (np.arange(C) * span)[:, None]
     j = np.searchsorted((s_m - lo + shift).ravel(), (thr - lo + shift).ravel(), side="left").reshape(thr.shape)
     n_below = np.minimum(j - base, N)  # samples of the row below the threshold; (C, Z)
-    i1 = np.clip(n_below, 1, N - 1)
+    i1 = np.minimum(np.maximum(n_below, 1), N - 1)  # integers: np.clip without its wrapper
     flat = s_m.ravel()
     s0, s1 = flat[base + i1 - 1], flat[base + i1]
     ds = s1 - s0
     safe = ds > 1e-12
-    frac = np.clip((thr - s0) / np.where(safe, ds, 1.0), 0.0, 1.0)
+    frac = _clip((thr - s0) / np.where(safe, ds, 1.0), 0.0, 1.0)
     t_in = t_s[i1 - 1] + np.where(safe, frac, 1.0) * (t_s[i1] - t_s[i1 - 1])
     moving = v_end_mps[:, None] > 1e-6
     t_ext = t_s[-1] + (thr - s_m[:, -1:]) / np.where(moving, v_end_mps[:, None], 1.0)

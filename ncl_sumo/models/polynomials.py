@@ -13,6 +13,16 @@ import numpy as np
 Scalar = float | np.ndarray
 
 
+def _same_shape(x: Scalar, T: Scalar) -> tuple[np.ndarray, np.ndarray]:
+    """``np.broadcast_arrays`` of two float arrays, skipped when they already agree (the lattice's
+    (C,) columns: the wrapper costs more than the polynomials of a few hundred rows)."""
+    x, T = np.asarray(x, dtype=float), np.asarray(T, dtype=float)
+    if x.shape == T.shape:
+        return x, T
+    x, T = np.broadcast_arrays(x, T)
+    return x, T
+
+
 def quartic(x0: Scalar, v0: Scalar, a0: Scalar, v1: Scalar, T: Scalar) -> np.ndarray:
     """Velocity keeping: start (x0, v0, a0), end rate v1 with zero acceleration at T.
 
@@ -20,7 +30,7 @@ def quartic(x0: Scalar, v0: Scalar, a0: Scalar, v1: Scalar, T: Scalar) -> np.nda
     ``[3T², 4T³; 6T, 12T²] [c3; c4] = [v1 − v0 − a0 T; −a0]``.
     Start values are scalars or (C,); ``v1`` and ``T`` broadcast to (C,); returns (C, 6), c5 = 0.
     """
-    v1, T = np.broadcast_arrays(np.asarray(v1, dtype=float), np.asarray(T, dtype=float))
+    v1, T = _same_shape(v1, T)
     out = np.zeros(T.shape + (6,))
     dv = v1 - v0 - a0 * T
     out[..., 0], out[..., 1], out[..., 2] = x0, v0, 0.5 * a0
@@ -35,7 +45,7 @@ def quintic(x0: Scalar, v0: Scalar, a0: Scalar, x1: Scalar, v1: Scalar, a1: Scal
     Closed form of the 3×3 end-condition system for c3..c5. Start and end values are scalars
     or (C,), broadcast against ``x1`` and ``T``; returns (C, 6).
     """
-    x1, T = np.broadcast_arrays(np.asarray(x1, dtype=float), np.asarray(T, dtype=float))
+    x1, T = _same_shape(x1, T)
     out = np.empty(T.shape + (6,))
     h = x1 - x0
     out[..., 0], out[..., 1], out[..., 2] = x0, v0, 0.5 * a0
@@ -84,13 +94,14 @@ def evaluate(coeffs: np.ndarray, t_s: np.ndarray, T_s: np.ndarray) -> tuple[np.n
     T_s = np.asarray(T_s, dtype=float)
     N, C = t_s.size, coeffs.shape[0]
     key = t_s.tobytes()
-    grouped = C < 2 or bool(np.all(T_s[1:] >= T_s[:-1]))
-    order = np.arange(C) if grouped else np.argsort(T_s, kind="stable")
+    grouped = C < 2 or bool((T_s[1:] >= T_s[:-1]).all())
+    order = None if grouped else T_s.argsort(kind="stable")
     T_sorted, c_sorted = (T_s, coeffs) if grouped else (T_s[order], coeffs[order])
     out = np.empty((C, 3 * N))
-    cuts = np.concatenate([[0], np.flatnonzero(np.diff(T_sorted) != 0) + 1, [C]])
-    for lo, hi in zip(cuts[:-1], cuts[1:]):
-        out[lo:hi] = c_sorted[lo:hi] @ _basis(float(T_sorted[lo]), key)
+    cuts = [0] + ((T_sorted[1:] != T_sorted[:-1]).nonzero()[0] + 1).tolist() + [C]
+    starts = T_sorted[cuts[:-1]].tolist()
+    for lo, hi, T_lo in zip(cuts[:-1], cuts[1:], starts):
+        out[lo:hi] = c_sorted[lo:hi] @ _basis(T_lo, key)
     if not grouped:
         unsorted = np.empty_like(out)
         unsorted[order] = out
