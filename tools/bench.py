@@ -102,6 +102,15 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, eclipse-sumo {version('eclipse-sumo')}"
 
 
+def load() -> str:
+    """The 1, 5 and 15 min load averages (timings on a shared machine are only comparable at
+    similar loads), or "n/a" where the platform has none."""
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "n/a"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--volumes", type=float, nargs="+", default=[300.0, 500.0])
@@ -111,6 +120,7 @@ def main() -> None:
     ap.add_argument("--net", type=Path, default=ROOT / "networks" / "xxjh.net.xml")
     args = ap.parse_args()
     print(f"machine: {machine()}")
+    print(f"load average at the start: {load()}")
     print(f"scenario: {args.net.name}, {args.duration:g} s, seeds {args.seeds}\n")
     print("| method | veh/h/lane | vehicles | co-sim wall [s] | SUMO alone [s] | ratio | decision p50 [ms] | decision p99 [ms] |")
     print("|---|---|---|---|---|---|---|---|")
@@ -143,6 +153,7 @@ def main() -> None:
             w, a = float(np.mean(walls)), float(np.mean(alone))
             print(f"| {method} | {vol:g} | {np.mean(nveh):.0f} | {w:.2f} | {a:.2f} | {w / a:.1f} | "
                   f"{np.mean(p50):.2f} | {np.max(p99):.2f} |", flush=True)
+    print(f"\nload average at the end: {load()}", flush=True)
     for vol, logs in solves.items():
         print(f"\noptimal, {vol:g} veh/h/lane, seeds {args.seeds}: solve time by vehicles in the programme\n")
         print("\n".join(solve_table(logs)), flush=True)

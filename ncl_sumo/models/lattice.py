@@ -400,11 +400,17 @@ def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost, chec
                        rep(windows), ok, cost, checks + (("curvature", curvature_ok.ravel()),), L)
 
 
-def _leader_gap_ok(gap_m: np.ndarray, v_mps: np.ndarray, v_lead_mps: np.ndarray, cfg: LatticeConfig) -> np.ndarray:
+def _leader_gap_ok(gap_m: np.ndarray, v_mps: np.ndarray, v_lead_mps: np.ndarray, cfg: LatticeConfig,
+                   finite: bool = False) -> np.ndarray:
     """(C,) a safe distance to the leader's rear on the whole grid: min_gap + headway · v +
-    (v² − v_lead²)⁺ / (2 |accel_min|) (it can stop behind a leader braking as hard as it can)."""
+    (v² − v_lead²)⁺ / (2 |accel_min|) (it can stop behind a leader braking as hard as it can).
+    ``finite``: every speed is finite (checked candidates), so a zero headway adds exactly zero
+    and is skipped (the comparison below cannot tell the sum from min_gap)."""
     stop_gap = np.maximum(v_mps**2 - v_lead_mps**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
-    req = cfg.min_gap_m + cfg.headway_s * v_mps + stop_gap
+    if finite and cfg.headway_s == 0.0:
+        req = cfg.min_gap_m + stop_gap
+    else:
+        req = cfg.min_gap_m + cfg.headway_s * v_mps + stop_gap
     return ~(gap_m < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
 
 
@@ -436,6 +442,9 @@ def _first_separated(r: _Ranked, windows: np.ndarray, res: Reservations) -> int 
     return int(passed.argmax()) if passed.any() else None
 
 
+_NO_WINDOWS = Reservations()  # immutable: one instance serves every unconstrained query
+
+
 class EgoPlanner:
     """The lattice of one vehicle in one frame: candidates are built once (with the static
     reservations, e.g. predicted HVs, applied) and then queried for any occupancy; the widened
@@ -449,6 +458,8 @@ class EgoPlanner:
         self._free: dict[int, tuple[LeaderTrack | None, Plan]] = {}
         self._fallback: Plan | None = None
         self._lead: dict[tuple[int, int], _Ranked] = {}
+        self._ok_rows: dict[int, tuple] = {}  # id(candidates) → (candidates, rows, cost, (s, v) or None)
+        self._zone_keys = tuple(z.key for z in ego.zones)
 
     def _candidates(self, wide: bool) -> _Candidates:
         if wide not in self._sets:
@@ -464,7 +475,7 @@ class EgoPlanner:
         lead = occupancy.leader
         hit = self._free.get(id(lead))
         if hit is None or hit[0] is not lead:
-            hit = (lead, self._search(Occupancy(Reservations(), lead)))
+            hit = (lead, self._search(Occupancy(_NO_WINDOWS, lead)))
             self._free[id(lead)] = hit
         free = hit[1]
         if not occupancy.windows.size or (not free.fallback and separated_one(free.windows_list, occupancy.windows)):
@@ -488,24 +499,41 @@ class EgoPlanner:
         hit = self._lead.get(key)
         if hit is not None and hit.lead is lead:
             return hit
-        rows = c.ok.nonzero()[0]
-        cost = c.cost[rows]
+        rows, cost = self._feasible(c)
         if lead is not None and rows.size:
             rows, cost = self._behind(c, lead, rows, cost)
-        order = np.argsort(cost, kind="stable")
+        order = cost.argsort(kind="stable")
         hit = _Ranked(lead, rows[order], cost[order])
         self._lead[key] = hit
         return hit
 
+    def _feasible(self, c: _Candidates) -> tuple[np.ndarray, np.ndarray]:
+        """The statically feasible rows of ``c`` and their cost (once per lattice: read-only)."""
+        hit = self._ok_rows.get(id(c))
+        if hit is None or hit[0] is not c:
+            rows = c.ok.nonzero()[0]
+            hit = (c, rows, c.cost[rows], None)
+            self._ok_rows[id(c)] = hit
+        return hit[1], hit[2]
+
+    def _feasible_sv(self, c: _Candidates) -> tuple[np.ndarray, np.ndarray]:
+        """Position and speed (R_ok, N) of the statically feasible rows of ``c``, gathered once
+        per lattice (every leader track asks about the same rows)."""
+        hit = self._ok_rows[id(c)]
+        if hit[3] is None:
+            hit = (c, hit[1], hit[2], (c.s[hit[1]], c.v[hit[1]]))
+            self._ok_rows[id(c)] = hit
+        return hit[3]
+
     def _behind(self, c: _Candidates, lead: LeaderTrack, rows: np.ndarray, cost: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Of ``rows`` (with their ``cost``), those that keep the gap to ``lead``, with the
-        leader's safety and speed-credit terms added to their cost."""
+        """Of ``rows`` (the statically feasible ones, with their ``cost``), those that keep the
+        gap to ``lead``, with the leader's safety and speed-credit terms added to their cost."""
         cfg, ego = self.cfg, self.ego
-        s, v = c.s[rows], c.v[rows]
+        s, v = self._feasible_sv(c)
         gap = lead.rear_s_m[None, :] - s
         v_lead = lead.speed_mps[None, :]
-        keep = _leader_gap_ok(gap, v, v_lead, cfg)
+        keep = _leader_gap_ok(gap, v, v_lead, cfg, finite=True)
         n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
         closing = v[:, :n_safe] - v_lead[:, :n_safe]
         g = gap[:, :n_safe]
@@ -533,7 +561,7 @@ class EgoPlanner:
             # Speeds within the feasibility tolerance are clamped to [0, v*] [D2], so that it
             # cannot accumulate over receding-horizon steps.
             v = np.minimum(np.maximum(c.v[k], 0.0), max(self.ego.vstar_mps, self.ego.v_mps))
-            p = Plan(self.cfg.t_s, c.s[k], v, c.a[k], c.d[k], c.dd[k], c.ddd[k], tuple(z.key for z in self.ego.zones),
+            p = Plan(self.cfg.t_s, c.s[k], v, c.a[k], c.d[k], c.dd[k], c.ddd[k], self._zone_keys,
                      c.windows[k], float(r.cost[j]))
             r.plans[j] = p
         return p
