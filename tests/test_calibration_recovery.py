@@ -102,9 +102,6 @@ def test_types_are_recovered_with_ari_0_8(recovered) -> None:
     assert recovered[1].ari >= 0.8
 
 
-@pytest.mark.xfail(reason="measured (seed 1, free-speed types): conservative θ_safety 18.4 [15.4, 22.5] counts as "
-                          "identified, truth θ/T 84.4; the game's and IRL's features differ (module docstring)",
-                   strict=False)
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok
 

@@ -52,7 +52,7 @@ from ncl_sumo.calibration import game_view
 from ncl_sumo.calibration.irl import Demonstrations
 from ncl_sumo.calibration.loader import Track
 from ncl_sumo.geometry import Path, wrap_angle
-from ncl_sumo.models.features import FeatureParams, trajectory_features
+from ncl_sumo.models.features import FeatureParams, comfort_feature, trajectory_features
 from ncl_sumo.models.kinematics import N_ACTIONS, PathTable, Rollout, TrackingParams, horizon_steps, rollout
 
 EXPERT_INDEX = N_ACTIONS  # candidates 0..5 are the actions of Table 2, 6 the expert's own
@@ -74,7 +74,7 @@ class DemoSettings:
     lane_keeping: bool = False  # "nearest": turns that leave the lane are no option (module docstring)
     max_offset_m: float = 0.7  # the HV model's detour bound (HVParams.max_offset_m)
     max_skew_rad: float = 0.15  # and skew bound (HVParams.max_skew_rad)
-    others: str = "recorded"  # "constant": they keep speed and heading; "held": as the HV game sees them (.game_view)
+    others: str = "recorded"  # "constant": they keep speed and heading; "game": as the HV game sees them (.game_view)
     features: FeatureParams = FeatureParams()
     tracking: TrackingParams = TrackingParams()
 
@@ -86,8 +86,10 @@ class DemoSettings:
             raise ValueError(f"match_s must be in (0, horizon_s], got {self.match_s}")
         if not self.min_speed_mps >= 0.0:
             raise ValueError(f"min_speed_mps must be >= 0, got {self.min_speed_mps}")
-        if self.others not in ("recorded", "constant", "held"):
-            raise ValueError(f"others must be 'recorded', 'constant' or 'held', got {self.others!r}")
+        if self.others not in ("recorded", "constant", "game"):
+            raise ValueError(f"others must be 'recorded', 'constant' or 'game', got {self.others!r}")
+        if self.others == "game" and self.expert != "nearest":
+            raise ValueError("others='game' needs expert='nearest' (the game's six actions are the candidates)")
         if self.expert not in ("nearest", "recorded"):
             raise ValueError(f"expert must be 'nearest' or 'recorded', got {self.expert!r}")
 
@@ -148,6 +150,7 @@ def build_demonstrations(
     expert_ids: Sequence[str],
     vstar_mps: Mapping[str, float] | float,
     settings: DemoSettings = DemoSettings(),
+    centre_xy_m: np.ndarray | None = None,
 ) -> tuple[Demonstrations, np.ndarray, np.ndarray]:
     """Features of the candidates at every decision point of every expert that has a path.
 
@@ -156,10 +159,65 @@ def build_demonstrations(
         paths: expected path of each track id (experts without one are skipped).
         expert_ids: the vehicles whose decisions are demonstrations.
         vstar_mps: target speed v* per expert id, or one value for all.
+        centre_xy_m: the junction centre (``others="game"``: the norm zone); default the median
+            of all recorded positions.
     Returns:
         (demonstrations with P points × 6 candidates ("nearest") or 7 (expert = index 6, "recorded"),
-        track id per point (P,), decision time per point (P,) [s]).
+        track id per point (P,), decision time per point (P,) [s]). ``others="game"``: the others
+        hold the actions they were seen to take (:func:`game_demonstrations` predicts them by θ).
     """
+    if settings.others == "game":
+        return game_demonstrations(tracks, paths, expert_ids, vstar_mps, settings, centre_xy_m).demos(None)
+    prep = _prepare(tracks, paths, expert_ids, vstar_mps, settings)
+    if prep is None:
+        return Demonstrations.make(np.zeros((0, EXPERT_INDEX + 1, 3)), np.zeros(0, int)), np.zeros(0, str), np.zeros(0)
+    n, roll, own = len(prep.rows), prep.roll, prep.own
+    roll_xy = roll.xy_m  # (P, 6, T, 2); the property stacks on every access
+    features = np.empty((n, EXPERT_INDEX + 1, 3))
+    valid = np.ones((n, EXPERT_INDEX + 1), bool)
+    gap = np.hypot(*(roll_xy - own[:, None, :, :2]).transpose(3, 0, 1, 2)).max(axis=2)  # (P, 6)
+    closest = np.argmin(gap, axis=1)
+    rows_dup = np.flatnonzero(gap[np.arange(n), closest] <= settings.duplicate_tol_m)
+    valid[rows_dup, closest[rows_dup]] = False
+    bank, ego_idx, t0, start = prep.bank, prep.ego_idx, prep.t0, prep.start
+    cat = lambda rolled, mine: np.concatenate([rolled, mine[None]], axis=0)  # noqa: E731  (6 actions + expert)
+    for i in range(n):
+        oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], t0[i], prep.times[i], settings)
+        features[i] = trajectory_features(
+            cat(roll_xy[i], own[i, :, :2]), cat(roll.yaw_rad[i], own[i, :, 2]), cat(roll.speed_mps[i], own[i, :, 3]),
+            cat(roll.s_m[i], prep.own_s[i]), cat(roll.d_m[i], prep.own_d[i]), prep.path_of_row[i].length_m, oxy, oyaw, ov,
+            settings.features, ego_size_m=tuple(bank.size_m[ego_idx[i]]), others_size_m=osize)
+    ids = np.array([e.track_id for e, _ in prep.rows])
+    if settings.expert == "recorded":
+        return Demonstrations.make(features, np.full(n, EXPERT_INDEX), valid), ids, t0
+    demos = _nearest_demos(features[:, :EXPERT_INDEX], roll, own, prep.d0, prep.table, prep.pidx,
+                           np.zeros((n, N_ACTIONS), bool), settings)
+    return demos, ids, t0
+
+
+@dataclass(frozen=True, eq=False)
+class _Prepared:
+    """The decision points and the experts' rollouts, shared by every ``others`` mode."""
+
+    rows: list
+    bank: TrackBank
+    ego_idx: np.ndarray
+    t0: np.ndarray
+    start: np.ndarray  # (P, 4) x, y, yaw, speed at t0
+    times: np.ndarray  # (P, T) the horizon's sample times
+    own: np.ndarray  # (P, T, 4) the expert's recorded horizon
+    own_s: np.ndarray
+    own_d: np.ndarray
+    d0: np.ndarray
+    path_of_row: list
+    table: PathTable
+    pidx: np.ndarray
+    roll: Rollout
+
+
+def _prepare(tracks: Sequence[Track], paths: Mapping[str, Path], expert_ids: Sequence[str],
+             vstar_mps: Mapping[str, float] | float, settings: DemoSettings) -> _Prepared | None:
+    """Decision points of the experts that have a path, their states and six rollouts (None: no point)."""
     by_id = {t.track_id: t for t in tracks}
     dt = settings.tracking.dt_s
     steps = horizon_steps(settings.horizon_s, dt)
@@ -167,8 +225,7 @@ def build_demonstrations(
     experts = [by_id[i] for i in expert_ids if i in paths]
     rows = [(e, t0) for e in experts for t0 in decision_times(e, settings)]
     if not rows:
-        return Demonstrations.make(np.zeros((0, EXPERT_INDEX + 1, 3)), np.zeros(0, int)), np.zeros(0, str), np.zeros(0)
-
+        return None
     bank = TrackBank(tracks)
     ego_idx = np.array([bank.index[e.track_id] for e, _ in rows])
     t0 = np.array([t for _, t in rows])
@@ -177,7 +234,7 @@ def build_demonstrations(
         moving = np.flatnonzero(start[:, 3] >= settings.min_speed_mps)
         rows, ego_idx, t0, start = [rows[i] for i in moving], ego_idx[moving], t0[moving], start[moving]
         if not rows:
-            return Demonstrations.make(np.zeros((0, N_ACTIONS, 3)), np.zeros(0, int)), np.zeros(0, str), np.zeros(0)
+            return None
     n = len(rows)
     times = t0[:, None] + offsets  # (P, T)
     own = bank.sample(ego_idx, times)  # (P, T, 4) the expert's recorded horizon
@@ -194,35 +251,66 @@ def build_demonstrations(
     vstar = np.array([vstar_mps if np.isscalar(vstar_mps) else vstar_mps[e.track_id] for e, _ in rows], float)
     roll = rollout(table, pidx, start[:, 0], start[:, 1], start[:, 3], start[:, 2], s0, d0,
                    np.maximum(vstar, start[:, 3]), horizon_s=settings.horizon_s, params=settings.tracking)
-    roll_xy = roll.xy_m  # (P, 6, T, 2); the property stacks on every access
+    return _Prepared(rows, bank, ego_idx, t0, start, times, own, own_s, own_d, d0, path_of_row, table, pidx, roll)
 
-    features = np.empty((n, EXPERT_INDEX + 1, 3))
-    valid = np.ones((n, EXPERT_INDEX + 1), bool)
-    gap = np.hypot(*(roll_xy - own[:, None, :, :2]).transpose(3, 0, 1, 2)).max(axis=2)  # (P, 6)
-    closest = np.argmin(gap, axis=1)
-    rows_dup = np.flatnonzero(gap[np.arange(n), closest] <= settings.duplicate_tol_m)
-    valid[rows_dup, closest[rows_dup]] = False
-    held = _held_view(bank, paths, ego_idx, t0, settings) if settings.others == "held" else None
-    contact = np.zeros((n, N_ACTIONS), bool)  # "held": actions the no-contact rule removes
-    for i, (_e, _) in enumerate(rows):
-        cat = lambda rolled, mine: np.concatenate([rolled, mine[None]], axis=0)  # noqa: E731  (6 actions + expert)
-        if held is None:
-            oxy, oyaw, ov, osize = _others(bank, ego_idx[i], start[i, :2], t0[i], times[i], settings)
-        else:
-            oxy, oyaw, ov, osize = held(i)
-            if len(oxy):
-                now = bank.sample(held.mates[i], np.array([t0[i]]))[:, 0, :3]
-                contact[i] = game_view.contact_worse(roll_xy[i], roll.yaw_rad[i], tuple(bank.size_m[ego_idx[i]]),
-                                                     start[i, :3], oxy, oyaw, osize, now)
-        features[i] = trajectory_features(
-            cat(roll_xy[i], own[i, :, :2]), cat(roll.yaw_rad[i], own[i, :, 2]), cat(roll.speed_mps[i], own[i, :, 3]),
-            cat(roll.s_m[i], own_s[i]), cat(roll.d_m[i], own_d[i]), path_of_row[i].length_m, oxy, oyaw, ov,
-            settings.features, ego_size_m=tuple(bank.size_m[ego_idx[i]]), others_size_m=osize)
-    if settings.expert == "recorded":
-        demos = Demonstrations.make(features, np.full(len(rows), EXPERT_INDEX), valid)
-        return demos, np.array([e.track_id for e, _ in rows]), t0
-    demos = _nearest_demos(features[:, :EXPERT_INDEX], roll, own, d0, table, pidx, contact, settings)
-    return demos, np.array([e.track_id for e, _ in rows]), t0
+
+@dataclass(frozen=True, eq=False)
+class GameDemos:
+    """``others="game"``: the decision points outside the junction norm's zone, with the ego's
+    f_safe and no-contact rule against its players' predicted actions (:mod:`.game_view`);
+    :meth:`demos` rebuilds them for the θ of each player's type."""
+
+    prep: _Prepared
+    view: game_view.GameView
+    own_features: np.ndarray  # (P, 6, 2) f_eff (unclamped, as the game), f_comf
+    settings: DemoSettings
+
+    @property
+    def kept(self) -> np.ndarray:
+        """(P,) the decision points outside the norm zone."""
+        return ~self.view.zone_ego
+
+    def demos(self, theta_of: Mapping[str, np.ndarray] | None) -> tuple[Demonstrations, np.ndarray, np.ndarray]:
+        """(demonstrations, track id per point, time per point); ``theta_of`` {track id: θ} of the
+        players whose action is predicted by best response (None: all hold their observed action)."""
+        p = self.prep
+        by_index = None if theta_of is None else {p.bank.index[t]: np.asarray(th, float) for t, th in theta_of.items()
+                                                  if t in p.bank.index}
+        f_safe, contact = self.view.ego_terms(by_index)
+        f6 = np.concatenate([self.own_features, f_safe[..., None]], axis=2)
+        keep = np.flatnonzero(self.kept)
+        demos = _nearest_demos(f6[keep], _take(p.roll, keep), p.own[keep], p.d0[keep], p.table, p.pidx[keep],
+                               contact[keep], self.settings)
+        ids = np.array([e.track_id for e, _ in p.rows])
+        return demos, ids[keep], p.t0[keep]
+
+
+def game_demonstrations(tracks: Sequence[Track], paths: Mapping[str, Path], expert_ids: Sequence[str],
+                        vstar_mps: Mapping[str, float] | float, settings: DemoSettings,
+                        centre_xy_m: np.ndarray | None = None) -> GameDemos:
+    """The decision points as the HV game sees them (:class:`GameDemos`, :mod:`.game_view`)."""
+    prep = _prepare(tracks, paths, expert_ids, vstar_mps, settings)
+    if prep is None:
+        raise ValueError("no decision point: no expert has a path and a recording as long as the horizon")
+    bank, roll = prep.bank, prep.roll
+    if centre_xy_m is None:
+        centre_xy_m = np.median(np.concatenate([t.xy_m for t in tracks]), axis=0)
+    paths_of = [paths.get(t.track_id) for t in bank.tracks]
+    vmax = np.array([float(np.nanmax(t.speed_mps)) for t in bank.tracks])
+    if not np.isscalar(vstar_mps):
+        for tid, v in vstar_mps.items():
+            if tid in bank.index:
+                vmax[bank.index[tid]] = float(v)
+    view = game_view.GameView(bank, paths_of, prep.ego_idx, prep.t0, (roll.xy_m, roll.yaw_rad, roll.speed_mps), vmax,
+                              lambda r, own: _match_gap(r, own, settings), settings, np.asarray(centre_xy_m, float))
+    length = prep.table.length_m[prep.pidx][:, None]
+    own = np.stack([(roll.s_m[:, :, -1] - length) / length, comfort_feature(roll.d_m, settings.features)], axis=2)
+    return GameDemos(prep, view, own, settings)
+
+
+def _take(r: Rollout, idx: np.ndarray) -> Rollout:
+    return Rollout(r.x_m[idx], r.y_m[idx], r.speed_mps[idx], r.yaw_rad[idx], r.s_m[idx], r.d_m[idx],
+                   r.accel_mps2[idx], r.dt_s)
 
 
 def _nearest_demos(f6: np.ndarray, roll: Rollout, own: np.ndarray, d0: np.ndarray, table: PathTable,
@@ -267,29 +355,6 @@ def _match_gap(roll: Rollout, own: np.ndarray, settings: DemoSettings) -> np.nda
     dv = np.abs(roll.speed_mps[:, :, :k] - own[:, None, :k, 3]) / (ACTION_ACCEL_STEP_MPS2 * elapsed)
     dpsi = np.abs(wrap_angle(roll.yaw_rad[:, :, :k] - own[:, None, :k, 2])) / (ACTION_YAW_STEP_RAD_S * elapsed)
     return (dv + dpsi).sum(axis=2)
-
-
-class _HeldView:
-    """Per decision point, the others as the HV game sees them (:mod:`.game_view`)."""
-
-    def __init__(self, bank: TrackBank, mates: list[np.ndarray], held: dict, t0: np.ndarray) -> None:
-        self.bank, self.mates, self.held, self.t0 = bank, mates, held, t0
-
-    def __call__(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        js = self.mates[i]
-        if len(js) == 0:
-            return np.zeros((0, 1, 2)), np.zeros((0, 1)), np.zeros((0, 1)), np.zeros((0, 2))
-        xy, yaw, v = game_view.lookup(self.held, js, float(self.t0[i]))
-        return xy, yaw, v, self.bank.size_m[js]
-
-
-def _held_view(bank: TrackBank, paths: Mapping[str, Path], ego_idx: np.ndarray, t0: np.ndarray,
-               settings: DemoSettings) -> _HeldView:
-    mates = [game_view.players_of(bank, int(e), float(t)) for e, t in zip(ego_idx, t0)]
-    pairs = np.array(sorted({(int(j), float(t)) for m, t in zip(mates, t0) for j in m}), float).reshape(-1, 2)
-    paths_of = [paths.get(t.track_id) for t in bank.tracks]
-    held = game_view.held_actions(bank, paths_of, pairs, lambda roll, own: _match_gap(roll, own, settings), settings)
-    return _HeldView(bank, mates, held, t0)
 
 
 def _others(bank: TrackBank, ego: int, ego_xy: np.ndarray, t0_s: float, times: np.ndarray,

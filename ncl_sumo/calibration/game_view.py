@@ -1,35 +1,60 @@
-"""The others as the HV game sees them at a decision point (``DemoSettings.others = "held"``).
+"""The decision as the HV game sees it, rebuilt from tracks alone (``DemoSettings.others = "game"``).
 
 The simulated HV (``controllers/hv.py``) chooses among its six actions with payoffs computed
-against the *predicted* actions of the vehicles it interacts with, each held over the horizon,
-and with actions that break a hard rule removed. IRL on the recorded horizon sees something
-else: what the others really did over the next second (about ten re-decisions of theirs, and
-reactions to the ego's own move), and every vehicle within 60 m. Here, per decision point:
+against the *equilibrium* actions of the vehicles it plays with, each held over the horizon,
+after removing actions that break a hard rule. Measured on the game's own per-decision records
+(:func:`ncl_sumo.controllers.hv.recording`, 180 s all-HV run, seed 1, T = 0.1): IRL on the
+game's features and choice sets recovers θ / T (λ → 0: 79 / 21 / 82 against 78 / 21 / 84 for
+the conservative type), while the recorded motion of the others (what they did, not what the
+game predicted) moved f_safe by more than 0.5 logits at 11 % of the decisions and pulled
+θ_safety to 38 / 36 / 24 (truth 84 / 57 / 37). Holding each other vehicle at the action it was
+seen to take is not enough either (57 / 46 / 31): the others choose by logit too, and their
+observed action is their equilibrium action only 71 % of the time. Here, per decision point:
 
-- **who**: the vehicles the game would make players with the ego: footprints predicted at
-  constant speed along the current heading for ``INTERACTION_TIME_S`` come within
-  ``INTERACTION_DISTANCE_M`` (:func:`ncl_sumo.models.kinematics.interacting_pairs`, the HV
-  model's test and values; straight lines instead of the others' paths), and the nearest
-  vehicle ahead in its lane (the leader);
-- **what they do**: each holds, over the horizon, the action it was seen to take at the
-  decision time (its six rollouts on its own expected path matched to its recording over
-  ``match_s``, as the expert's own action is): in the game the others play their equilibrium
-  actions, and a driver re-deciding every frame shows that action in its first frame. A
-  vehicle without an expected path keeps its speed and heading;
+- **who**: the vehicles the game would make players with the ego (:func:`players_of`:
+  footprints predicted at constant speed along the current heading for ``INTERACTION_TIME_S``
+  come within ``INTERACTION_DISTANCE_M``, :func:`ncl_sumo.models.kinematics.interacting_pairs`,
+  the HV model's test and values; and the nearest vehicle ahead in its lane, the leader);
+- **what they do**: each plays its *best response* to its own players holding the actions they
+  were seen to take (each vehicle's six rollouts on its expected path matched to its recording
+  over ``match_s``, as the expert's own action is), under the θ of its type (``theta_of``;
+  without one, e.g. in the first pass, the action it was seen to take). On the game's records
+  that best response is the game's equilibrium action 99.2 % of the time (outside the norm
+  zone below, where the rebuilt rules are the game's: 99.2 %, inside 58 %, so there the
+  observed action, 84 %, is used);
 - **hard rules**: an ego action that brings the boxes (grown by the HV model's contact margin)
   into more contact with one of them than now is no option (the no-contact rule,
-  :func:`ncl_sumo.models.features.box_contact_depth`). The junction norm and the leader rule
-  need the controller's state (commitments, waiting times) and are not rebuilt.
+  :func:`ncl_sumo.models.features.box_contact_depth`), nor is a turn that leaves the lane
+  (``lane_keeping``). The junction norm (stop at the entry while a committed vehicle needs a
+  shared area; the first committed goes first; patience) needs the controller's history and
+  is not rebuilt: decision points where it may bind are left out instead (:func:`norm_zone`,
+  a choice of points by their state, not by the choice made, so the likelihood stays that of
+  the game). On the records the norm removed an action at 14 % of the decisions, all of them
+  inside the zone; ignoring it (its actions counted as options) gave θ / T 64 / 26 / 83
+  (conservative) and 51 / 70 / 32 (aggressive, truth 83 / 16 / 37), leaving those points out
+  81 / 25 / 85 and 91 / 0 / 36.
+- **features**: the game's: f_eff = −(D − s_H) / D without the clamp at the path end (the
+  game drops it), f_safe over every third horizon sample (``HVParams.ttc_stride``).
 """
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from ncl_sumo.geometry import Path
-from ncl_sumo.models.features import Footprints, box_contact_depth
-from ncl_sumo.models.kinematics import MAINTAIN, PathTable, interacting_pairs, rollout
+from ncl_sumo.models.features import FeatureParams, Footprints, box_contact_depth, comfort_feature, max_risk
+from ncl_sumo.models.kinematics import (
+    CAUTION_RANK,
+    MAINTAIN,
+    N_ACTIONS,
+    PathTable,
+    Rollout,
+    find_leaders,
+    interacting_pairs,
+    rollout,
+)
 
 INTERACTION_DISTANCE_M = 5.0  # HVParams.interaction_distance_m
 INTERACTION_TIME_S = 3.0  # HVParams.interaction_time_s
@@ -37,7 +62,14 @@ INTERACTION_STEP_S = 0.5  # HVParams.interaction_step_s
 CONTACT_MARGIN_M = 0.25  # HVParams.contact_margin_m
 LEADER_LOOKAHEAD_M = 40.0  # HVParams.leader_lookahead_m is 60 m; within the pre-filter here
 LEADER_LATERAL_M = 1.6  # HVParams.leader_lateral_m
+HV_LEADER_LOOKAHEAD_M = 60.0  # HVParams.leader_lookahead_m
 PREFILTER_M = 40.0  # nobody farther than this now comes within 5 m in 3 s at junction speeds
+TTC_STRIDE = 3  # HVParams.ttc_stride: f_safe on every third horizon sample (first and last always)
+CONFLICT_WIDTH_M = 1.8  # centre lines of two paths closer than a car's width: their bodies overlap
+ACCEL_MPS2 = 2.0  # Table 2's "accelerate"
+BRAKE_MPS2 = 4.0  # Table 2's "brake" (HVParams.brake_mps2)
+NORM_MARGIN_M = 8.0  # how far before its first conflict point a path's stop line may lie (norm_zone)
+PAIR_CHUNK = 2000  # risk tables computed this many pairs at a time (memory)
 
 
 def players_of(bank, ego: int, t0_s: float) -> np.ndarray:
@@ -69,70 +101,314 @@ def players_of(bank, ego: int, t0_s: float) -> np.ndarray:
     return cand[np.unique(mates)]
 
 
-def held_actions(bank, paths_of: Sequence[Path | None], pairs: np.ndarray, match, settings) -> dict:
-    """{(track, time key): (xy (T, 2), yaw (T,), speed (T,))} of each (track index, t0) in ``pairs``
-    holding its matched action; ``match(roll, own)`` → (n, 6) gap (:func:`.demonstrations._match_gap`)."""
+class Players:
+    """Who plays with whom at a time, as the HV game decides it (once per time and file).
+
+    As ``HVController._players``: every vehicle is predicted along its expected path at its
+    current speed (capped at its v*) and offset for ``INTERACTION_TIME_S``; two vehicles whose
+    footprints come within ``INTERACTION_DISTANCE_M`` play together, and so do a follower and
+    its leader (the nearest vehicle ahead in its lane, :func:`~ncl_sumo.models.kinematics.find_leaders`),
+    both ways. A vehicle without an expected path is predicted straight along its heading and
+    has no leader.
+    """
+
+    def __init__(self, bank, paths_of: Sequence[Path | None], vmax_mps: np.ndarray) -> None:
+        self.bank, self.paths_of, self.vmax = bank, paths_of, vmax_mps
+        unique = list({id(p): p for p in paths_of if p is not None}.values())
+        self.table = PathTable(unique) if unique else None
+        self.pidx = np.array([self.table.index_of(p) if p is not None else -1 for p in paths_of], int) \
+            if unique else np.full(len(paths_of), -1)
+        self._at: dict[tuple[int, int], dict[int, np.ndarray]] = {}
+
+    def of(self, track: int, t0_s: float) -> np.ndarray:
+        key = (int(self.bank.source[track]), _key(t0_s))
+        table = self._at.get(key)
+        if table is None:
+            table = self._at[key] = self._frame(int(self.bank.source[track]), t0_s)
+        return table.get(int(track), np.zeros(0, int))
+
+    def _frame(self, source: int, t0_s: float) -> dict[int, np.ndarray]:
+        bank = self.bank
+        who = np.flatnonzero((bank.source == source) & (bank.first_s <= t0_s + 1e-9) & (bank.last_s >= t0_s - 1e-9))
+        if len(who) < 2:
+            return {}
+        st = bank.sample(who, np.array([t0_s]))[:, 0]  # (J, 4)
+        v = np.minimum(st[:, 3], self.vmax[who])
+        tau = np.arange(0.0, INTERACTION_TIME_S + 1e-9, INTERACTION_STEP_S)
+        px = st[:, 0, None] + v[:, None] * np.cos(st[:, 2, None]) * tau
+        py = st[:, 1, None] + v[:, None] * np.sin(st[:, 2, None]) * tau
+        pyaw = np.repeat(st[:, 2, None], len(tau), axis=1)
+        on = np.flatnonzero(self.pidx[who] >= 0)
+        s0 = np.zeros(len(who))
+        if len(on):
+            pid = self.pidx[who[on]]
+            d0 = np.zeros(len(on))
+            for k in np.unique(pid):
+                m = pid == k
+                s0[on[m]], d0[m] = self.table.paths[k].to_frenet(st[on[m], :2])
+            px[on], py[on], pyaw[on] = self.table.to_cartesian(pid[:, None], s0[on, None] + v[on, None] * tau, d0[:, None])
+        pi, pj = interacting_pairs(px, py, pyaw, bank.size_m[who, 0], bank.size_m[who, 1], INTERACTION_DISTANCE_M)
+        leader = np.full(len(who), -1)
+        if len(on) >= 1:
+            found, _ = find_leaders(self.table, np.maximum(self.pidx[who], 0), st[:, 0], st[:, 1], st[:, 2], s0,
+                                    HV_LEADER_LOOKAHEAD_M, LEADER_LATERAL_M)
+            leader[on] = found[on]
+        f = np.flatnonzero(leader >= 0)
+        ei, ej = np.r_[pi, f, leader[f]], np.r_[pj, leader[f], f]
+        return {int(who[k]): who[np.unique(ej[ei == k])] for k in range(len(who))}
+
+
+# --- the junction norm's zone --------------------------------------------------------------
+def entry_radius(paths: Sequence[Path], centre_xy_m: np.ndarray) -> dict[int, float]:
+    """{id(path): distance from the junction centre to the path's first conflict point} [m].
+
+    A path's first conflict point is where its centre line first comes within
+    ``CONFLICT_WIDTH_M`` of the centre line of a path from another approach (one not within that
+    distance of it at its start: paths out of the same lane share their approach). A path that
+    meets no other gets the largest radius of the others (or 0 when none meets any)."""
+    pts = [p.xy_m for p in paths]
+    out: dict[int, float] = {}
+    for a, pa in zip(paths, pts):
+        first, hit_xy = np.inf, None
+        for b, pb in zip(paths, pts):
+            if a is b or np.hypot(*(pa[0] - pb[0])) < CONFLICT_WIDTH_M:
+                continue
+            d = np.hypot(pa[:, None, 0] - pb[None, :, 0], pa[:, None, 1] - pb[None, :, 1]).min(axis=1)
+            close = np.flatnonzero(d < CONFLICT_WIDTH_M)
+            if len(close) and close[0] < first:
+                first, hit_xy = close[0], pa[close[0]]
+        if hit_xy is not None:
+            out[id(a)] = float(np.hypot(*(hit_xy - centre_xy_m)))
+    widest = max(out.values(), default=0.0)
+    return {id(p): out.get(id(p), widest) for p in paths}
+
+
+def norm_zone(state: np.ndarray, radius_m: np.ndarray, centre_xy_m: np.ndarray, horizon_s: float) -> np.ndarray:
+    """(N,) True where the junction norm may remove actions: the vehicle (``state`` (N, 4) x, y,
+    yaw, speed of the front bumper) heads towards the junction centre and its front is within
+    its path's entry radius plus the distance "accelerate" then "brake" takes it, plus
+    ``NORM_MARGIN_M``. The norm's stops lie at the entry or inside the junction, and an action is
+    removed only when braking after it would pass one (hv_rules). On the game's records every
+    decision the norm changed was inside this zone (29 % of the decisions)."""
+    dx, dy = centre_xy_m[0] - state[:, 0], centre_xy_m[1] - state[:, 1]
+    towards = np.cos(np.arctan2(dy, dx) - state[:, 2]) > 0.0
+    v = np.maximum(state[:, 3], 0.0)
+    v_end = v + ACCEL_MPS2 * horizon_s
+    reach = v * horizon_s + 0.5 * ACCEL_MPS2 * horizon_s ** 2 + v_end ** 2 / (2.0 * BRAKE_MPS2)
+    return towards & (np.hypot(dx, dy) <= radius_m + reach + NORM_MARGIN_M)
+
+
+# --- every player's six actions --------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Actions:
+    """The six action rollouts of Q (track, time) pairs and what depends on the own action only.
+
+    xy (Q, 6, T, 2), yaw / speed (Q, 6, T); own (Q, 6, 2) f_eff, f_comf; lane_ok (Q, 6) the
+    turns the detour rule allows; matched (Q,) the action the vehicle was seen to take; now
+    (Q, 4) its state; size (Q, 2); zone (Q,) in the norm zone; has_path (Q,)."""
+
+    xy: np.ndarray
+    yaw: np.ndarray
+    speed: np.ndarray
+    own: np.ndarray
+    lane_ok: np.ndarray
+    matched: np.ndarray
+    now: np.ndarray
+    size: np.ndarray
+    zone: np.ndarray
+    has_path: np.ndarray
+
+
+def action_rollouts(bank, paths_of: Sequence[Path | None], pairs: np.ndarray, vmax_mps: np.ndarray,
+                    match: Callable[[Rollout, np.ndarray], np.ndarray], settings, radius_of: Mapping[int, float],
+                    centre_xy_m: np.ndarray) -> Actions:
+    """:class:`Actions` of ``pairs`` (Q, 2) [track index, time]; ``vmax_mps`` (tracks,) the
+    speed cap of each track's "accelerate"; ``match(roll, own)`` → (Q, 6) gap to the recording.
+    A track without an expected path keeps its speed and heading under every action."""
+    from ncl_sumo.controllers.hv import off_path_penalty, skew_penalty
     dt = settings.tracking.dt_s
     steps = int(round(settings.horizon_s / dt))
     offsets = dt * np.arange(1, steps + 1)
-    out: dict = {}
-    with_path = [k for k, (j, _) in enumerate(pairs) if paths_of[int(j)] is not None]
-    without = [k for k in range(len(pairs)) if paths_of[int(pairs[k][0])] is None]
-    if without:
-        j = pairs[without, 0].astype(int)
-        t0 = pairs[without, 1]
-        for jj, tt in zip(j, t0):
-            s0 = bank.sample(np.array([jj]), np.array([tt]))[0, 0]
-            xy = s0[:2] + s0[3] * np.column_stack([np.cos(s0[2]) * offsets, np.sin(s0[2]) * offsets])
-            out[(int(jj), _key(tt))] = (xy, np.full(steps, s0[2]), np.full(steps, s0[3]))
-    if not with_path:
+    j, t0 = pairs[:, 0].astype(int), pairs[:, 1]
+    q = len(j)
+    start = states(bank, j, t0)  # (Q, 4)
+    xy = np.repeat((start[:, None, :2] + start[:, None, 3:4] * offsets[:, None]
+                    * np.stack([np.cos(start[:, 2]), np.sin(start[:, 2])], axis=1)[:, None, :])[:, None], N_ACTIONS, axis=1)
+    yaw = np.repeat(np.repeat(start[:, None, 2:3], steps, axis=2), N_ACTIONS, axis=1)
+    speed = np.repeat(np.repeat(start[:, None, 3:4], steps, axis=2), N_ACTIONS, axis=1)
+    own = np.zeros((q, N_ACTIONS, 2))
+    lane_ok = np.zeros((q, N_ACTIONS), bool)
+    lane_ok[:, MAINTAIN] = True
+    matched = np.full(q, MAINTAIN)
+    has_path = np.array([paths_of[x] is not None for x in j], bool)
+    radius = np.array([radius_of.get(id(paths_of[x]), max(radius_of.values(), default=0.0)) for x in j])
+    sel = np.flatnonzero(has_path)
+    if len(sel):
+        p_of = [paths_of[int(x)] for x in j[sel]]
+        unique = list({id(p): p for p in p_of}.values())
+        table = PathTable(unique)
+        pidx = np.array([table.index_of(p) for p in p_of])
+        st = start[sel]
+        s0, d0 = np.empty(len(sel)), np.empty(len(sel))
+        for k, p in enumerate(unique):
+            m = pidx == k
+            s0[m], d0[m] = p.to_frenet(st[m, :2])
+        roll = rollout(table, pidx, st[:, 0], st[:, 1], st[:, 3], st[:, 2], s0, d0,
+                       np.maximum(vmax_mps[j[sel]], st[:, 3]), horizon_s=settings.horizon_s, params=settings.tracking)
+        rec = bank.sample(j[sel], t0[sel, None] + offsets)  # (S, T, 4)
+        gap = match(roll, rec)  # NaN where the recording ends inside the match window
+        matched[sel] = np.where(np.isfinite(gap).all(axis=1), np.argmin(np.nan_to_num(gap, nan=np.inf), axis=1), MAINTAIN)
+        xy[sel], yaw[sel], speed[sel] = roll.xy_m, roll.yaw_rad, roll.speed_mps
+        length = table.length_m[pidx][:, None]
+        own[sel, :, 0] = (roll.s_m[:, :, -1] - length) / length  # unclamped, as the game (module docstring)
+        own[sel, :, 1] = comfort_feature(roll.d_m, settings.features)
+        lane_ok[sel] = (off_path_penalty(roll.d_m, d0, settings.max_offset_m)
+                        + skew_penalty(table, pidx, roll, settings.max_skew_rad)) <= 0.0
+    zone = norm_zone(start, radius, centre_xy_m, settings.horizon_s)
+    return Actions(xy, yaw, speed, own, lane_ok, matched, start, bank.size_m[j], zone, has_path)
+
+
+def pair_tables(a_xy: np.ndarray, a_yaw: np.ndarray, a_speed: np.ndarray, a_size: np.ndarray, a_now: np.ndarray,
+                b_xy: np.ndarray, b_yaw: np.ndarray, b_speed: np.ndarray, b_size: np.ndarray, b_now: np.ndarray,
+                features: FeatureParams) -> tuple[np.ndarray, np.ndarray]:
+    """(E, A, B) risk min(τ_min/TTC, 1) maxed over every ``TTC_STRIDE``-th sample, and whether the
+    boxes (grown by ``CONTACT_MARGIN_M``) come into more contact than now, for E pairs of rollouts
+    a (E, A, T[, 2]) and b (E, B, T[, 2]); sizes (E, 2), states now (E, ≥3) x, y, yaw."""
+    n, A, T = a_yaw.shape
+    B = b_yaw.shape[1]
+    ks = np.unique(np.r_[0:T:TTC_STRIDE, T - 1])
+    risk, worse = np.zeros((n, A, B)), np.zeros((n, A, B), bool)
+    for lo in range(0, n, PAIR_CHUNK):
+        c = slice(lo, min(lo + PAIR_CHUNK, n))
+        sa = lambda arr: arr[c][:, None, None, None]  # noqa: E731
+        def fp(xy, yaw, v, size, k, side):  # noqa: E306
+            idx = (slice(None), slice(None), None) if side == "a" else (slice(None), None, slice(None))
+            return Footprints(xy[c][..., k, 0][idx], xy[c][..., k, 1][idx], yaw[c][..., k][idx], v[c][..., k][idx],
+                              sa(size[:, 0]), sa(size[:, 1]))
+        risk[c] = max_risk(fp(a_xy, a_yaw, a_speed, a_size, ks, "a"), fp(b_xy, b_yaw, b_speed, b_size, ks, "b"), features)
+        every = np.arange(T)
+        depth = box_contact_depth(fp(a_xy, a_yaw, a_speed, a_size, every, "a"), fp(b_xy, b_yaw, b_speed, b_size, every, "b"),
+                                  CONTACT_MARGIN_M).max(axis=-1)
+        now = box_contact_depth(Footprints(a_now[c, 0], a_now[c, 1], a_now[c, 2], 0.0, a_size[c, 0], a_size[c, 1]),
+                                Footprints(b_now[c, 0], b_now[c, 1], b_now[c, 2], 0.0, b_size[c, 0], b_size[c, 1]),
+                                CONTACT_MARGIN_M)
+        worse[c] = (depth - now[:, None, None]) > 1e-9
+    return risk, worse
+
+
+def best_response(features: np.ndarray, valid: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(Q,) the action with the highest θ·f among the valid ones (Q, 6, 3) / (Q, 6), θ (Q, 3); near
+    ties go to the most cautious action (the game's tie rule, ``CAUTION_RANK``)."""
+    r = np.where(valid, np.einsum("qak,qk->qa", features, theta), -np.inf)
+    top = r.max(axis=1, keepdims=True)
+    tied = r >= top - 1e-9 * (1.0 + np.abs(top))
+    return np.argmin(np.where(tied, CAUTION_RANK[None, :], N_ACTIONS + 1), axis=1)
+
+
+class GameView:
+    """Per decision point, the ego's players, their predicted actions and the ego's risk and
+    contact tables against each of their actions (module docstring)."""
+
+    def __init__(self, bank, paths_of: Sequence[Path | None], ego_idx: np.ndarray, t0: np.ndarray,
+                 ego: tuple[np.ndarray, np.ndarray, np.ndarray], vmax_mps: np.ndarray,
+                 match: Callable[[Rollout, np.ndarray], np.ndarray], settings, centre_xy_m: np.ndarray) -> None:
+        radius_of = entry_radius(list({id(p): p for p in paths_of if p is not None}.values()), centre_xy_m)
+        players = Players(bank, paths_of, vmax_mps)
+        self.mates = [players.of(int(e), float(t)) for e, t in zip(ego_idx, t0)]
+        pairs = _pairs([(m, t) for m, t in zip(self.mates, t0)])  # the ego's players at t0
+        # and theirs; the game's edges go both ways, so the ego is a player of each of its players
+        back: dict[tuple[int, int], list[int]] = {}
+        for e, m, t in zip(ego_idx, self.mates, t0):
+            for j in m:
+                back.setdefault((int(j), _key(t)), []).append(int(e))
+        mates2 = [np.union1d(players.of(int(j), float(t)), back.get((int(j), _key(t)), [])).astype(int)
+                  for j, t in pairs]
+        both = _pairs([(m, t) for m, (_, t) in zip(mates2, pairs)] + [(np.array([j]), t) for j, t in pairs])
+        self.acts = action_rollouts(bank, paths_of, both, vmax_mps, match, settings, radius_of, centre_xy_m)
+        row = {(int(j), _key(t)): k for k, (j, t) in enumerate(both)}
+        self.q = np.array([row[(int(j), _key(t))] for j, t in pairs], int)  # the ego's players' rows
+        self.track = pairs[:, 0].astype(int) if len(pairs) else np.zeros(0, int)
+        self.time_s = pairs[:, 1] if len(pairs) else np.zeros(0)
+        self.f, self.valid = self._players_features(mates2, pairs, row, settings.features)
+        self.zone_ego = norm_zone(states(bank, ego_idx, t0), np.array(
+            [radius_of.get(id(paths_of[int(e)]), max(radius_of.values(), default=0.0)) for e in ego_idx]),
+            centre_xy_m, settings.horizon_s)
+        # the ego's (6 x 6) tables against each of its players
+        self.point = np.repeat(np.arange(len(ego_idx)), [len(m) for m in self.mates])
+        pair_row = {(int(j), _key(t)): k for k, (j, t) in enumerate(pairs)}
+        self.player = np.array([pair_row[(int(j), _key(t0[i]))] for i, m in enumerate(self.mates) for j in m], int)
+        e_xy, e_yaw, e_v = ego
+        a = self.acts
+        qq = self.q[self.player] if len(self.player) else np.zeros(0, int)
+        size_e = bank.size_m[ego_idx]
+        now_e = states(bank, ego_idx, t0)
+        self.risk, self.contact = pair_tables(e_xy[self.point], e_yaw[self.point], e_v[self.point], size_e[self.point],
+                                              now_e[self.point], a.xy[qq], a.yaw[qq], a.speed[qq], a.size[qq], a.now[qq],
+                                              settings.features)
+        self.n_points = len(ego_idx)
+
+    def _players_features(self, mates2: list[np.ndarray], pairs: np.ndarray, row: Mapping, features: FeatureParams
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """(Q1, 6, 3) features and (Q1, 6) valid actions of the ego's players, each against its own
+        players holding their observed actions."""
+        a = self.acts
+        f = np.concatenate([a.own[self.q], np.zeros((len(self.q), N_ACTIONS, 1))], axis=2)
+        valid = a.lane_ok[self.q] & a.has_path[self.q, None]
+        owner = np.repeat(np.arange(len(pairs)), [len(m) for m in mates2])
+        if len(owner) == 0:
+            return f, valid
+        other = np.array([row[(int(k), _key(t))] for m, (_, t) in zip(mates2, pairs) for k in m], int)
+        mine = self.q[owner]
+        held = a.matched[other]
+        pick = lambda arr: arr[other, held][:, None]  # noqa: E731  (E, 1, T[, 2]): the held action
+        risk, worse = pair_tables(a.xy[mine], a.yaw[mine], a.speed[mine], a.size[mine], a.now[mine],
+                                  pick(a.xy), pick(a.yaw), pick(a.speed), a.size[other], a.now[other], features)
+        worst = np.zeros((len(pairs), N_ACTIONS))
+        np.maximum.at(worst, owner, risk[:, :, 0])
+        hit = np.zeros((len(pairs), N_ACTIONS), bool)
+        np.logical_or.at(hit, owner, worse[:, :, 0])
+        f[:, :, 2] = -worst
+        return f, valid & ~hit
+
+    def predicted(self, theta_of: Mapping[int, np.ndarray] | None) -> np.ndarray:
+        """(Q1,) each player's action: its best response under ``theta_of[track]`` where known,
+        outside the norm zone, with a valid action; else the action it was seen to take."""
+        a = self.acts
+        out = a.matched[self.q].copy()
+        if not theta_of or len(self.q) == 0:
+            return out
+        known = np.array([t in theta_of for t in self.track], bool)
+        use = known & ~a.zone[self.q] & a.has_path[self.q] & self.valid.any(axis=1)
+        if use.any():
+            th = np.array([theta_of[int(t)] for t in self.track[use]], float)
+            out[use] = best_response(self.f[use], self.valid[use], th)
         return out
-    sel = np.array(with_path)
-    j, t0 = pairs[sel, 0].astype(int), pairs[sel, 1]
-    p_of = [paths_of[int(x)] for x in j]
-    unique = list({id(p): p for p in p_of}.values())
-    table = PathTable(unique)
-    pidx = np.array([table.index_of(p) for p in p_of])
-    start = np.stack([bank.sample(np.array([a]), np.array([b]))[0, 0] for a, b in zip(j, t0)])
-    own = np.stack([bank.sample(np.array([a]), b + offsets)[0] for a, b in zip(j, t0)])
-    s0, d0 = np.empty(len(j)), np.empty(len(j))
-    for k, p in enumerate(unique):
-        m = pidx == k
-        s0[m], d0[m] = p.to_frenet(start[m, :2])
-    vmax = np.array([float(np.nanmax(bank.tracks[x].speed_mps)) for x in j])
-    roll = rollout(table, pidx, start[:, 0], start[:, 1], start[:, 3], start[:, 2], s0, d0,
-                   np.maximum(vmax, start[:, 3]), horizon_s=settings.horizon_s, params=settings.tracking)
-    gap = match(roll, own)  # NaN where the recording ends inside the match window
-    action = np.where(np.isfinite(gap).all(axis=1), np.argmin(np.nan_to_num(gap, nan=np.inf), axis=1), MAINTAIN)
-    r = np.arange(len(j))
-    xy = roll.xy_m[r, action]
-    for k in range(len(j)):
-        out[(int(j[k]), _key(t0[k]))] = (xy[k], roll.yaw_rad[r[k], action[k]], roll.speed_mps[r[k], action[k]])
-    return out
+
+    def ego_terms(self, theta_of: Mapping[int, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+        """(P, 6) f_safe of the ego's actions and whether the no-contact rule removes them, its
+        players at their predicted actions."""
+        f_safe = np.zeros((self.n_points, N_ACTIONS))
+        contact = np.zeros((self.n_points, N_ACTIONS), bool)
+        if len(self.point) == 0:
+            return f_safe, contact
+        b = self.predicted(theta_of)[self.player]
+        e = np.arange(len(self.point))
+        worst = np.zeros((self.n_points, N_ACTIONS))
+        np.maximum.at(worst, self.point, self.risk[e, :, b])
+        np.logical_or.at(contact, self.point, self.contact[e, :, b])
+        return -worst, contact
 
 
-def contact_worse(ego_xy: np.ndarray, ego_yaw: np.ndarray, ego_size: tuple[float, float], start: np.ndarray,
-                  oxy: np.ndarray, oyaw: np.ndarray, osize: np.ndarray, others_now: np.ndarray) -> np.ndarray:
-    """(A,) True where ego action a brings its box into more contact with one of the others (holding
-    their actions) than now; ego rollouts (A, T, 2) / (A, T), ``start`` its state now (x, y, yaw),
-    ``others_now`` (N, 3) theirs."""
-    if len(oxy) == 0:
-        return np.zeros(len(ego_xy), bool)
-    ol, ow = osize[None, :, 0, None], osize[None, :, 1, None]
-    a = Footprints(ego_xy[:, None, :, 0], ego_xy[:, None, :, 1], ego_yaw[:, None], 0.0, ego_size[0], ego_size[1])
-    b = Footprints(oxy[None, :, :, 0], oxy[None, :, :, 1], oyaw[None], 0.0, ol, ow)
-    depth = box_contact_depth(a, b, CONTACT_MARGIN_M).max(axis=2)  # (A, N)
-    now = box_contact_depth(Footprints(start[0], start[1], start[2], 0.0, ego_size[0], ego_size[1]),
-                            Footprints(others_now[:, 0], others_now[:, 1], others_now[:, 2], 0.0, osize[:, 0],
-                                       osize[:, 1]), CONTACT_MARGIN_M)
-    return ((depth - now[None, :]) > 1e-9).any(axis=1)
+def states(bank, track_idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """(N, 4) x, y, yaw, speed of track ``track_idx[n]`` at ``t_s[n]``."""
+    return bank.sample(np.asarray(track_idx, int), np.asarray(t_s, float)[:, None])[:, 0]
 
 
 def _key(t_s: float) -> int:
     return int(round(float(t_s) * 1000.0))
 
 
-def lookup(held: Mapping, js: np.ndarray, t0_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The held trajectories of tracks ``js`` at ``t0_s``: xy (N, T, 2), yaw (N, T), speed (N, T)."""
-    got = [held[(int(j), _key(t0_s))] for j in js]
-    return (np.stack([g[0] for g in got]), np.stack([g[1] for g in got]), np.stack([g[2] for g in got]))
+def _pairs(groups: list[tuple[np.ndarray, float]]) -> np.ndarray:
+    """(Q, 2) the distinct (track index, time) pairs of ``groups`` [(tracks, time)], sorted."""
+    seen = {(int(j), _key(t)): (int(j), float(t)) for js, t in groups for j in np.atleast_1d(js)}
+    return np.array([seen[k] for k in sorted(seen)], float).reshape(-1, 2)

@@ -8,7 +8,10 @@ exit arm):
    circle by splitting at gaps wider than ``arm_gap_rad`` (default 20°): one cluster per arm.
    Entry and exit lanes of one road fall into one arm. A track whose start or end lies closer
    to the centre than ``min_end_radius_m`` (default half the 90th percentile of end radii)
-   entered or left the recorded area inside the junction: its movement is unknown.
+   entered or left the recorded area inside the junction: its movement is unknown, and so is
+   that of a track that never comes that close (cut off on its approach: both its ends lie
+   on one arm, but it made no U-turn; its short median path made f_eff's scale, the path
+   length, nine times too small).
 2. **Median path.** Each complete track of a movement is resampled at ``n`` points equally
    spaced in normalised arc length; the path is the point-wise median over the tracks.
 3. **Tracks of unknown movement** get the candidate path they fit best (:func:`best_path`),
@@ -95,6 +98,10 @@ def find_movements(tracks: Sequence[Track], centre_xy_m: np.ndarray | None = Non
     if min_end_radius_m is None:
         min_end_radius_m = 0.5 * float(np.percentile(radius, 90))
     complete = (radius >= min_end_radius_m).all(axis=1)
+    # and it went through the junction: a track cut off on its approach (a recording that ends
+    # while it queues) has both ends far out on one arm, which is no U-turn
+    nearest = np.array([np.hypot(*(t.xy_m - centre).T).min() for t in tracks])
+    complete &= nearest < min_end_radius_m
     movement_of: dict[str, Movement | None] = {t.track_id: None for t in tracks}
     if not complete.any():
         return Movements(centre, np.zeros(0), movement_of)

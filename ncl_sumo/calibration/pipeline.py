@@ -47,7 +47,7 @@ import numpy as np
 import pandas as pd
 
 from ncl_sumo.calibration import clustering
-from ncl_sumo.calibration.demonstrations import DemoSettings, build_demonstrations
+from ncl_sumo.calibration.demonstrations import DemoSettings, build_demonstrations, game_demonstrations
 from ncl_sumo.calibration.events import PET_THRESHOLD_S, InteractionEvent, event_vehicles, find_events
 from ncl_sumo.calibration.irl import BOOTSTRAP_SAMPLES, DEFAULT_L2, Demonstrations, IrlQuality, IrlResult, assess, fit_theta
 from ncl_sumo.calibration.loader import DEFAULT_AGENT_TYPES, MAX_GAP_S, Gap, Track, load_tracks
@@ -75,6 +75,9 @@ class CalibrationSettings:
         l2: λ of Eq. 9; irl_method: ``"lbfgs"`` or ``"gradient"`` (Algorithm 1).
         demo: decision points and candidate trajectories (horizon, Δt, feature scales).
         seed: K-means and Algorithm 1's initialisation.
+        game_passes: with ``demo.others = "game"``: fits in all; from the second on, every player
+            around a decision point plays its best response under the θ the previous fit gave its
+            type (:mod:`.game_view`), the first has them hold their observed actions.
     """
 
     layout: str = "interaction"
@@ -86,6 +89,7 @@ class CalibrationSettings:
     irl_method: str = "lbfgs"
     demo: DemoSettings = field(default_factory=DemoSettings)
     seed: int = 0
+    game_passes: int = 3
 
     def __post_init__(self) -> None:
         if not self.pet_threshold_s > 0.0:
@@ -96,6 +100,8 @@ class CalibrationSettings:
             raise UserError(f"k must be in 1..k_max={self.k_max}, got {self.k}")
         if not self.l2 >= 0.0:
             raise UserError(f"the L2 weight must be >= 0, got {self.l2}")
+        if self.game_passes < 1:
+            raise UserError(f"game_passes must be >= 1, got {self.game_passes}")
         if self.irl_method not in ("lbfgs", "gradient"):
             raise UserError(f"IRL method must be 'lbfgs' or 'gradient', got {self.irl_method!r}")
 
@@ -187,13 +193,8 @@ def calibrate(files: Sequence[FsPath | str] | FsPath | str, out_dir: FsPath | st
         raise UserError(f"{', '.join(map(str, files))}: the vehicles of one cluster ({np.sum(result.labels == c)}) never "
                         "move (max speed 0 m/s); check the speed columns (vx, vy) of the input")
     vstar_of = {tid: float(vstar[lab]) for tid, lab in zip(result.track_ids, result.labels)}
-    demos, demo_ids, _ = build_demonstrations(tracks, paths, list(result.track_ids), vstar_of, settings.demo)
-    if demos.n_points == 0:
-        raise UserError("no clustered vehicle has an expected path and a recording as long as the IRL horizon "
-                        f"({settings.demo.horizon_s:g} s); use longer tracks or a map")
-    lap("demonstrations_s")
-    fits, sources, quality = _fit_clusters(result, demos, demo_ids, settings)
-    lap("irl_s")
+    demos, demo_ids, fits, sources, quality = _demonstrations_and_fits(tracks, paths, result, vstar_of, movements,
+                                                                       settings, lap)
     result, naming, (fits, sources, quality) = _name_types(result, vstar, fits, sources, quality)
     say(f"calibrate: names: {naming}")
     say("calibrate: θ " + "; ".join(f"{n} {np.round(fits[n].theta, 2).tolist()}" for n in result.names))
@@ -208,6 +209,51 @@ def calibrate(files: Sequence[FsPath | str] | FsPath | str, out_dir: FsPath | st
     say(f"calibrate: wrote {out_dir}")
     return out
 
+
+
+def _demonstrations_and_fits(tracks: Sequence[Track], paths: dict[str, Path], result: clustering.ClusterResult,
+                             vstar_of: dict[str, float], movements: Movements, settings: CalibrationSettings,
+                             lap: Callable[[str], None]) -> tuple:
+    """Decision points and θ per cluster (with ``others="game"``: ``game_passes`` fits, the players'
+    actions predicted from the previous one's θ)."""
+    ids = list(result.track_ids)
+    no_points = UserError("no clustered vehicle has an expected path and a recording as long as the IRL horizon "
+                          f"({settings.demo.horizon_s:g} s); use longer tracks or a map")
+    if settings.demo.others != "game":
+        demos, demo_ids, _ = build_demonstrations(tracks, paths, ids, vstar_of, settings.demo)
+        if demos.n_points == 0:
+            raise no_points
+        lap("demonstrations_s")
+        out = _fit_clusters(result, demos, demo_ids, settings)
+        lap("irl_s")
+        return (demos, demo_ids, *out)
+    try:
+        game = game_demonstrations(tracks, paths, ids, vstar_of, settings.demo, movements.centre_xy_m)
+    except ValueError:
+        raise no_points from None
+    demos, demo_ids, _ = game.demos(None)
+    if demos.n_points == 0:
+        raise UserError("every decision point of the clustered vehicles lies where the junction norm may bind "
+                        "(ncl_sumo/calibration/game_view.py); use longer tracks or DemoSettings(others='recorded')")
+    lap("demonstrations_s")
+    for _ in range(settings.game_passes - 1):
+        demos, demo_ids, _ = game.demos(_theta_of(result, demos, demo_ids, settings, [t.track_id for t in tracks]))
+    out = _fit_clusters(result, demos, demo_ids, settings)
+    lap("irl_s")
+    return (demos, demo_ids, *out)
+
+
+def _theta_of(result: clustering.ClusterResult, demos: Demonstrations, demo_ids: np.ndarray,
+              settings: CalibrationSettings, all_ids: Sequence[str]) -> dict[str, np.ndarray]:
+    """{track id: θ} for the next game pass: a clustered vehicle's cluster θ, every other vehicle
+    the θ fitted on all decision points (its type is unknown)."""
+    pooled = fit_theta(demos, settings.l2, "lbfgs").theta
+    theta = {}
+    for c in range(result.k):
+        rows = np.isin(demo_ids, result.members(c))
+        theta[c] = fit_theta(demos.subset(rows), settings.l2, "lbfgs").theta if rows.any() else pooled
+    of = {t: theta[int(lab)] for t, lab in zip(result.track_ids, result.labels)}
+    return {t: of.get(t, pooled) for t in all_ids}
 
 
 def _paths_and_movements(tracks: Sequence[Track], map_file: FsPath | str | None) -> tuple[dict[str, Path], Movements]:

@@ -35,8 +35,11 @@ EQUAL_MIX = tuple((name, 1.0 / 3.0) for name in TRUE_ORDER)
 CHOICE_TEMPERATURE = 0.1  # hv.choice_temperature of the simulated drivers; IRL then measures θ / T
 # How the recovery calibrates: k = the three simulated types; a decision point every frame with the
 # expert's action matched on that frame (the HVs re-decide every 0.1 s); turns that leave the lane are no
-# option (the HV model forbids them: 77 % of its turn actions were penalised in a 60 s run, seed 1).
-RECOVERY_SETTINGS = CalibrationSettings(k=3, demo=DemoSettings(decision_every_s=0.1, match_s=0.1, lane_keeping=True))
+# option (the HV model forbids them: 77 % of its turn actions were penalised in a 60 s run, seed 1); the
+# others as the HV game sees them (.game_view: its players at their predicted best responses, the
+# no-contact rule, no decision point where the junction norm may bind).
+RECOVERY_SETTINGS = CalibrationSettings(k=3, demo=DemoSettings(decision_every_s=0.1, match_s=0.1, lane_keeping=True,
+                                                                others="game"))
 
 
 def simulate(net_file: FsPath, out_dir: FsPath, seed: int = 0, duration_s: float = 120.0,
