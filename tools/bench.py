@@ -6,8 +6,10 @@
 For each (method, volume, seed) it runs the full co-simulation (``ncl_sumo.run.run``), then runs
 plain ``sumo -c run.sumocfg`` on the same run directory — SUMO driving the same demand itself, no
 Python in the loop — and reports both wall times and their ratio, plus the controllers'
-decision time per frame (p50, p99 over all frames with vehicles). Timings on a shared 2-core
-machine are noisy: compare the ratios, which come from the same run.
+decision time per frame (p50, p99 over all frames with vehicles), as wall time (the run's own
+``decision_ms``) and as the thread's CPU time. Timings on a shared 2-core machine are noisy:
+compare the ratios, which come from the same run, and the CPU times, which do not count the
+time spent waiting for a core.
 
 For ``optimal`` it also prints how the solve time grows with the number of vehicles in the
 programme (the uncommitted CAVs in the control zone): solves, p50 and p99 of the wall time per
@@ -31,6 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import ncl_sumo.run as run_module  # noqa: E402
+import ncl_sumo.simulation as sim_module  # noqa: E402
 from ncl_sumo.config import Method, RunConfig, parse_hv_mix  # noqa: E402
 from ncl_sumo.run import run  # noqa: E402
 
@@ -46,6 +49,23 @@ def _keep_controllers(build):
 
 
 run_module.build_controllers = _keep_controllers(run_module.build_controllers)
+
+# The decision's CPU time per frame beside its wall time (the run's decision_ms): on a shared
+# machine the wall time also counts the time the process waits for a core, the CPU time hardly.
+_cpu_ms: list[float] = []
+
+
+def _cpu_timed(decide):
+    def wrapped(self, world):
+        tic = time.thread_time()
+        cmd = decide(self, world)
+        if world.n:  # the frames the run's decision_ms counts
+            _cpu_ms.append((time.thread_time() - tic) * 1e3)
+        return cmd
+    return wrapped
+
+
+sim_module.Simulation.decide = _cpu_timed(sim_module.Simulation.decide)
 
 
 def solve_table(logs: list[tuple[float, float, int, float, float]]) -> list[str]:
@@ -122,12 +142,13 @@ def main() -> None:
     print(f"machine: {machine()}")
     print(f"load average at the start: {load()}")
     print(f"scenario: {args.net.name}, {args.duration:g} s, seeds {args.seeds}\n")
-    print("| method | veh/h/lane | vehicles | co-sim wall [s] | SUMO alone [s] | ratio | decision p50 [ms] | decision p99 [ms] |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| method | veh/h/lane | vehicles | co-sim wall [s] | SUMO alone [s] | ratio | decision p50 [ms] | decision p99 [ms] "
+          "| decision CPU p50 [ms] | decision CPU p99 [ms] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     solves: dict[float, list] = {}
     for method in args.methods:
         for vol in args.volumes:
-            walls, alone, p50, p99, nveh = [], [], [], [], []
+            walls, alone, p50, p99, nveh, cpu50, cpu99 = [], [], [], [], [], [], []
             for seed in args.seeds:
                 with tempfile.TemporaryDirectory() as tmp:
                     # "hv" times the human-driver game alone: every vehicle an HV (rop 0); the CAV
@@ -140,7 +161,10 @@ def main() -> None:
                         continue
                     cfg = RunConfig(args.net, Path(tmp) / "run", m, rop=0.0 if method == "hv" else 1.0,
                                     volume_veh_h=vol, duration_s=args.duration, seed=seed, hv_mix=parse_hv_mix("normal=1"))
+                    _cpu_ms.clear()
                     run_dir, metrics = run(cfg)
+                    cpu50.append(float(np.percentile(_cpu_ms, 50)) if _cpu_ms else 0.0)
+                    cpu99.append(float(np.percentile(_cpu_ms, 99)) if _cpu_ms else 0.0)
                     if method == "optimal":
                         solves.setdefault(vol, []).extend(getattr(_built[-1], "solve_log", []))
                     walls.append(metrics["loop_wall_time_s"])
@@ -152,7 +176,7 @@ def main() -> None:
                 continue
             w, a = float(np.mean(walls)), float(np.mean(alone))
             print(f"| {method} | {vol:g} | {np.mean(nveh):.0f} | {w:.2f} | {a:.2f} | {w / a:.1f} | "
-                  f"{np.mean(p50):.2f} | {np.max(p99):.2f} |", flush=True)
+                  f"{np.mean(p50):.2f} | {np.max(p99):.2f} | {np.mean(cpu50):.2f} | {np.max(cpu99):.2f} |", flush=True)
     print(f"\nload average at the end: {load()}", flush=True)
     for vol, logs in solves.items():
         print(f"\noptimal, {vol:g} veh/h/lane, seeds {args.seeds}: solve time by vehicles in the programme\n")

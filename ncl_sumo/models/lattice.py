@@ -223,23 +223,23 @@ def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     speeds, stops, follow = _targets(egos, cfg, wide)
     brakes = np.asarray(cfg.brake_decels_mps2)
     T_brake = np.maximum(np.ceil(np.maximum(v0, 0.0)[:, None] / brakes[None, :] / cfg.step_s - 1e-9), 1.0) * cfg.step_s
-    n_q = np.array([len(Ts) * len(v) for v in speeds], dtype=int)
-    n_p = np.array([len(Tstop) * len(x) for x in stops], dtype=int)
-    n_f = np.array([len(f) for f in follow], dtype=int)
-    n_rows = n_q + n_p + brakes.size + n_f
-    # One column per field over every ego's blocks (rows ego-major).
-    kind: list[int] = []
+    nb = brakes.size
+    # Rows per block, ego-major: quartics, stop quintics, brakes, following quintics.
+    counts = [n for v, x, fo in zip(speeds, stops, follow) for n in (len(Ts) * len(v), len(Tstop) * len(x), nb, len(fo))]
+    n_rows = np.add.reduceat(np.array(counts, dtype=int), np.arange(0, 4 * E, 4))
+    kind = np.repeat(np.array([0, 1, 2, 1] * E), counts)
+    v_end = np.zeros(kind.size)  # the end speed: 0 but for the following quintics
+    speeds_f = [p[1] for fo in follow for p in fo]
+    if speeds_f:
+        v_end[np.repeat(np.array([False, False, False, True] * E), counts)] = speeds_f
     T_col: list[float] = []
     target: list[float] = []
-    v_end: list[float] = []
-    zeros = [0.0] * brakes.size
+    zeros = [0.0] * nb
     for v, x, tb, fo in zip(speeds, stops, T_brake.tolist(), follow):
-        kind += [0] * (len(Ts) * len(v)) + [1] * (len(Tstop) * len(x)) + [2] * brakes.size + [1] * len(fo)
         T_col += [T for T in Ts for _ in v] + list(Tstop) * len(x) + tb + list(Ts) * (len(fo) // len(Ts))
         target += v * len(Ts) + [p for p in x for _ in Tstop] + zeros + [p[0] for p in fo]
-        v_end += [0.0] * (len(Ts) * len(v) + len(Tstop) * len(x) + brakes.size) + [p[1] for p in fo]
-    return _Rows(s0, v0, a0, vstar, n_rows, np.repeat(np.arange(E), n_rows), np.array(kind, dtype=int), np.array(T_col),
-                 np.array(target), np.array(v_end))
+    return _Rows(s0, v0, a0, vstar, n_rows, np.repeat(np.arange(E), n_rows), kind, np.array(T_col), np.array(target),
+                 v_end)
 
 
 def _fit(rows: _Rows, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
