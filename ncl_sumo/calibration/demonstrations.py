@@ -26,6 +26,15 @@ Features are :func:`ncl_sumo.models.features.trajectory_features` (SPEC §2, [D4
   comfort at 76 % of the decision points and on safety at 68 %, so the likelihood kept rising
   with the scale of θ (θ ≈ 50–150 as λ → 0, every weight set by the penalty).
 
+**What the others do** (``DemoSettings.others``): ``"recorded"`` (default, SPEC §4): as
+recorded, every vehicle within ``neighbour_radius_m``; ``"constant"``: each keeps its speed and
+heading; ``"game"``: as the HV game sees them (:mod:`.game_view`, :func:`game_demonstrations`):
+the game's players only, at their predicted actions (best responses under the θ of their type,
+refitted over ``CalibrationSettings.game_passes``), the no-contact rule on the ego's actions, and
+no decision point where the junction norm may bind. On an all-HV run of the HV game (180 s,
+seed 1) ``"recorded"`` gave θ_safety / T 15 / 22 / 20 against the truth 37 / 57 / 84 (λ = 1e-8)
+and ``"game"`` 38 / 56 / 83 (tests/test_calibration_recovery.py).
+
 Decisions made here:
 
 - Decision points every ``decision_every_s`` (default H, so successive horizons do not
@@ -297,10 +306,10 @@ def game_demonstrations(tracks: Sequence[Track], paths: Mapping[str, Path], expe
         centre_xy_m = np.median(np.concatenate([t.xy_m for t in tracks]), axis=0)
     paths_of = [paths.get(t.track_id) for t in bank.tracks]
     vmax = np.array([float(np.nanmax(t.speed_mps)) for t in bank.tracks])
-    if not np.isscalar(vstar_mps):
-        for tid, v in vstar_mps.items():
-            if tid in bank.index:
-                vmax[bank.index[tid]] = float(v)
+    own_v = {e.track_id: vstar_mps for e, _ in prep.rows} if np.isscalar(vstar_mps) else vstar_mps
+    for tid, v in own_v.items():  # the experts' (and whoever has one) v*; the others' highest recorded speed
+        if tid in bank.index:
+            vmax[bank.index[tid]] = float(v)
     view = game_view.GameView(bank, paths_of, prep.ego_idx, prep.t0, (roll.xy_m, roll.yaw_rad, roll.speed_mps), vmax,
                               lambda r, own: _match_gap(r, own, settings), settings, np.asarray(centre_xy_m, float))
     length = prep.table.length_m[prep.pidx][:, None]

@@ -41,7 +41,7 @@ diameter), so every step ascends.
 
 :func:`assess` says what a fit knows (:class:`IrlQuality`): the mean log-likelihood against a
 uniform choice, how often the recorded trajectory ranks first against chance, the standard
-error of each weight from the observed information, a bootstrap interval over vehicles, the
+error of each weight from the observed information, a bootstrap interval over vehicles (widened for few vehicles), the
 held-out log-likelihood (k-fold by vehicle), and which weights the data identify.
 
 Everything here works on a precomputed feature tensor (:class:`Demonstrations`); building one
@@ -281,7 +281,7 @@ class IrlQuality:
             reward (ties shared) and the mean 1/M_p a random ranking would give.
         se_observed: standard error from the observed information P·(−∇²L) (decision points
             taken as independent; inf where it is singular).
-        interval_lo / interval_hi: 95 % percentile interval of a bootstrap over vehicles
+        interval_lo / interval_hi: 95 % interval of a bootstrap over vehicles (:func:`bootstrap_interval`)
             (``n_bootstrap`` resamples, each vehicle's decision points kept together).
         heldout_log_likelihood / heldout_uniform_log_likelihood: mean log-likelihood of held-out
             vehicles' points, k-fold by vehicle (``cv_folds`` folds; NaN with fewer than 2 vehicles),
@@ -319,6 +319,20 @@ def top1_rate(theta: np.ndarray, demos: Demonstrations) -> float:
     best = r.max(axis=1, keepdims=True)
     tied = np.isclose(r, best, rtol=0.0, atol=1e-12) & demos.valid
     return float(np.mean(np.where(tied[rows, demos.expert], 1.0 / tied.sum(axis=1), 0.0)))
+
+
+def bootstrap_interval(theta: np.ndarray, boots: np.ndarray, n_vehicles: int) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) 95 % interval per weight from bootstrap refits ``boots`` (B, 3) over ``n_vehicles``:
+    the percentile interval, widened where θ ± t₀.₉₇₅(n − 1)·sd(boots) (lower end at 0) reaches
+    farther. With few vehicles the percentile interval covers far less than 95 %: a resample of
+    two vehicles has three distinct values (recovery, seed 2, 180 s: two aggressive drivers,
+    θ_efficiency / T 86.8 [86.0, 88.4] against the truth 83.3)."""
+    from scipy.stats import t as student_t
+    lo, hi = np.percentile(boots, 2.5, axis=0), np.percentile(boots, 97.5, axis=0)
+    if n_vehicles < 2:
+        return lo, hi
+    half = student_t.ppf(0.975, n_vehicles - 1) * boots.std(axis=0, ddof=1)
+    return np.minimum(lo, np.maximum(theta - half, 0.0)), np.maximum(hi, theta + half)
 
 
 def _uniform(demos: Demonstrations) -> np.ndarray:
@@ -368,7 +382,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
             boots.append(refit(demos.subset(np.concatenate([rows_of[k] for k in pick]))))
     boots_arr = np.array(boots).reshape(-1, N_FEATURES)
     if len(boots_arr):
-        lo, hi = np.percentile(boots_arr, 2.5, axis=0), np.percentile(boots_arr, 97.5, axis=0)
+        lo, hi = bootstrap_interval(theta, boots_arr, len(vehicles))
     else:
         lo, hi = np.zeros(N_FEATURES), np.full(N_FEATURES, np.inf)
 

@@ -352,11 +352,14 @@ def irl_markdown(result: clustering.ClusterResult, fits: dict[str, IrlResult], s
                  quality: dict[str, IrlQuality], settings: CalibrationSettings) -> str:
     """irl.md: θ with intervals and identification, then the fit quality per type."""
     lines = ["# IRL reward weights (Table 3)", "",
-             f"Max-entropy IRL per type, L-BFGS-B, θ ≥ 0, λ = {settings.l2:g} per decision point (the weights' scale does "
-             "not depend on the amount of data). Each weight: estimate, standard error from the observed information "
+             f"Max-entropy IRL per type, L-BFGS-B, θ ≥ 0, λ = {settings.l2:g} per decision point on s·θ, s the spread of "
+             "each feature within the candidate sets (the weights' scale depends neither on the amount of data nor on "
+             "the features' units). Each weight: estimate, standard error from the observed information "
              "(decision points taken as independent) and the 95 % interval of a bootstrap over vehicles "
-             f"({BOOTSTRAP_SAMPLES} resamples). **not identified** = the fit does not predict held-out vehicles better "
-             "than a uniform choice, or the interval reaches 0, or its half-width exceeds the estimate; such a weight "
+             f"({BOOTSTRAP_SAMPLES} resamples; the percentile interval, widened to θ ± t(n − 1)·sd of the resamples "
+             "where that is wider: with few vehicles the percentile interval covers much less than 95 %). "
+             "**not identified** = the fit does not predict held-out vehicles better than a uniform choice, or "
+             "the interval reaches 0, or its half-width exceeds the estimate; such a weight "
              "is a placeholder, not a measurement.", "",
              "Scale: max-entropy IRL assumes the driver picks candidate m with probability ∝ exp(θ·f_m), so θ is "
              "measured in units of the driver's choice noise: drivers who choose by exp(θ·f / T) give θ / T (the HV "
@@ -365,6 +368,12 @@ def irl_markdown(result: clustering.ClusterResult, fits: dict[str, IrlResult], s
              "weights and between types do not depend on T.", "",
              "| type | vehicles | points | " + " | ".join(f"θ_{w} (se) [95 % interval]" for w in WEIGHTS) + " | source |",
              "|" + "---|" * (4 + len(WEIGHTS))]
+    others = {"recorded": "the other vehicles move as recorded",
+              "constant": "the other vehicles keep their speed and heading",
+              "game": (f"as the HV game sees the decision (ncl_sumo/calibration/game_view.py): its players at their "
+                       f"best responses under their type's θ ({settings.game_passes} fits), the no-contact rule, no "
+                       "decision point where the junction norm may bind")}[settings.demo.others]
+    lines[4:4] = [f"Candidates: the six actions of Table 2 held over {settings.demo.horizon_s:g} s; {others}.", ""]
     for name in result.names:
         q = quality[name]
         cells = []
@@ -445,6 +454,7 @@ def _write_outputs(tmp: FsPath, res: CalibrationResult, demos: Demonstrations, d
         "settings": {"layout": settings.layout, "pet_threshold_s": settings.pet_threshold_s, "k_max": settings.k_max,
                      "k": settings.k, "l2": settings.l2, "irl_method": settings.irl_method,
                      "horizon_s": settings.demo.horizon_s, "decision_every_s": settings.demo.every_s,
+                     "others": settings.demo.others, "game_passes": settings.game_passes,
                      "seed": settings.seed},
         "timings_s": res.timings_s,
     }

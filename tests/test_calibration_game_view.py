@@ -1,0 +1,103 @@
+"""The decision as the HV game sees it, rebuilt from tracks (ncl_sumo/calibration/game_view.py),
+and the IRL penalty's feature scale."""
+from __future__ import annotations
+
+import numpy as np
+
+from ncl_sumo.calibration.demonstrations import DemoSettings, TrackBank, game_demonstrations
+from ncl_sumo.calibration.game_view import CONFLICT_WIDTH_M, Players, best_response, entry_radius, norm_zone
+from ncl_sumo.calibration.irl import Demonstrations, feature_scale, fit_theta, sample_experts
+from ncl_sumo.calibration.loader import Track
+from ncl_sumo.calibration.paths import find_movements
+from ncl_sumo.geometry import Path
+from ncl_sumo.models.kinematics import ACCELERATE, BRAKE, DECELERATE, MAINTAIN
+
+
+def _track(tid: str, t_s: np.ndarray, xy: np.ndarray, yaw: float, speed: float) -> Track:
+    n = len(t_s)
+    return Track(tid, 0, np.asarray(t_s, float), np.asarray(xy, float), np.full(n, yaw), np.full(n, speed),
+                 np.zeros(n), 4.5, 1.8)
+
+
+def _straight(x0: float, y0: float, yaw: float, speed: float, tid: str, duration_s: float = 3.0) -> Track:
+    t = np.round(np.arange(0.0, duration_s + 1e-9, 0.1), 1)
+    xy = np.column_stack([x0 + speed * t * np.cos(yaw), y0 + speed * t * np.sin(yaw)])
+    return _track(tid, t, xy, yaw, speed)
+
+
+def test_best_response_takes_the_most_cautious_of_tied_actions_among_the_valid_ones() -> None:
+    f = np.zeros((2, 6, 3))
+    f[0, ACCELERATE, 0] = 1.0  # only accelerate is better ...
+    valid = np.ones((2, 6), bool)
+    valid[0, ACCELERATE] = False  # ... and it is no option: five actions tie
+    theta = np.ones((2, 3))
+    assert list(best_response(f, valid, theta)) == [BRAKE, BRAKE]
+    f[1, [MAINTAIN, DECELERATE], 0] = 0.5
+    assert best_response(f, valid, theta)[1] == DECELERATE
+
+
+def test_norm_zone_is_ahead_of_the_first_conflict_within_reach() -> None:
+    centre = np.array([0.0, 0.0])
+    radius = np.full(3, 5.0)
+    # standing 12 m out heading in (within 5 m + reach + margin); 12 m out heading away; 40 m out heading in
+    state = np.array([[-12.0, 0.0, 0.0, 0.0], [12.0, 0.0, 0.0, 0.0], [-40.0, 0.0, 0.0, 0.0]])
+    assert list(norm_zone(state, radius, centre, 1.0)) == [True, False, False]
+    fast = np.array([[-25.0, 0.0, 0.0, 8.0]])  # 8 m/s: accelerate then brake reaches 21.5 m
+    assert norm_zone(fast, radius[:1], centre, 1.0)[0]
+
+
+def test_entry_radius_of_two_crossing_paths() -> None:
+    ew = Path.from_polyline(np.array([[-30.0, 0.0], [30.0, 0.0]]))
+    sn = Path.from_polyline(np.array([[0.0, -30.0], [0.0, 30.0]]))
+    twin = Path.from_polyline(np.array([[-30.0, 0.5], [30.0, 0.5]]))  # out of the same lane as ew: no conflict
+    r = entry_radius([ew, sn, twin], np.zeros(2))
+    assert abs(r[id(ew)] - CONFLICT_WIDTH_M) < 0.6 and abs(r[id(sn)] - CONFLICT_WIDTH_M) < 0.6
+    assert r[id(twin)] < 3.0  # twin meets sn, not ew
+
+
+def test_players_go_both_ways_between_leader_and_follower() -> None:
+    path = Path.from_polyline(np.array([[-50.0, 0.0], [50.0, 0.0]]))
+    tracks = [_straight(-20.0, 0.0, 0.0, 2.0, "follower"), _straight(-5.0, 0.0, 0.0, 2.0, "leader"),
+              _straight(-20.0, 30.0, 0.0, 2.0, "far")]
+    bank = TrackBank(tracks)
+    players = Players(bank, [path, path, None], np.full(3, 10.0))
+    assert list(players.of(0, 1.0)) == [1] and list(players.of(1, 1.0)) == [0]  # 15 m apart: only as leader
+    assert len(players.of(2, 1.0)) == 0
+
+
+def test_game_demonstrations_predict_players_by_theta() -> None:
+    path = Path.from_polyline(np.array([[-60.0, 0.0], [60.0, 0.0]]))
+    tracks = [_straight(-40.0, 0.0, 0.0, 3.0, "1", 4.0), _straight(-30.0, 0.0, 0.0, 1.5, "2", 4.0)]
+    paths = {"1": path, "2": path}
+    settings = DemoSettings(decision_every_s=0.5, match_s=0.1, lane_keeping=True, others="game")
+    game = game_demonstrations(tracks, paths, ["1"], {"1": 4.0, "2": 4.0}, settings, centre_xy_m=np.array([500.0, 0.0]))
+    held, ids, _ = game.demos(None)
+    assert held.n_points == len(ids) > 0 and held.valid[np.arange(held.n_points), held.expert].all()
+    # the leader ("2") now plays its best response under a θ that only values progress: it accelerates,
+    # so the follower's risk of its own actions falls
+    fast, _, _ = game.demos({"2": np.array([1.0, 0.0, 0.0])})
+    assert (fast.features[:, :, 2] >= held.features[:, :, 2] - 1e-12).all()
+    assert (fast.features[:, :, 2] > held.features[:, :, 2] + 1e-9).any()
+    np.testing.assert_allclose(fast.features[:, :, :2], held.features[:, :, :2])
+
+
+def test_a_track_cut_off_on_its_approach_has_no_movement() -> None:
+    cross = [_straight(-30.0, 0.0, 0.0, 10.0, "we", 6.0), _straight(30.0, 0.5, np.pi, 10.0, "ew", 6.0),
+             _straight(0.0, -30.0, np.pi / 2, 10.0, "sn", 6.0), _straight(0.5, 30.0, -np.pi / 2, 10.0, "ns", 6.0)]
+    cut = _straight(-30.0, 0.0, 0.0, 1.0, "cut", 6.0)  # 6 m along its arm when the recording ends
+    mv = find_movements(cross + [cut], centre_xy_m=np.zeros(2))
+    assert all(mv.movement_of[t.track_id] is not None for t in cross) and mv.movement_of["cut"] is None
+
+
+def test_the_penalty_follows_the_features_scale() -> None:
+    """λ is on s·θ: scaling a feature by c scales its weight by 1/c and leaves the fit otherwise the same."""
+    rng = np.random.default_rng(5)
+    f = -np.abs(rng.normal(0.0, 1.0, (3000, 6, 3))) * np.array([0.005, 0.0006, 0.03])
+    theta = np.array([80.0, 20.0, 60.0])
+    demos = Demonstrations.make(f, sample_experts(f, theta, rng))
+    scaled = Demonstrations.make(f * np.array([10.0, 1.0, 1.0]), demos.expert)
+    np.testing.assert_allclose(feature_scale(scaled), feature_scale(demos) * [10.0, 1.0, 1.0])
+    a, b = fit_theta(demos, l2=1e-3).theta, fit_theta(scaled, l2=1e-3).theta
+    np.testing.assert_allclose(b * [10.0, 1.0, 1.0], a, rtol=0.02)  # up to the solver's tolerance on a flat θ_comfort
+    # the default λ leaves the data in charge (θ_comfort's spread is too small to say much from 3,000 points)
+    np.testing.assert_allclose(fit_theta(demos).theta[[0, 2]], theta[[0, 2]], rtol=0.2)
