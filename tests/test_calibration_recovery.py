@@ -5,24 +5,47 @@ session with ``hv.choice_temperature = 0.1``: the HVs draw a logit response over
 actions (P ∝ exp(R / T)), the choice model max-entropy IRL assumes, so IRL should measure θ / T
 (83 / 16 / 37 for the aggressive type). ``export-tracks`` writes it in the INTERACTION layout
 and ``calibrate`` fits it with :data:`ncl_sumo.calibration.recovery.RECOVERY_SETTINGS` (k = 3,
-a decision point every frame, lane-keeping candidates).
+a decision point every frame, lane-keeping candidates, ``others="game"``).
 
-Measured: types (clustered on the free speed, ncl_sumo/calibration/clustering.py) ARI 1.00 on
-seeds 1 / 2 / 3 / 4 (180 s each; 13–17 clustered cars per run; 0.87 / 0.63 / 0.88 / 0.83 with the
-whole-track 95th percentile of speed), v* order recovered in all four, θ_safety order in seed 1
-only. θ is not recovered: on seed 1 the estimates are 32 / 44 / 55 (efficiency), 1.1–2.5
-(comfort), 12 / 18 / 18 (safety) against θ / T = 83 / 82 / 78, 16–21, 37 / 57 / 84, and the
-conservative θ_safety (18.4 [15.4, 22.5]) counts as identified. The HV model's choice matches
-IRL's only where IRL sees the same payoffs, and it does not: for the same decisions the game's
-payoff differences (against "maintain") and IRL's θ·f differ by more than 0.5 (5 logits at
-T = 0.1) at 23–25 % of the decelerate/brake decisions, mostly in f_safe (the game predicts the
-others holding their equilibrium action, IRL sees what they did), and the hard rules (junction
-norm, leader, contact) remove actions IRL still counts as options. Errors in the features
-attenuate θ. ``DemoSettings(others="held")`` (:mod:`ncl_sumo.calibration.game_view`: the game's
-players, each holding the action it was seen to take, the no-contact rule) moves θ towards the
-truth on seed 1 (35 / 50 / 61, safety 17 / 28 / 21, every weight flagged "set by λ") but loses
-the θ_safety order, so the recovery keeps ``others="recorded"``. The θ criterion stays xfail
-(not strict).
+Types (clustered on the free speed, ncl_sumo/calibration/clustering.py): ARI 1.00 on seeds
+1 / 2 / 3 / 4 (180 s each; 13–17 clustered cars per run), v* order recovered in all four.
+
+θ: what IRL should see was measured on the game's own per-decision records of this run
+(:func:`ncl_sumo.controllers.hv.recording`: per HV and frame the six actions' features, the hard
+rules and the payoffs it drew from). IRL on those features and choice sets gives θ / T back
+(λ → 0: 85 / 15 / 57 for the normal type against 82 / 17 / 57). What calibration rebuilt from
+the tracks differed in four ways, each closed on the calibration side (tracks only):
+
+1. the L2 penalty λ‖θ‖² (λ = 1e-5) was as strong as the data on θ_efficiency, whose feature
+   varies by 0.005 within a candidate set: 42 instead of 85 even on the game's own features.
+   It is now on θ in units of each feature's spread (ncl_sumo/calibration/irl.py);
+2. the others: IRL saw what they did, the game predicts each at its equilibrium action. With
+   the recorded motion f_safe differed by more than 0.5 logits at 14 % of the decisions, and
+   θ_safety / T came out 24 / 36 / 38 (aggressive / normal / conservative) against 37 / 57 / 84
+   (even with the game's own other features and choice sets). ncl_sumo/calibration/game_view.py
+   rebuilds the game's players (along their paths, followers too) and predicts each by its
+   best response under its type's θ (three fits): the game's equilibrium action for 96 % of
+   them outside the norm zone, f_safe off by > 0.5 logits at 1.2 % of the points;
+3. the junction norm (which needs the controller's history) removed an action at 14 % of the
+   decisions that IRL counted as options (θ_efficiency / T 51 instead of 83 for the aggressive
+   type on the game's own features): points where it may bind are left out (26 %; the norm
+   binds at none of those kept);
+4. tracks cut off on their approach at the end of the run had "U-turn" movements with 10 m
+   median paths, which made f_eff's scale (the path length) nine times too small.
+
+Measured with these settings (``compare``; θ / T truth, estimate [95 % interval]):
+
+- seed 1, 180 s (this test): every true θ inside its interval or flagged, v* and θ_safety orders
+  recovered: efficiency 81.5 [73.9, 89.2] / 80.8 [72.3, 89.2] / 75.7 [69.4, 82.3] against 83.3 /
+  82.0 / 77.9; safety 38.1 [27.0, 49.1] / 56.0 [38.7, 73.3] / 82.8 [60.0, 105.6] against 36.9 /
+  57.0 / 84.4; comfort 37.5 [8.3, 67.9] for the conservative type (21.0), not identified for the
+  other two ("may be 0");
+- seeds 3 and 4 (180 s) and seed 1 at 360 s: the same holds; seed 2: θ_safety order lost
+  (conservative 55.5 [23.2, 87.7], normal 56.7 [26.4, 87.0]) and the normal type's θ_comfort
+  60.0 [18.9, 101.1] misses 17.2;
+- doubling the data (seed 1, 180 s → 360 s, 17 → 37 clustered cars): of the 7 weights identified
+  in both, 6 move by less than the half-width of their 180 s interval; the aggressive
+  θ_efficiency moves 81.5 → 90.2, by 8.7 against a half-width of 7.6.
 """
 from __future__ import annotations
 

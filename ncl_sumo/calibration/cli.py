@@ -48,7 +48,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--k", type=_number(int, "--k"), default=None, help="number of clusters (default: elbow of the SSE curve)")
     p.add_argument("--k-max", type=_number(int, "--k-max"), default=8, help="largest k tried (default 8)")
     p.add_argument("--l2", type=_number(float, "--l2"), default=DEFAULT_L2,
-                   help=f"L2 weight λ per decision point of the IRL objective (default {DEFAULT_L2:g})")
+                   help=f"L2 weight λ per decision point of the IRL objective, on θ in units of each feature's "
+                        f"spread (default {DEFAULT_L2:g})")
+    p.add_argument("--others", choices=("recorded", "constant", "game"), default="recorded",
+                   help="the other vehicles in the candidates' safety feature: as recorded (default), keeping speed and "
+                        "heading, or as the HV game sees them (its players at their best responses; see "
+                        "ncl_sumo/calibration/game_view.py)")
     p.add_argument("--irl-method", choices=("lbfgs", "gradient"), default="lbfgs",
                    help="lbfgs (scipy L-BFGS-B, default) or gradient (Algorithm 1)")
     p.add_argument("--horizon", type=_number(float, "--horizon"), default=1.0, help="IRL evaluation horizon H [s] (default 1)")
@@ -65,7 +70,7 @@ def _settings(args: argparse.Namespace) -> CalibrationSettings:
     agents = None if args.agent_types.strip().lower() == "all" else tuple(
         a.strip() for a in args.agent_types.split(",") if a.strip())
     try:
-        demo = DemoSettings(horizon_s=args.horizon, decision_every_s=args.decision_every)
+        demo = DemoSettings(horizon_s=args.horizon, decision_every_s=args.decision_every, others=args.others)
     except ValueError as exc:
         raise UserError(f"--horizon/--decision-every: {exc}") from None
     return CalibrationSettings(layout=args.layout, agent_types=agents, pet_threshold_s=args.pet, k_max=args.k_max,

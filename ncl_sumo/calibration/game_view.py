@@ -6,22 +6,27 @@ after removing actions that break a hard rule. Measured on the game's own per-de
 (:func:`ncl_sumo.controllers.hv.recording`, 180 s all-HV run, seed 1, T = 0.1): IRL on the
 game's features and choice sets recovers θ / T (λ → 0: 79 / 21 / 82 against 78 / 21 / 84 for
 the conservative type), while the recorded motion of the others (what they did, not what the
-game predicted) moved f_safe by more than 0.5 logits at 11 % of the decisions and pulled
-θ_safety to 38 / 36 / 24 (truth 84 / 57 / 37). Holding each other vehicle at the action it was
-seen to take is not enough either (57 / 46 / 31): the others choose by logit too, and their
+game predicted) moved f_safe by more than 0.5 logits at 11 % of the decisions (14 % with everyone
+within 60 m, as ``others="recorded"`` has it) and pulled
+θ_safety to 24 / 36 / 38 (aggressive / normal / conservative; truth 37 / 57 / 84). Holding each
+other vehicle at the action it was seen to take is not enough either (31 / 46 / 57): the others choose by logit too, and their
 observed action is their equilibrium action only 71 % of the time. Here, per decision point:
 
-- **who**: the vehicles the game would make players with the ego (:func:`players_of`:
-  footprints predicted at constant speed along the current heading for ``INTERACTION_TIME_S``
-  come within ``INTERACTION_DISTANCE_M``, :func:`ncl_sumo.models.kinematics.interacting_pairs`,
-  the HV model's test and values; and the nearest vehicle ahead in its lane, the leader);
+- **who**: the vehicles the game would make players with the ego (:class:`Players`, as
+  ``HVController._players``: footprints predicted along the expected paths at constant speed
+  for ``INTERACTION_TIME_S`` come within ``INTERACTION_DISTANCE_M``, or one is the other's
+  leader, both ways). Straight lines along the heading and no followers, as first written, gave
+  the game's set at 48 % of the decision points; this gives it at 70 %;
 - **what they do**: each plays its *best response* to its own players holding the actions they
   were seen to take (each vehicle's six rollouts on its expected path matched to its recording
   over ``match_s``, as the expert's own action is), under the θ of its type (``theta_of``;
   without one, e.g. in the first pass, the action it was seen to take). On the game's records
-  that best response is the game's equilibrium action 99.2 % of the time (outside the norm
-  zone below, where the rebuilt rules are the game's: 99.2 %, inside 58 %, so there the
-  observed action, 84 %, is used);
+  (its own features, true θ) that best response is the game's equilibrium action at 99.2 % of
+  the decisions outside the norm zone below (inside 58 %: the norm is not rebuilt; the observed
+  action 84 %). Rebuilt from the tracks (true θ): 96.4 % outside the zone (the observed action
+  67 %); inside the zone the observed action is used (84.7 %). f_safe then differs from the
+  game's by more than 0.5 logits at 1.2 % of the decision points (13.8 % with the recorded
+  motion);
 - **hard rules**: an ego action that brings the boxes (grown by the HV model's contact margin)
   into more contact with one of them than now is no option (the no-contact rule,
   :func:`ncl_sumo.models.features.box_contact_depth`), nor is a turn that leaves the lane
@@ -29,10 +34,12 @@ observed action is their equilibrium action only 71 % of the time. Here, per dec
   shared area; the first committed goes first; patience) needs the controller's history and
   is not rebuilt: decision points where it may bind are left out instead (:func:`norm_zone`,
   a choice of points by their state, not by the choice made, so the likelihood stays that of
-  the game). On the records the norm removed an action at 14 % of the decisions, all of them
-  inside the zone; ignoring it (its actions counted as options) gave θ / T 64 / 26 / 83
-  (conservative) and 51 / 70 / 32 (aggressive, truth 83 / 16 / 37), leaving those points out
-  81 / 25 / 85 and 91 / 0 / 36.
+  the game). On the records the norm removed an action at 14 % of the decisions; ignoring it
+  (its actions counted as options) gave θ / T 64 / 26 / 83 (conservative, truth 78 / 21 / 84)
+  and 51 / 70 / 32 (aggressive, truth 83 / 16 / 37) on the game's own features, leaving out
+  the points it binds at 79 / 22 / 82 and 87 / 12 / 36. The zone keeps 14,751 of the 20,001
+  decision points and the norm binds at none of them; at 0.9 % of them calibration still
+  counts an action the game's contact, leader or detour rule removed.
 - **features**: the game's: f_eff = −(D − s_H) / D without the clamp at the path end (the
   game drops it), f_safe over every third horizon sample (``HVParams.ttc_stride``).
 """
@@ -68,7 +75,7 @@ TTC_STRIDE = 3  # HVParams.ttc_stride: f_safe on every third horizon sample (fir
 CONFLICT_WIDTH_M = 1.8  # centre lines of two paths closer than a car's width: their bodies overlap
 ACCEL_MPS2 = 2.0  # Table 2's "accelerate"
 BRAKE_MPS2 = 4.0  # Table 2's "brake" (HVParams.brake_mps2)
-NORM_MARGIN_M = 8.0  # how far before its first conflict point a path's stop line may lie (norm_zone)
+NORM_MARGIN_M = 8.0  # how far before its first conflict point a path's stop line may lie (measured: norm_zone)
 PAIR_CHUNK = 2000  # risk tables computed this many pairs at a time (memory)
 
 
@@ -186,10 +193,14 @@ def entry_radius(paths: Sequence[Path], centre_xy_m: np.ndarray) -> dict[int, fl
 def norm_zone(state: np.ndarray, radius_m: np.ndarray, centre_xy_m: np.ndarray, horizon_s: float) -> np.ndarray:
     """(N,) True where the junction norm may remove actions: the vehicle (``state`` (N, 4) x, y,
     yaw, speed of the front bumper) heads towards the junction centre and its front is within
-    its path's entry radius plus the distance "accelerate" then "brake" takes it, plus
-    ``NORM_MARGIN_M``. The norm's stops lie at the entry or inside the junction, and an action is
-    removed only when braking after it would pass one (hv_rules). On the game's records every
-    decision the norm changed was inside this zone (29 % of the decisions)."""
+    its path's entry radius (:func:`entry_radius`) plus the distance "accelerate" then "brake"
+    takes it, plus ``NORM_MARGIN_M``. The norm's stops lie at the stop line or inside the
+    junction, and an action is removed only when braking after it would pass one (hv_rules).
+    The stop line lies before the first conflict point by the junction's own size, which the
+    tracks do not show: on the game's records (XXJH net) every decision the norm changed had
+    its front within 9.2 m + that reach of the centre, its paths' first conflict points 2.5–5.1 m
+    from it, hence the 8 m margin; the zone then holds 26 % of the decision points, and every
+    one the norm changed."""
     dx, dy = centre_xy_m[0] - state[:, 0], centre_xy_m[1] - state[:, 1]
     towards = np.cos(np.arctan2(dy, dx) - state[:, 2]) > 0.0
     v = np.maximum(state[:, 3], 0.0)
