@@ -289,22 +289,28 @@ def pair_tables(a_xy: np.ndarray, a_yaw: np.ndarray, a_speed: np.ndarray, a_size
     B = b_yaw.shape[1]
     ks = np.unique(np.r_[0:T:TTC_STRIDE, T - 1])
     risk, worse = np.zeros((n, A, B)), np.zeros((n, A, B), bool)
+    a, b = (a_xy, a_yaw, a_speed, a_size), (b_xy, b_yaw, b_speed, b_size)
     for lo in range(0, n, PAIR_CHUNK):
         c = slice(lo, min(lo + PAIR_CHUNK, n))
-        sa = lambda arr: arr[c][:, None, None, None]  # noqa: E731
-        def fp(xy, yaw, v, size, k, side):  # noqa: E306
-            idx = (slice(None), slice(None), None) if side == "a" else (slice(None), None, slice(None))
-            return Footprints(xy[c][..., k, 0][idx], xy[c][..., k, 1][idx], yaw[c][..., k][idx], v[c][..., k][idx],
-                              sa(size[:, 0]), sa(size[:, 1]))
-        risk[c] = max_risk(fp(a_xy, a_yaw, a_speed, a_size, ks, "a"), fp(b_xy, b_yaw, b_speed, b_size, ks, "b"), features)
+        risk[c] = max_risk(_footprints(*a, c, ks, True), _footprints(*b, c, ks, False), features)
         every = np.arange(T)
-        depth = box_contact_depth(fp(a_xy, a_yaw, a_speed, a_size, every, "a"), fp(b_xy, b_yaw, b_speed, b_size, every, "b"),
+        depth = box_contact_depth(_footprints(*a, c, every, True), _footprints(*b, c, every, False),
                                   CONTACT_MARGIN_M).max(axis=-1)
         now = box_contact_depth(Footprints(a_now[c, 0], a_now[c, 1], a_now[c, 2], 0.0, a_size[c, 0], a_size[c, 1]),
                                 Footprints(b_now[c, 0], b_now[c, 1], b_now[c, 2], 0.0, b_size[c, 0], b_size[c, 1]),
                                 CONTACT_MARGIN_M)
         worse[c] = (depth - now[:, None, None]) > 1e-9
     return risk, worse
+
+
+def _footprints(xy: np.ndarray, yaw: np.ndarray, speed: np.ndarray, size: np.ndarray, rows: slice,
+                samples: np.ndarray, own: bool) -> Footprints:
+    """Footprints of rollouts (E, A, T[, 2]) at ``rows`` and ``samples``, shaped (E, A, 1, K) for
+    the own side (``own``) and (E, 1, B, K) for the other, so that the two broadcast to (E, A, B, K)."""
+    idx = (slice(None), slice(None), None) if own else (slice(None), None, slice(None))
+    pick = lambda arr: arr[rows][:, :, samples][idx]  # noqa: E731
+    length, width = size[rows, 0, None, None, None], size[rows, 1, None, None, None]
+    return Footprints(pick(xy[..., 0]), pick(xy[..., 1]), pick(yaw), pick(speed), length, width)
 
 
 def best_response(features: np.ndarray, valid: np.ndarray, theta: np.ndarray) -> np.ndarray:
