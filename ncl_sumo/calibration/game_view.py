@@ -39,7 +39,9 @@ observed action is their equilibrium action only 71 % of the time. Here, per dec
   and 51 / 70 / 32 (aggressive, truth 83 / 16 / 37) on the game's own features, leaving out
   the points it binds at 79 / 22 / 82 and 87 / 12 / 36. The zone keeps 14,751 of the 20,001
   decision points and the norm binds at none of them; at 0.9 % of them calibration still
-  counts an action the game's contact, leader or detour rule removed.
+  counts an action the game's contact, leader or detour rule removed (the leader rule is not
+  rebuilt: ignoring the contact and leader rules there left the fit on the game's own
+  features as it was, 88.9 / 0 / 36.0 against 89.0 / 0 / 35.9 for the aggressive type).
 - **features**: the game's: f_eff = −(D − s_H) / D without the clamp at the path end (the
   game drops it), f_safe over every third horizon sample (``HVParams.ttc_stride``).
 """
