@@ -41,3 +41,15 @@ def test_errors_are_one_line(argv: list[str], needle: str, tmp_path: Path, monke
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_the_game_view_options_reach_the_settings() -> None:
+    from ncl_sumo.calibration.cli import _settings, parser
+    from ncl_sumo.calibration.recovery import RECOVERY_SETTINGS
+    args = parser().parse_args(["t.csv", "--out", "o", "--others", "game", "--match", "0.1", "--decision-every", "0.1",
+                                "--k", "3"])
+    demo = _settings(args).demo
+    assert (demo.others, demo.match_s, demo.every_s) == ("game", 0.1, 0.1)
+    # what the recovery test uses, up to lane keeping (others="game" applies the game's detour rule anyway)
+    assert (demo.others, demo.match_s, demo.every_s) == (RECOVERY_SETTINGS.demo.others, RECOVERY_SETTINGS.demo.match_s,
+                                                         RECOVERY_SETTINGS.demo.every_s)

@@ -52,8 +52,12 @@ def parser() -> argparse.ArgumentParser:
                         f"spread (default {DEFAULT_L2:g})")
     p.add_argument("--others", choices=("recorded", "constant", "game"), default="recorded",
                    help="the other vehicles in the candidates' safety feature: as recorded (default), keeping speed and "
-                        "heading, or as the HV game sees them (its players at their best responses; see "
-                        "ncl_sumo/calibration/game_view.py)")
+                        "heading, or as the HV game sees them (its players at their best responses, its hard rules; "
+                        "see ncl_sumo/calibration/game_view.py)")
+    p.add_argument("--match", type=_number(float, "--match"), default=None, metavar="SECONDS",
+                   help="judge which action the driver took on this first part of the horizon only (default: the "
+                        "whole horizon); drivers that re-decide every frame, as the HV model does: --match 0.1 "
+                        "--decision-every 0.1")
     p.add_argument("--irl-method", choices=("lbfgs", "gradient"), default="lbfgs",
                    help="lbfgs (scipy L-BFGS-B, default) or gradient (Algorithm 1)")
     p.add_argument("--horizon", type=_number(float, "--horizon"), default=1.0, help="IRL evaluation horizon H [s] (default 1)")
@@ -70,9 +74,10 @@ def _settings(args: argparse.Namespace) -> CalibrationSettings:
     agents = None if args.agent_types.strip().lower() == "all" else tuple(
         a.strip() for a in args.agent_types.split(",") if a.strip())
     try:
-        demo = DemoSettings(horizon_s=args.horizon, decision_every_s=args.decision_every, others=args.others)
+        demo = DemoSettings(horizon_s=args.horizon, decision_every_s=args.decision_every, others=args.others,
+                            match_s=args.match)
     except ValueError as exc:
-        raise UserError(f"--horizon/--decision-every: {exc}") from None
+        raise UserError(f"--horizon/--decision-every/--match: {exc}") from None
     return CalibrationSettings(layout=args.layout, agent_types=agents, pet_threshold_s=args.pet, k_max=args.k_max,
                                k=args.k, l2=args.l2, irl_method=args.irl_method, demo=demo, seed=args.seed)
 

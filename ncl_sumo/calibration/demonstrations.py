@@ -52,7 +52,7 @@ Decisions made here:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -288,8 +288,10 @@ class GameDemos:
         f_safe, contact = self.view.ego_terms(by_index)
         f6 = np.concatenate([self.own_features, f_safe[..., None]], axis=2)
         keep = np.flatnonzero(self.kept)
+        # the detour bound is one of the game's hard rules: its turns never leave the lane
+        rules = self.settings if self.settings.lane_keeping else replace(self.settings, lane_keeping=True)
         demos = _nearest_demos(f6[keep], _take(p.roll, keep), p.own[keep], p.d0[keep], p.table, p.pidx[keep],
-                               contact[keep], self.settings)
+                               contact[keep], rules)
         ids = np.array([e.track_id for e, _ in p.rows])
         return demos, ids[keep], p.t0[keep]
 
