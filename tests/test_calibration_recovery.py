@@ -79,6 +79,7 @@ def recovered(hv_run: Path, tmp_path_factory: pytest.TempPathFactory):
     return result, compare(result, truth)
 
 
+@pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 def test_export_tracks_writes_the_interaction_layout(hv_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "tracks.csv"
     assert cli_main(["export-tracks", str(hv_run), "--out", str(out)]) == 0
@@ -105,6 +106,7 @@ def test_export_tracks_bad_input_is_one_line(tmp_path: Path, capsys: pytest.Capt
         export_tracks(tmp_path / "empty", tmp_path / "t.csv")
 
 
+@pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 def test_vstar_order_is_recovered_and_the_reports_say_what_they_know(recovered) -> None:
     result, rec = recovered
     print("\n" + rec.text())
@@ -116,19 +118,23 @@ def test_vstar_order_is_recovered_and_the_reports_say_what_they_know(recovered) 
     assert "bootstrap" in (result.out_dir / "clusters.md").read_text()
 
 
+@pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 def test_safety_order_is_recovered(recovered) -> None:
     assert recovered[1].safety_order
 
 
+@pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 def test_types_are_recovered_with_ari_0_8(recovered) -> None:
     # measured ARI 1.00 on seeds 1-4 (this test: seed 1) with the free-speed clustering
     assert recovered[1].ari >= 0.8
 
 
+@pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok
 
 
+@pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 def test_recording_the_game_changes_no_trajectory(tmp_path: Path, xxjh_net: Path) -> None:
     """The diagnosis hook only reads: the same run with and without it is byte-identical, and what it
     records adds up to the payoffs the HVs chose from."""
