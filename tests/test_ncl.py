@@ -603,7 +603,7 @@ def test_an_hv_whose_claim_is_old_reserves_its_area_except_for_older_claimants(c
     own claim is older ignores it (the norm makes the HV wait for that CAV: a cycle otherwise)."""
     zone_b = [r for r in NCLController(CROSS).zones[B.stream_id] if r[3] == A.stream_id][0]
     claims = {"hv": 6.0} | ({} if cav_claim_s is None else {"cav": cav_claim_s})
-    ctrl = NCLController(CROSS, hv_claims=lambda: claims)
+    ctrl = NCLController(CROSS, config=GameConfig(hv_claim_s=4.0), hv_claims=lambda: claims)
     sim = Sim(CROSS, ctrl)
     sim.add("hv", B, zone_b[1] - 2.5, 0.0, cav=False)  # standing at its line
     zone_a = [r for r in ctrl.zones[A.stream_id] if r[3] == B.stream_id][0]
@@ -615,8 +615,8 @@ def test_an_hv_whose_claim_is_old_reserves_its_area_except_for_older_claimants(c
         sim.step(k * DT)
     entered = sim.trajectory("cav").s_m.max() >= zone_a[1]
     assert entered != bound
-    # without the claims (another HV controller, or none) the standing HV reserves nothing
-    free = Sim(CROSS, NCLController(CROSS))
+    # without the claims (another HV controller, or none), or by default (off), the standing HV reserves nothing
+    free = Sim(CROSS, NCLController(CROSS, hv_claims=lambda: claims))
     free.add("hv", B, zone_b[1] - 2.5, 0.0, cav=False)
     free.add("cav", A, *start)
     free.run(8.0)

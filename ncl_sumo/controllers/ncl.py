@@ -57,10 +57,11 @@ Liveness — why plans cannot wait on each other in a cycle (CAVs among themselv
   waiting; the guard gives a stream whose front waited ``starvation_s`` level 0 (not in the paper).
 
 With HVs the argument is weaker, because HVs follow their own game: CAVs avoid predicted HV
-occupancy, an HV standing or crawling before an area is taken as waiting (it reserves nothing)
-until its claim under the HV norm is ``hv_claim_s`` old (then it reserves its areas against every
-uncommitted CAV with a younger claim, the vehicles the norm does not make it wait for), and a
-committed CAV ignores HVs that can still stop (the HV norm lets it go first). An HV whose
+occupancy, an HV standing or crawling before an area is taken as waiting (it reserves nothing;
+with ``hv_claim_s`` finite, off by default, only until its claim under the HV norm is that old:
+then it reserves its areas against every uncommitted CAV with a younger claim, the vehicles the
+norm does not make it wait for), and a committed CAV ignores HVs that can still stop (the HV norm
+lets it go first). An HV whose
 game stops it inside the junction reserves its area for good; that can still hold CAVs, and the
 sweeps count such deadlocks (docs/results).
 

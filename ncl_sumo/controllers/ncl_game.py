@@ -36,9 +36,11 @@ class GameConfig:
     hv_commit_decel_mps2: float = DECEL_MPS2
     hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController.static_rows)
     # An HV whose claim under the HV norm (hv_rules: how long past its patience it has waited at its
-    # entry) is this old reserves its areas as if it started now (inf: off; see
-    # NCLController.static_rows): the HVs' counterpart of starvation_s, not in the paper.
-    hv_claim_s: float = 4.0
+    # entry) is this old reserves its areas as if it started now (see NCLController.static_rows): the
+    # HVs' counterpart of starvation_s, not in the paper. Off (inf) by default: at 4 s it removed
+    # the 30 s waits of single HVs on the corridor and four-arm nets but locked the skewed net
+    # (seed 2, ROP 0.6: NCL 5 deadlocks, CL 14 with 7 gridlocks; docs/results/README.md).
+    hv_claim_s: float = float("inf")
     # An uncommitted vehicle plans with this much more than the separation, a committed one with
     # the separation itself: the slack absorbs the difference between a plan and what the other
     # vehicle then does (a late exit), so that commitment rarely finds the separation broken.
