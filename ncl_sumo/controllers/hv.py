@@ -295,9 +295,9 @@ class HVController:
         self._commit_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → when it committed
         self._claim_at_commit: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → overdue when it committed [s]
         self._waited_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → time waited at the entry
-        # The norm's claims of the last frame, per vehicle: how long past its patience it has
-        # waited at its entry [s] (< 0: no claim). The NCL game reads them (HV starvation).
-        self.claims_s: dict[str, float] = {}
+        # The norm's claims of the last frame (vehicle ids, overdue per conflict row); read through
+        # claims_s() by the NCL game's opt-in HV-claim rule, so kept as computed, not as a dict.
+        self._claims: tuple[list[str], np.ndarray, np.ndarray] = ([], np.zeros(0, dtype=int), np.zeros(0))
 
     # --- per-vehicle data -------------------------------------------------------------
     def _path_table(self, paths: list[Path]) -> tuple[PathTable, np.ndarray]:
@@ -332,6 +332,15 @@ class HVController:
                 self._conflicts.clear()
             self._conflicts[info.veh_id] = cached
         return cached
+
+    def claims_s(self) -> dict[str, float]:
+        """The norm's claims of the last frame, per vehicle id: how long past its patience it has
+        waited at its entry [s] (< 0: no claim; the largest over its conflict rows)."""
+        ids, owner, overdue = self._claims
+        out: dict[str, float] = {}
+        for o, c in zip(owner.tolist(), overdue.tolist()):
+            out[ids[o]] = max(out.get(ids[o], -np.inf), c)
+        return out
 
     def _rows(self, world: World) -> tuple[np.ndarray, np.ndarray]:
         """Every vehicle's conflict rows stacked: (owner (R,), rows (R, 5)), R = 0 when none."""
@@ -399,7 +408,7 @@ class HVController:
         if not len(rows):
             self._commit_s.clear()
             self._claim_at_commit.clear()
-            self.claims_s = {}
+            self._claims = ([], np.zeros(0, dtype=int), np.zeros(0))
             return penalty
         committed = committed_rows(world.s_m, speed, rows, owner, self.params.right_of_way)
         keys = [(world.ids[o], int(st)) for o, st in zip(owner, rows[:, STREAM])]
@@ -408,10 +417,7 @@ class HVController:
         patience = np.array([rw.patience_s * world.info[o].driver.theta[SAFETY] / safety_normal for o in owner])
         commit_time, claim_at_commit = self._commitments(world.time_s, keys, committed, patience)
         overdue = self._overdue(world, keys, rows, owner, committed, patience, speed, length, leader, lead_s)
-        self.claims_s = {}
-        for o, c in zip(owner, overdue):
-            vid = world.ids[o]
-            self.claims_s[vid] = max(self.claims_s.get(vid, -np.inf), float(c))
+        self._claims = (list(world.ids), owner, overdue)
         vstar = np.array([inf.driver.vstar_mps for inf in world.info])
         is_cav = np.array([inf.is_cav for inf in world.info])
         aside = is_cav & (speed < rw.waiting_speed_mps)

@@ -103,8 +103,8 @@ class NCLController:
     def __init__(self, scenario: Scenario, normalized: bool = True, config: GameConfig | None = None,
                  hv_claims: Callable[[], Mapping[str, float]] | None = None):
         """``hv_claims``: the HV norm's claims of the last frame per vehicle id (the HV
-        controller's ``claims_s``); without it no HV reserves while it waits (see
-        :meth:`static_rows`)."""
+        controller's ``claims_s``); without it, or with ``hv_claim_s`` infinite (the default),
+        no HV reserves while it waits (see :meth:`static_rows`)."""
         self.cfg = dataclasses.replace(config if config is not None else GameConfig(), normalized=normalized)
         self.hv_claims = hv_claims
         self.scenario = scenario

@@ -93,7 +93,8 @@ class Frame:
         (``self.statics``); returns those committed by their own state [D12]."""
         w, ctrl = self.w, self.c
         queued = self._queued()
-        self._claims = ctrl.hv_claims() if ctrl.hv_claims is not None else {}
+        on = ctrl.hv_claims is not None and np.isfinite(ctrl.cfg.hv_claim_s)  # the rule is opt-in
+        self._claims = ctrl.hv_claims() if on else {}
         rows = ctrl.static_rows(w, self.vehs, self.mask, queued, self.exits, self._starving_hvs(queued))
         mask_cav = {w.ids[i]: bool(self.mask[i]) for i in range(w.n)}
         egos = [self._ego(i) for i in self.planned]
@@ -111,7 +112,9 @@ class Frame:
         ``hv_claim_s`` old → that claim (they reserve their areas, see
         ``NCLController.static_rows``)."""
         w, limit = self.w, self.c.cfg.hv_claim_s
-        out = {}
+        out: dict[int, float] = {}
+        if not self._claims:
+            return out
         for i in range(w.n):
             claim = self._claims.get(w.ids[i], -np.inf)
             if (claim >= limit and not self.mask[i] and not queued[i] and self.vehs[i].stream is not None
