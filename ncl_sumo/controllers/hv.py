@@ -76,7 +76,8 @@ from ncl_sumo.models.hv_rules import (
     STREAM,
     RightOfWayParams,
     committed_rows,
-    right_of_way_stops,
+    move_on_penalty,
+    right_of_way,
     waiting_rows,
 )
 from ncl_sumo.models.kinematics import (
@@ -298,6 +299,8 @@ class HVController:
         # The norm's claims of the last frame (vehicle ids, overdue per conflict row); read through
         # claims_s() by the NCL game's opt-in HV-claim rule, so kept as computed, not as a dict.
         self._claims: tuple[list[str], np.ndarray, np.ndarray] = ([], np.zeros(0, dtype=int), np.zeros(0))
+        # The norm's entry waits of the last frame: (waiter, other) index pairs (see waits_for()).
+        self._waits: np.ndarray = np.zeros((0, 2), dtype=int)
 
     # --- per-vehicle data -------------------------------------------------------------
     def _path_table(self, paths: list[Path]) -> tuple[PathTable, np.ndarray]:
@@ -341,6 +344,15 @@ class HVController:
         for o, c in zip(owner.tolist(), overdue.tolist()):
             out[ids[o]] = max(out.get(ids[o], -np.inf), c)
         return out
+
+    def waits_for(self) -> dict[str, frozenset[str]]:
+        """The norm's entry waits of the last frame: vehicle id → the ids of the vehicles it
+        holds that vehicle at its junction entry for (committed ones, longer claimants)."""
+        ids = self._claims[0]
+        out: dict[str, set[str]] = {}
+        for a, b in self._waits.tolist():
+            out.setdefault(ids[a], set()).add(ids[b])
+        return {k: frozenset(v) for k, v in out.items()}
 
     def _rows(self, world: World) -> tuple[np.ndarray, np.ndarray]:
         """Every vehicle's conflict rows stacked: (owner (R,), rows (R, 5)), R = 0 when none."""
@@ -409,6 +421,7 @@ class HVController:
             self._commit_s.clear()
             self._claim_at_commit.clear()
             self._claims = ([], np.zeros(0, dtype=int), np.zeros(0))
+            self._waits = np.zeros((0, 2), dtype=int)
             return penalty
         committed = committed_rows(world.s_m, speed, rows, owner, self.params.right_of_way)
         keys = [(world.ids[o], int(st)) for o, st in zip(owner, rows[:, STREAM])]
@@ -421,8 +434,8 @@ class HVController:
         vstar = np.array([inf.driver.vstar_mps for inf in world.info])
         is_cav = np.array([inf.is_cav for inf in world.info])
         aside = is_cav & (speed < rw.waiting_speed_mps)
-        stop = right_of_way_stops(world.s_m, speed, length, rows, owner, commit_time, overdue, rw, vstar, aside,
-                                  world.time_s, claim_at_commit, ~is_cav)
+        stop, self._waits = right_of_way(world.s_m, speed, length, rows, owner, commit_time, overdue, rw, vstar, aside,
+                                         world.time_s, claim_at_commit, ~is_cav)
         k = np.flatnonzero((local >= 0) & np.isfinite(stop))
         if len(k):
             # The stop must stay reachable with the brake after the horizon too: judged on the
@@ -431,6 +444,10 @@ class HVController:
             reach = ro.s_m[local[k]] + ro.speed_mps[local[k]] ** 2 / (2.0 * self.params.brake_mps2)
             over = reach.max(axis=-1) - stop[k, None]
             penalty[local[k]] += np.where(over > 0.0, LEADER_PENALTY * (1.0 + over), 0.0)
+        k = np.flatnonzero((local >= 0) & ~is_cav)  # CAVs follow their own planner
+        end_speed = np.zeros((world.n, ro.speed_mps.shape[1]))
+        end_speed[k] = ro.speed_mps[local[k], :, -1]
+        penalty[local[k]] += move_on_penalty(world.s_m, length, rows, owner, stop, end_speed, rw)[k]
         return penalty
 
     # --- the frame ----------------------------------------------------------------------

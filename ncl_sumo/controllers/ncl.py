@@ -101,12 +101,16 @@ class NCLController:
     """
 
     def __init__(self, scenario: Scenario, normalized: bool = True, config: GameConfig | None = None,
-                 hv_claims: Callable[[], Mapping[str, float]] | None = None):
+                 hv_claims: Callable[[], Mapping[str, float]] | None = None,
+                 hv_waits: Callable[[], Mapping[str, frozenset[str]]] | None = None):
         """``hv_claims``: the HV norm's claims of the last frame per vehicle id (the HV
         controller's ``claims_s``); without it, or with ``hv_claim_s`` infinite (the default),
-        no HV reserves while it waits (see :meth:`static_rows`)."""
+        no HV reserves while it waits (see :meth:`static_rows`). ``hv_waits``: the norm's entry
+        waits of the last frame (the HV controller's ``waits_for``: HV id → the vehicles it is
+        held for); without it, or with ``hv_norm_waits`` off, CAVs plan around every HV."""
         self.cfg = dataclasses.replace(config if config is not None else GameConfig(), normalized=normalized)
         self.hv_claims = hv_claims
+        self.hv_waits = hv_waits
         self.scenario = scenario
         self.allocation_log: list[tuple[float, str, dict[str, int]]] = []
         self.frame_ms: list[float] = []
@@ -154,11 +158,16 @@ class NCLController:
 
     def static_rows(self, world: World, vehs: list[GameVehicle], mask: np.ndarray, queued: np.ndarray,
                     exits: Mapping[tuple[str, Hashable], tuple[float, str]],
-                    starving: Mapping[int, float] | None = None) -> dict[tuple[Hashable, str], list]:
-        """Rows (veh, t_enter, t_exit, gap, yields, claim) per (zone, stream of the occupant):
-        predicted HVs and recent exits of everybody; ``yields``: an HV that can still stop before
-        its junction entry (see :meth:`static_for`); ``claim``: only vehicles with a shorter claim
-        under the HV norm plan around the row (∞: everybody).
+                    starving: Mapping[int, float] | None = None,
+                    waits: Mapping[str, frozenset[str]] | None = None) -> dict[tuple[Hashable, str], list]:
+        """Rows (veh, t_enter, t_exit, gap, yields, claim, held_for) per (zone, stream of the
+        occupant): predicted HVs and recent exits of everybody; ``yields``: an HV that can still
+        stop before its junction entry (see :meth:`static_for`); ``claim``: only vehicles with a
+        shorter claim under the HV norm plan around the row (∞: everybody); ``held_for``: the
+        vehicles the HV norm holds that HV at its entry for (``waits``, the HV controller's last
+        frame) — they do not plan around it while it ``yields``. Planning around an approaching
+        HV that the norm stops for the CAV made the CAV wait at its line for the HV, which then
+        waited at its own line for the CAV (skewed net, ROP 0.6: a 4 s standoff per such pair).
 
         An HV leaves a zone as at constant speed; a free one (``queued`` False) may also arrive
         early by speeding up to its v*. A queued HV is held by its leader, so its arrival is taken
@@ -186,8 +195,9 @@ class NCLController:
         lat = self.cfg.lattice
         rows: dict[tuple[Hashable, str], list] = {}
         for (vid, key), (t_exit, sid) in exits.items():
-            rows.setdefault((key, sid), []).append((vid, -np.inf, t_exit - world.time_s, None, False, np.inf))
+            rows.setdefault((key, sid), []).append((vid, -np.inf, t_exit - world.time_s, None, False, np.inf, ()))
         starving = starving or {}
+        waits = waits or {}
         for vh in vehs:
             if mask[vh.i] or vh.stream is None:
                 continue
@@ -195,6 +205,7 @@ class NCLController:
             vmax = max(world.info[vh.i].driver.vstar_mps, v)
             yields = s + v * v / (2.0 * self.cfg.hv_commit_decel_mps2) < vh.junction_in_s_m
             claim = starving.get(vh.i, np.inf)
+            held_for = waits.get(world.ids[vh.i], ())
             for z in vh.zones:
                 lo, hi = z.s_in_m - lat.hv_margin_m, z.s_out_m + lat.hv_margin_m + L  # front enters / rear leaves
                 if s >= hi:
@@ -212,7 +223,8 @@ class NCLController:
                     else:
                         te = (lo - s) / v if queued[vh.i] else earliest_s(lo - s, v, vmax, lat.accel_max_mps2)
                     tx = (hi - s) / v
-                rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s, yields, claim))
+                rows.setdefault((z.key, vh.stream), []).append((world.ids[vh.i], te, tx, lat.hv_gap_s, yields, claim,
+                                                                 held_for))
         return rows
 
     def static_for(self, vid: str, s_m: float, vh: GameVehicle, rows: dict, mask_cav: dict[str, bool],
@@ -231,8 +243,8 @@ class NCLController:
         for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
             if s_m >= z.s_in_m:
                 continue
-            for owner, a, b, g, yields, claim in rows.get((z.key, other), ()):
-                if owner == vid or (committed and yields) or claim_s >= claim:
+            for owner, a, b, g, yields, claim, held_for in rows.get((z.key, other), ()):
+                if owner == vid or (yields and (committed or vid in held_for)) or claim_s >= claim:
                     continue
                 z_idx.append(k)
                 te.append(a)

@@ -95,7 +95,8 @@ class Frame:
         queued = self._queued()
         on = ctrl.hv_claims is not None and np.isfinite(ctrl.cfg.hv_claim_s)  # the rule is opt-in
         self._claims = ctrl.hv_claims() if on else {}
-        rows = ctrl.static_rows(w, self.vehs, self.mask, queued, self.exits, self._starving_hvs(queued))
+        waits = ctrl.hv_waits() if ctrl.hv_waits is not None and ctrl.cfg.hv_norm_waits else {}
+        rows = ctrl.static_rows(w, self.vehs, self.mask, queued, self.exits, self._starving_hvs(queued), waits)
         mask_cav = {w.ids[i]: bool(self.mask[i]) for i in range(w.n)}
         egos = [self._ego(i) for i in self.planned]
         committed = [self._committed_ego(e) for e in egos]

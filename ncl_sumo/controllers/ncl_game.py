@@ -41,6 +41,10 @@ class GameConfig:
     # the 30 s waits of single HVs on the corridor and four-arm nets but locked the skewed net
     # (seed 2, ROP 0.6: NCL 5 deadlocks, CL 14 with 7 gridlocks; docs/results/README.md).
     hv_claim_s: float = float("inf")
+    # A CAV does not plan around an HV that the HV norm holds at its entry for that very CAV
+    # (hv_rules: the CAV is committed, or a longer claimant) while the HV can still stop there: the
+    # two controllers then agree on who goes first (see NCLController.static_rows).
+    hv_norm_waits: bool = True
     # An uncommitted vehicle plans with this much more than the separation, a committed one with
     # the separation itself: the slack absorbs the difference between a plan and what the other
     # vehicle then does (a late exit), so that commitment rarely finds the separation broken.

@@ -37,7 +37,8 @@ def build_controllers(method: AnyMethod, scenario: Scenario,
     params = params_for(method.value, settings)
     hv = HVController(scenario, params_for("hv", settings))
     if method in (Method.NCL, Method.CL):
-        cav = NCLController(scenario, normalized=method is Method.NCL, config=params, hv_claims=hv.claims_s)
+        cav = NCLController(scenario, normalized=method is Method.NCL, config=params, hv_claims=hv.claims_s,
+                            hv_waits=hv.waits_for)
     elif method is Method.FCFS:
         cav = FCFSController(scenario, params)
     else:

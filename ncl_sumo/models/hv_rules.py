@@ -34,6 +34,15 @@ controller penalises rollouts that pass them, so the Nash solver still picks the
   both, all-HV runs at 300 veh/h (``tools/hv_check.py``, seeds 0–9) went from 24 to 0
   deadlocks with conservative drivers and from 13 to 5 with the XXJH mix, and the junction
   crossed 9.6 instead of 6.3 (conservative) and 10.4 instead of 8.7 (XXJH) cars per minute.
+- **clear the junction**: a vehicle inside the junction whose way the norm leaves free does
+  not stand there: actions that would leave it standing are penalised (``move_on_penalty``)
+  while another action keeps it moving. The game alone does not get it going again: over its
+  1 s horizon starting from rest gains a driver almost nothing in efficiency (0.01 of f_eff),
+  while the TTC of f_safe, extrapolated straight along the heading, sees a turning car head
+  for whatever stands beside its curve (skewed net, ROP 0.6, seed 2: an HV turning right stood
+  in the junction from t = 64 s to the end, 1.07 m clear of a car waiting at its line, its
+  "accelerate" 1.6 below "maintain"; everybody around it locked). The no-contact and leader
+  rules still stop it where moving would touch someone.
 - **vehicles outside the norm**: a CAV follows its own planner, which may stop it inside the
   junction to let the HVs waiting at their entries go first. A committed vehicle that stands
   aside like that (the caller says which) does not go first, where it does not occupy the
@@ -75,6 +84,11 @@ class RightOfWayParams:
             before the claimant can reach them (module docstring: gap acceptance).
         start_accel_mps2: the acceleration that vehicle is assumed to start with (Table 2's
             "accelerate").
+        move_on_penalty: payoff penalty on the actions that leave a vehicle standing inside
+            the junction (slower than ``waiting_speed_mps`` at the horizon's end) while the norm
+            leaves its way free and an action would keep it moving (module docstring: clear the
+            junction); 0: off. Above every feature difference (|Δ θ·f| ≤ Σθ), below the hard
+            rules (``LEADER_PENALTY``), so the no-contact and leader rules still stop it.
     """
 
     commit_decel_mps2: float = DECEL_MPS2
@@ -85,14 +99,15 @@ class RightOfWayParams:
     waiting_speed_mps: float = 0.5
     gap_margin_s: float = 0.5
     start_accel_mps2: float = ACCEL_MPS2
+    move_on_penalty: float = 100.0
 
     def __post_init__(self) -> None:
         if not self.commit_decel_mps2 > 0.0:
             raise ValueError(f"RightOfWayParams.commit_decel_mps2 must be > 0, got {self.commit_decel_mps2}")
         if min(self.entry_margin_m, self.keep_clear_margin_m, self.patience_s, self.waiting_zone_m,
-               self.waiting_speed_mps, self.gap_margin_s) < 0.0 or not self.start_accel_mps2 > 0.0:
-            raise ValueError("RightOfWayParams: margins, patience_s, waiting_zone_m, waiting_speed_mps and "
-                             "gap_margin_s must be >= 0, start_accel_mps2 > 0")
+               self.waiting_speed_mps, self.gap_margin_s, self.move_on_penalty) < 0.0 or not self.start_accel_mps2 > 0.0:
+            raise ValueError("RightOfWayParams: margins, patience_s, waiting_zone_m, waiting_speed_mps, "
+                             "gap_margin_s and move_on_penalty must be >= 0, start_accel_mps2 > 0")
 
 
 def committed_rows(s_m: np.ndarray, speed_mps: np.ndarray, rows: np.ndarray, owner: np.ndarray,
@@ -113,12 +128,46 @@ def waiting_rows(s_m: np.ndarray, speed_mps: np.ndarray, rows: np.ndarray, owner
     return (gap > 0.0) & (gap <= params.waiting_zone_m) & (speed_mps[owner] < params.waiting_speed_mps)
 
 
+def move_on_penalty(s_m: np.ndarray, length_m: np.ndarray, rows: np.ndarray, owner: np.ndarray, stop_m: np.ndarray,
+                    end_speed_mps: np.ndarray, params: RightOfWayParams) -> np.ndarray:
+    """(n, A) penalty of each vehicle's actions under "clear the junction" (module docstring).
+
+    ``stop_m`` (n,) the norm's stops (:func:`right_of_way`); ``end_speed_mps`` (n, A) each
+    action's speed at the horizon's end; other arguments as :func:`committed_rows`. A vehicle
+    is inside the junction when its front is past the entry of a row whose area it still needs."""
+    out = np.zeros(end_speed_mps.shape)
+    if params.move_on_penalty <= 0.0 or len(rows) == 0:
+        return out
+    s = s_m[owner]
+    inside = np.zeros(len(s_m), dtype=bool)
+    inside[owner[(s >= rows[:, ENTRY]) & (s - length_m[owner] < rows[:, S_OUT])]] = True
+    v = params.waiting_speed_mps
+    standing = end_speed_mps < v
+    k = inside & ~np.isfinite(stop_m) & (end_speed_mps >= v).any(axis=1)
+    out[k] = np.where(standing[k], params.move_on_penalty, 0.0)
+    return out
+
+
 def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndarray, rows: np.ndarray, owner: np.ndarray,
                        commit_time_s: np.ndarray, overdue_s: np.ndarray, params: RightOfWayParams,
                        vstar_mps: np.ndarray | None = None, standing_aside: np.ndarray | None = None,
                        time_s: float | None = None, claim_at_commit_s: np.ndarray | None = None,
                        follows_norm: np.ndarray | None = None) -> np.ndarray:
     """(n,) the farthest each vehicle's front may go under the norm (module docstring); ∞: free.
+    Arguments as :func:`right_of_way`."""
+    return right_of_way(s_m, speed_mps, length_m, rows, owner, commit_time_s, overdue_s, params, vstar_mps,
+                        standing_aside, time_s, claim_at_commit_s, follows_norm)[0]
+
+
+def right_of_way(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndarray, rows: np.ndarray, owner: np.ndarray,
+                 commit_time_s: np.ndarray, overdue_s: np.ndarray, params: RightOfWayParams,
+                 vstar_mps: np.ndarray | None = None, standing_aside: np.ndarray | None = None,
+                 time_s: float | None = None, claim_at_commit_s: np.ndarray | None = None,
+                 follows_norm: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(stop (n,), waits (W, 2)): the farthest each vehicle's front may go under the norm
+    (module docstring; ∞: free), and the pairs (waiter, other) of vehicle indices where the norm
+    holds ``waiter`` at its junction entry for ``other`` (a committed vehicle, or a longer
+    claimant, that needs an area they share).
 
     ``s_m``, ``speed_mps``, ``length_m`` (n,) per vehicle; ``rows``, ``owner`` as
     :func:`committed_rows`.
@@ -139,8 +188,9 @@ def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndar
     committed one only if it does — a CAV's planner may stop it for the claimant instead."""
     n = len(s_m)
     stop = np.full(n, np.inf)
+    none = np.zeros((0, 2), dtype=int)
     if len(rows) == 0:
-        return stop
+        return stop, none
     s = s_m[owner]
     needed = s - length_m[owner] < rows[:, S_OUT]
     entered = rows[:, S_IN] <= s
@@ -150,7 +200,7 @@ def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndar
     share = ((rows[:, AREA][:, None] == rows[:, AREA][None]) & (rows[:, STREAM][:, None] != rows[:, STREAM][None])
              & (owner[:, None] != owner[None]) & needed[:, None] & needed[None])
     if not share.any():
-        return stop
+        return stop, none
     # Commitment order: earlier commitment, then deeper into the junction.
     order = np.lexsort((-(s - rows[:, ENTRY]), np.where(committed, commit_time_s, np.inf)))
     rank = np.empty(len(rows))
@@ -214,4 +264,4 @@ def right_of_way_stops(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndar
     limit[wait_area] = rows[mine[wait_area], S_IN] - params.keep_clear_margin_m
     limit[wait_entry] = rows[mine[wait_entry], ENTRY] - params.entry_margin_m
     np.minimum.at(stop, o1, limit)
-    return stop
+    return stop, np.unique(np.stack([o1[wait_entry], o2[wait_entry]], axis=1), axis=0)
