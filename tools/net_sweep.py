@@ -2,6 +2,7 @@
 
     python tools/net_sweep.py --workers 2                       # 5 nets × 4 methods × 2 ROPs × 5 seeds, 120 s
     python tools/net_sweep.py --nets skewed corridor --methods ncl batch --seeds 0 1 --duration 60
+    python tools/net_sweep.py --methods ncl cl --set ncl.hv_claim_s=4 --set cl.hv_claim_s=4 --runs runs/claim4
 
 Each run is ``ncl_sumo.run.run`` at ``--volume`` veh/h per incoming lane (normal HVs at ROP < 1)
 into ``--runs/<net>/<method>_rop<R>_v<Q>_d<T>_s<seed>``, in its own spawned process
@@ -46,6 +47,7 @@ class Job:
     duration_s: float
     volume_veh_h: float
     run_dir: Path
+    settings: tuple[str, ...] = ()  # --set KEY=VALUE, as for a run (give each setting its own --runs)
 
     @property
     def point(self) -> tuple[str, str, float]:
@@ -56,9 +58,10 @@ def run_job(job: Job) -> dict:
     """Worker (a fresh process): one simulation; returns its metrics."""
     from ncl_sumo.config import Method, RunConfig
     from ncl_sumo.run import run
+    from ncl_sumo.settings import parse_settings
 
     cfg = RunConfig(job.net, job.run_dir, Method(job.method), rop=job.rop, volume_veh_h=job.volume_veh_h,
-                    duration_s=job.duration_s, seed=job.seed)
+                    duration_s=job.duration_s, seed=job.seed, settings=parse_settings(list(job.settings)))
     metrics = run(cfg)[1]
     run_cav_cav_pets(job)  # here, in parallel, rather than in the parent when it writes the table
     return metrics
@@ -98,7 +101,7 @@ def resolve_net(text: str) -> Path:
 
 
 def jobs(nets: list[Path], methods: list[str], rops: list[float], seeds: list[int], duration_s: float,
-         volume_veh_h: float, runs_dir: Path) -> list[Job]:
+         volume_veh_h: float, runs_dir: Path, settings: tuple[str, ...] = ()) -> list[Job]:
     out = []
     for net in nets:
         name = net.name.split(".")[0]
@@ -106,7 +109,7 @@ def jobs(nets: list[Path], methods: list[str], rops: list[float], seeds: list[in
             for rop in rops:
                 for seed in seeds:
                     d = runs_dir / name / f"{method}_rop{rop:g}_v{volume_veh_h:g}_d{duration_s:g}_s{seed}"
-                    out.append(Job(net, method, rop, seed, duration_s, volume_veh_h, d))
+                    out.append(Job(net, method, rop, seed, duration_s, volume_veh_h, d, settings))
     return out
 
 
@@ -224,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--volume", type=float, default=300.0, help="veh/h per incoming lane")
     ap.add_argument("--workers", type=int, default=1, help="runs at a time (one process each)")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "net_sweep", help="where the run directories go")
+    ap.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
+                    help="a controller setting for every run, repeatable (as 'python -m ncl_sumo --set'); "
+                         "give the sweep its own --runs, finished runs are not re-run")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "nets", help="where README.md and results.csv go")
     args = ap.parse_args(argv)
     try:
@@ -231,8 +237,11 @@ def main(argv: list[str] | None = None) -> int:
             raise UserError(f"--workers must be >= 1, got {args.workers}")
         if args.duration <= 0 or args.volume < 0 or any(not 0 <= r <= 1 for r in args.rops) or any(s < 0 for s in args.seeds):
             raise UserError("--duration must be > 0, --volume >= 0, --rops in [0, 1] and --seeds >= 0")
+        from ncl_sumo.settings import parse_settings
+        parse_settings(args.settings)  # a bad key or value: one line here, not one per run
         nets = [resolve_net(n) for n in args.nets] if args.nets else bundled_nets()
-        todo_all = jobs(nets, args.methods, args.rops, args.seeds, args.duration, args.volume, args.runs.resolve())
+        todo_all = jobs(nets, args.methods, args.rops, args.seeds, args.duration, args.volume, args.runs.resolve(),
+                        tuple(args.settings))
         done = {j: m for j in todo_all if (m := finished(j)) is not None}
         todo = [j for j in todo_all if j not in done]
         print(f"{len(todo_all)} runs: {len(done)} already finished, {len(todo)} to do", file=sys.stderr)
@@ -251,7 +260,8 @@ def main(argv: list[str] | None = None) -> int:
         jobs_by_point[j.point] = jobs_by_point.get(j.point, 0) + 1
     args_text = " ".join([f"--nets {' '.join(p.name.split('.')[0] for p in nets)}", f"--methods {' '.join(args.methods)}",
                           f"--rops {' '.join(f'{r:g}' for r in args.rops)}", f"--seeds {' '.join(map(str, args.seeds))}",
-                          f"--duration {args.duration:g}", f"--volume {args.volume:g}"])
+                          f"--duration {args.duration:g}", f"--volume {args.volume:g}"]
+                         + [f"--set {x}" for x in args.settings])
     _write_atomic(args.out / "README.md", markdown(rows, jobs_by_point, failed, args_text, args.out))
     _write_atomic(args.out / "results.csv", pd.DataFrame(rows).to_csv(index=False))
     print(f"wrote {args.out / 'README.md'} and results.csv ({len(rows)} runs, {len(failed)} failed)", file=sys.stderr)
