@@ -6,7 +6,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ncl_sumo.models.hv_rules import RightOfWayParams, committed_rows, right_of_way_stops, waiting_rows
+from ncl_sumo.models.hv_rules import (
+    RightOfWayParams,
+    committed_rows,
+    move_on_penalty,
+    right_of_way,
+    right_of_way_stops,
+    waiting_rows,
+)
 
 P = RightOfWayParams()
 LENGTH = np.array([4.5, 4.5, 4.5])
@@ -198,3 +205,33 @@ def test_a_claimant_does_not_start_behind_a_vehicle_outside_the_norm() -> None:
             np.array([1.0, -1.0]), P, np.array([1.6, 4.0]), None, None, None)
     assert right_of_way_stops(*args, np.array([True, True]))[0] == np.inf
     assert right_of_way_stops(*args, np.array([True, False]))[0] == pytest.approx(ENTRY_M - P.entry_margin_m)
+
+
+def test_the_norm_reports_whom_it_holds_each_vehicle_at_its_entry_for() -> None:
+    """Vehicle 0 committed (inside the junction), vehicle 1 before its entry: the norm holds 1 at
+    its entry for 0, and says so (the NCL game reads these pairs: HVController.waits_for)."""
+    s = np.array([42.0, 30.0])
+    stop, waits = right_of_way(s, np.zeros(2), LENGTH[:2], ROWS, OWNER, np.array([0.0, np.nan]), NEVER, P)
+    assert stop[1] == pytest.approx(ENTRY_M - P.entry_margin_m) and np.isinf(stop[0])
+    assert waits.tolist() == [[1, 0]]
+    # nobody committed, nobody over their patience: nobody is held
+    stop, waits = right_of_way(np.array([30.0, 30.0]), np.zeros(2), LENGTH[:2], ROWS, OWNER, np.full(2, np.nan), NEVER, P)
+    assert np.isinf(stop).all() and waits.shape == (0, 2)
+
+
+def test_a_vehicle_inside_the_junction_with_its_way_free_is_not_left_standing() -> None:
+    """Clear the junction: inside it with a free way, actions that leave it standing are
+    penalised — unless no action moves it, or the norm stops it, or it is not inside yet."""
+    end = np.array([[0.0, 2.0, 0.0, 0.0, 0.0, 0.0]] * 2)  # from rest: only "accelerate" moves
+    free = np.full(2, np.inf)
+    pen = move_on_penalty(np.array([42.0, 30.0]), LENGTH[:2], ROWS, OWNER, free, end, P)
+    assert pen[0].tolist() == [P.move_on_penalty, 0.0] + [P.move_on_penalty] * 4
+    assert not pen[1].any()                                  # before its entry: it may wait
+    stopped = move_on_penalty(np.array([42.0, 30.0]), LENGTH[:2], ROWS, OWNER, np.array([44.0, np.inf]), end, P)
+    assert not stopped.any()                                 # the norm stops it before the area
+    blocked = move_on_penalty(np.array([42.0, 30.0]), LENGTH[:2], ROWS, OWNER, free, np.zeros((2, 6)), P)
+    assert not blocked.any()                                 # nothing moves it
+    cleared = move_on_penalty(np.array([53.0, 30.0]), LENGTH[:2], ROWS, OWNER, free, end, P)
+    assert not cleared.any()                                 # its rear has left the area
+    off = move_on_penalty(np.array([42.0, 30.0]), LENGTH[:2], ROWS, OWNER, free, end, RightOfWayParams(move_on_penalty=0.0))
+    assert not off.any()

@@ -13,6 +13,7 @@ from scenes import JUNCTION_ID, any_overlap, conflict_area, make_stream
 
 from ncl_sumo.config import CAV, NORMAL
 from ncl_sumo.controllers.ncl import GameConfig, NCLController, allocations, objective, straight_equivalent_m
+from ncl_sumo.controllers.ncl_frame import Frame
 from ncl_sumo.geometry import Path
 from ncl_sumo.metrics.pet import pet_pairs
 from ncl_sumo.world import Junction, Scenario, Stream, VehicleInfo, World
@@ -621,3 +622,27 @@ def test_an_hv_whose_claim_is_old_reserves_its_area_except_for_older_claimants(c
     free.add("cav", A, *start)
     free.run(8.0)
     assert free.trajectory("cav").s_m.max() >= zone_a[1]
+
+
+@pytest.mark.parametrize("held_for, avoided", [(frozenset({"cav"}), False), (frozenset({"other"}), True),
+                                               (frozenset(), True)])
+def test_a_cav_does_not_plan_around_an_hv_the_norm_holds_for_it(held_for, avoided) -> None:
+    """Found on the skewed net (ROP 0.6): a CAV waiting at its line (a claimant under the HV norm)
+    planned around an HV approaching at speed, which the norm was stopping at its own line for
+    that CAV: both waited until the HV had slowed to a crawl. An HV the norm holds at its entry
+    for a CAV, and that can still stop there, no longer reserves its area for that CAV; for any
+    other CAV it does."""
+    ctrl = NCLController(CROSS, hv_waits=lambda: {"hv": held_for})
+    zone_b = [r for r in ctrl.zones[B.stream_id] if r[3] == A.stream_id][0]
+    zone_a = [r for r in ctrl.zones[A.stream_id] if r[3] == B.stream_id][0]
+    sim = Sim(CROSS, ctrl)
+    sim.add("hv", B, zone_b[1] - 15.0, 3.0, cav=False)  # 3 m/s, 12 m before its line: can stop
+    sim.add("cav", A, zone_a[1] - 2.5, 0.0)             # waiting at its line
+    sim.step(0.0)
+    w = sim.worlds[-1]
+    frame = Frame(ctrl, w, np.array([False, True]), ctrl.memory)
+    cav = w.ids.index("cav")
+    assert (len(frame.statics[cav].zone) > 0) == avoided
+    # off: every CAV plans around it
+    off = NCLController(CROSS, config=GameConfig(hv_norm_waits=False), hv_waits=lambda: {"hv": held_for})
+    assert len(Frame(off, w, np.array([False, True]), off.memory).statics[cav].zone) > 0
