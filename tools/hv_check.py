@@ -55,7 +55,17 @@ def main() -> int:
     ap.add_argument("--no-sumo", action="store_true", help="skip the runs with SUMO's own drivers")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
+                    help="an HV setting for every run of our game, repeatable (as 'python -m ncl_sumo --set', "
+                         "e.g. hv.right_of_way.move_on_penalty=0)")
     args = ap.parse_args()
+    from ncl_sumo.errors import UserError
+    from ncl_sumo.settings import parse_settings
+    try:
+        settings = parse_settings(args.settings)
+    except UserError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     out = args.out or Path(tempfile.mkdtemp(prefix="hv_check_"))
     methods = [Method.NCL] + ([] if args.no_sumo else [Method.SUMO])
     jobs = {}
@@ -66,11 +76,11 @@ def main() -> int:
                 for seed in args.seeds:
                     cfg = RunConfig(net_file=args.net, out_dir=out / f"{name}__{method.value}__s{seed}", method=method,
                                     rop=0.0, volume_veh_h=args.volume, hv_mix=mix, seed=seed,
-                                    duration_s=args.duration)
+                                    duration_s=args.duration, settings=settings)
                     jobs[(name, method, seed)] = pool.submit(one, cfg)
         res = {k: f.result() for k, f in jobs.items()}
     print(f"All HV, {args.volume:g} veh/h per lane, {args.duration:g} s, seeds {' '.join(map(str, args.seeds))}, "
-          f"{args.net.name} (runs in {out})\n")
+          f"{args.net.name}{''.join(f' --set {x}' for x in args.settings)} (runs in {out})\n")
     per_min = 60.0 / args.duration
     print("| mix | drivers | deadlocks per seed | total | of them gridlocks | collisions (ours / SUMO) | speed [m/s] "
           "| demand / crossed [veh/min] |")

@@ -60,10 +60,13 @@ With HVs the argument is weaker, because HVs follow their own game: CAVs avoid p
 occupancy, an HV standing or crawling before an area is taken as waiting (it reserves nothing;
 with ``hv_claim_s`` finite, off by default, only until its claim under the HV norm is that old:
 then it reserves its areas against every uncommitted CAV with a younger claim, the vehicles the
-norm does not make it wait for), and a committed CAV ignores HVs that can still stop (the HV norm
-lets it go first). An HV whose
-game stops it inside the junction reserves its area for good; that can still hold CAVs, and the
-sweeps count such deadlocks (docs/results).
+norm does not make it wait for). Where the HV norm holds an HV at its entry for a CAV (the CAV is
+committed, or a longer claimant; the HV controller's ``waits_for``), that CAV does not plan around
+the HV while the HV can still stop there (``hv_norm_waits``): both controllers then agree who goes
+first, so no CAV waits for an HV that waits for it. The norm keeps HVs from stopping inside the
+junction (they wait at their entry, and one inside it with its way free moves on, hv_rules' "clear
+the junction"); an HV whose game still stops it there (the no-contact rule) reserves its area for
+good. That can still hold CAVs, and the sweeps count such deadlocks (docs/results).
 
 Plans that do not depend on the allocation (level 0, leaders' plans, HV predictions, every
 vehicle's candidate lattice) are made once per frame; level-k plans are cached by the exact
