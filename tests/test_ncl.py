@@ -13,7 +13,7 @@ from scenes import JUNCTION_ID, any_overlap, conflict_area, make_stream
 
 from ncl_sumo.config import CAV, NORMAL
 from ncl_sumo.controllers.ncl import GameConfig, NCLController, allocations, objective, straight_equivalent_m
-from ncl_sumo.controllers.ncl_frame import Frame
+from ncl_sumo.controllers.ncl_frame import Frame, Memory
 from ncl_sumo.geometry import Path
 from ncl_sumo.metrics.pet import pet_pairs
 from ncl_sumo.world import Junction, Scenario, Stream, VehicleInfo, World
@@ -646,3 +646,37 @@ def test_a_cav_does_not_plan_around_an_hv_the_norm_holds_for_it(held_for, avoide
     # off: every CAV plans around it
     off = NCLController(CROSS, config=GameConfig(hv_norm_waits=False), hv_waits=lambda: {"hv": held_for})
     assert len(Frame(off, w, np.array([False, True]), off.memory).statics[cav].zone) > 0
+
+
+def test_a_committed_car_waiting_at_its_line_lets_nobody_go_first_by_waiting() -> None:
+    """Found on the four-arm two-lane net (NCL, ROP 1, seed 4): a committed car waited at its
+    line; its plan entered no area within the horizon, and that counted as letting every car of
+    a crossing stream go first, so each arrival joined the committed order ahead of it — 22
+    cars crossed in 30 s, it never went. A plan that waits beyond its horizon lets nobody go
+    first: arrivals that can still stop stay in the game, and the waiting car gets its turn."""
+    ctrl = NCLController(CROSS)
+    key_a = [r for r in ctrl.zones[A.stream_id] if r[3] == B.stream_id][0]
+    key = key_a[0]
+    hold = min(key_a[1] - ctrl.cfg.lattice.zone_margin_m, A.junction_in_s_m)
+    sim = Sim(CROSS, ctrl)
+    sim.add("a0", A, hold + 0.003, 0.0)              # just past its hold line, standing: committed
+    sim.add("b0", B, key_a[1] - 30.0, CAV.vstar_mps)  # 30 m away: can still stop comfortably
+    sim.step(0.0)
+    world = sim.worlds[-1]
+    mem = Memory(committed_at={"a0": -4.0}, commit_stream={"a0": A.stream_id},
+                 last_zone_entry={"a0": {key: np.inf}, "b0": {key: 6.0}})
+    frame = Frame(ctrl, world, np.ones(world.n, dtype=bool), mem)
+    a0, b0 = world.ids.index("a0"), world.ids.index("b0")
+    assert a0 in frame.committed and b0 not in frame.committed
+    # closed loop: a0 committed and waiting, a platoon arriving on B 2.5 s apart
+    ctrl = NCLController(CROSS)
+    sim = Sim(CROSS, ctrl)
+    sim.add("a0", A, hold + 0.003, 0.0)
+    for k in range(8):
+        sim.add(f"b{k}", B, key_a[1] - 12.0 - 2.5 * CAV.vstar_mps * k, CAV.vstar_mps)
+    sim.run(30.0)
+    t_a = first_time(sim.trajectory("a0"), key_a[1])
+    t_b = [first_time(sim.trajectory(f"b{k}"), [r for r in ctrl.zones[B.stream_id] if r[3] == A.stream_id][0][1])
+           for k in range(8)]
+    assert np.isfinite(t_a) and t_a < max(t_b)  # it does not wait for the whole platoon
+    assert not any(any_overlap(w) for w in sim.worlds)

@@ -155,7 +155,13 @@ class Frame:
         a conflict area they share, repeatedly: the order of commitment keeps the order the
         last plans had (``_commit_order``), so a car that commits while yielding to a farther
         one keeps yielding instead of taking its slot (the farther one would then have to brake
-        hard). These join the committed order only; they still plan around every HV."""
+        hard). These join the committed order only; they still plan around every HV.
+
+        Only a plan that enters the area within its horizon lets anyone go first there: a plan
+        that waits beyond it has placed itself after nobody. Counted as letting everybody go
+        first, a committed car waiting at its line pulled every later arrival on a crossing
+        stream into the committed order ahead of itself, frame after frame, and waited for good
+        (four-arm two-lane net, NCL, ROP 1, seed 4: 30 s at its line while 22 cars crossed)."""
         w, m = self.w, self.mem.last_zone_entry
         out, todo = set(committed), list(committed)
         uncommitted = [i for i in self.planned if i not in out and self.vehs[i].stream is not None]
@@ -165,7 +171,7 @@ class Frame:
             for b in list(uncommitted):
                 eb = m.get(w.ids[b], {})
                 if self.vehs[b].stream in self.c.conflicting.get(self.vehs[a].stream, ()) and \
-                        any(t < ea[k] for k, t in eb.items() if k in ea):
+                        any(t < ea[k] for k, t in eb.items() if k in ea and ea[k] < np.inf):
                     out.add(b)
                     todo.append(b)
                     uncommitted.remove(b)
