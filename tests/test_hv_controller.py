@@ -219,3 +219,25 @@ def test_a_fast_hv_stops_at_the_entry_for_a_committed_vehicle_without_overshooti
     front = np.array([w.s_m[0] for w in worlds])
     assert front.max() <= entry_a - HVParams().right_of_way.entry_margin_m + 0.05
     assert front[-1] > entry_a - 3.0                       # it comes up to the stop line
+
+
+def test_clearing_the_junction_does_not_push_an_hv_into_a_car_beside_its_curve() -> None:
+    """An HV standing at the start of a tight left turn inside the junction, a car standing just
+    outside the curve where the HV's rear swings: the norm's "clear the junction" penalty moves it
+    on only while the collision course is mild (f_safe), so it still stops short of the car. With
+    a penalty above every feature difference (100, tried) it drove its rear into the car: the
+    no-contact rule's 1 s horizon alone did not keep it off."""
+    from scenes import make_scenario, make_stream
+
+    from ncl_sumo.geometry import Path
+
+    a = curved_path(radius_m=8.0, turn_rad=np.pi / 2, lead_in_m=30.0, lead_out_m=30.0, left=True)
+    b = Path.from_polyline(np.array([[34.0, -30.0], [34.0, 30.0]]))
+    scen = make_scenario([make_stream("a", a, 28.0, 30.0 + 4.0 * np.pi + 2.0), make_stream("b", b, 26.0, 34.0)], [(0, 1)])
+    beside = Path.from_polyline(np.array([[13.5, -1.2], [78.0, -1.2]]))
+    world = make_world([vehicle("h", a, NORMAL, stream_offsets(scen, "a")), vehicle("c", beside, NORMAL, is_cav=True)],
+                       [31.0, 24.5], [0.0, 0.0])
+    ctl = HVController(scen)
+    worlds = simulate(world, lambda w: ctl.decide(w, np.array([True, False])), 60)
+    assert not any(any_overlap(w) for w in worlds)
+    assert worlds[-1].s_m[0] > worlds[0].s_m[0] + 1.0  # it did move up to the car

@@ -87,8 +87,12 @@ class RightOfWayParams:
         move_on_penalty: payoff penalty on the actions that leave a vehicle standing inside
             the junction (slower than ``waiting_speed_mps`` at the horizon's end) while the norm
             leaves its way free and an action would keep it moving (module docstring: clear the
-            junction); 0: off. Above every feature difference (|Δ θ·f| ≤ Σθ), below the hard
-            rules (``LEADER_PENALTY``), so the no-contact and leader rules still stop it.
+            junction); 0: off. In payoff units: moving on wins while its extra safety cost is
+            below it, for the normal θ_safety = 5.7 while the TTC (f_safe) stays above about
+            1.1 s — a mild collision course such as a turning car's straight extrapolation
+            towards a car beside its curve, not a real one. The hard rules' horizon is 1 s: a
+            penalty above every feature difference (tried: 100) pushed an HV starting on a
+            tight curve into a car standing beside it, which f_safe alone had kept it from.
     """
 
     commit_decel_mps2: float = DECEL_MPS2
@@ -99,7 +103,7 @@ class RightOfWayParams:
     waiting_speed_mps: float = 0.5
     gap_margin_s: float = 0.5
     start_accel_mps2: float = ACCEL_MPS2
-    move_on_penalty: float = 100.0
+    move_on_penalty: float = 2.5
 
     def __post_init__(self) -> None:
         if not self.commit_decel_mps2 > 0.0:
