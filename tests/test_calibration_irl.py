@@ -6,7 +6,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ncl_sumo.calibration.irl import Demonstrations, choice_probabilities, fit_theta, objective, sample_experts
+from ncl_sumo.calibration.irl import (
+    Demonstrations,
+    bootstrap_interval,
+    choice_probabilities,
+    fit_theta,
+    objective,
+    sample_experts,
+)
 from ncl_sumo.config import AGGRESSIVE, CONSERVATIVE, NORMAL
 
 SCALES = np.array([0.15, 0.5, 0.35])  # feature spreads like those of real candidates, in [-1, 0]
@@ -114,3 +121,17 @@ def test_concat_pads_candidate_sets() -> None:
     c = Demonstrations.concat([a, b])
     assert c.features.shape == (3, 5, 3) and c.valid.sum() == 2 * 3 + 5
     np.testing.assert_array_equal(c.expert, [0, 1, 4])
+
+
+def test_the_interval_is_at_least_the_observed_informations() -> None:
+    """Two vehicles whose refits agree by chance: the bootstrap alone would claim ± 0.3; the observed
+    information's ± 1.96 se is the floor (tools/calibration_check.py coverage, docs/calibration_recovery.md)."""
+    theta = np.array([80.0, 10.0, 50.0])
+    boots = theta + np.array([[0.1, 0.0, 0.2], [-0.1, 0.0, -0.2], [0.0, 0.0, 0.1]])
+    se = np.array([5.0, 20.0, 0.01])
+    lo, hi = bootstrap_interval(theta, boots, 2, se)
+    np.testing.assert_allclose(hi[:2] - theta[:2], 1.959964 * se[:2], rtol=1e-5)
+    assert lo[1] == 0.0  # never below 0
+    assert hi[2] - theta[2] > 1.959964 * se[2]  # where the refits spread more, theirs (t(1)·sd) holds
+    lo0, hi0 = bootstrap_interval(theta, boots, 2)
+    assert (hi0 <= hi).all() and (lo0 >= lo).all()

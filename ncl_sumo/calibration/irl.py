@@ -41,7 +41,8 @@ diameter), so every step ascends.
 
 :func:`assess` says what a fit knows (:class:`IrlQuality`): the mean log-likelihood against a
 uniform choice, how often the recorded trajectory ranks first against chance, the standard
-error of each weight from the observed information, a bootstrap interval over vehicles (widened for few vehicles), the
+error of each weight from the observed information, a bootstrap interval over vehicles (widened for few vehicles,
+and at least the observed information's), the
 held-out log-likelihood (k-fold by vehicle), and which weights the data identify.
 
 Everything here works on a precomputed feature tensor (:class:`Demonstrations`); building one
@@ -281,8 +282,9 @@ class IrlQuality:
             reward (ties shared) and the mean 1/M_p a random ranking would give.
         se_observed: standard error from the observed information P·(−∇²L) (decision points
             taken as independent; inf where it is singular).
-        interval_lo / interval_hi: 95 % interval of a bootstrap over vehicles (:func:`bootstrap_interval`)
-            (``n_bootstrap`` resamples, each vehicle's decision points kept together).
+        interval_lo / interval_hi: 95 % interval of a bootstrap over vehicles (``n_bootstrap``
+            resamples, each vehicle's decision points kept together), at least θ ± 1.96·se_observed
+            (:func:`bootstrap_interval`).
         heldout_log_likelihood / heldout_uniform_log_likelihood: mean log-likelihood of held-out
             vehicles' points, k-fold by vehicle (``cv_folds`` folds; NaN with fewer than 2 vehicles),
             and the uniform choice on the same points.
@@ -321,17 +323,29 @@ def top1_rate(theta: np.ndarray, demos: Demonstrations) -> float:
     return float(np.mean(np.where(tied[rows, demos.expert], 1.0 / tied.sum(axis=1), 0.0)))
 
 
-def bootstrap_interval(theta: np.ndarray, boots: np.ndarray, n_vehicles: int) -> tuple[np.ndarray, np.ndarray]:
+def bootstrap_interval(theta: np.ndarray, boots: np.ndarray, n_vehicles: int,
+                       se: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(lo, hi) 95 % interval per weight from bootstrap refits ``boots`` (B, 3) over ``n_vehicles``:
-    the percentile interval, widened where θ ± t₀.₉₇₅(n − 1)·sd(boots) (lower end at 0) reaches
-    farther. With few vehicles the percentile interval covers far less than 95 %: a resample of
-    two vehicles has three distinct values (recovery, seed 2, 180 s: two aggressive drivers,
-    θ_efficiency / T 86.8 [86.0, 88.4] against the truth 83.3)."""
+    the percentile interval, widened where θ ± t₀.₉₇₅(n − 1)·sd(boots), or θ ± z₀.₉₇₅·``se`` (the
+    observed information's standard error), reaches farther (lower ends at 0).
+
+    With few vehicles the percentile interval covers far less than 95 %: a resample of two
+    vehicles has three distinct values (recovery, seed 2, 180 s: two aggressive drivers,
+    θ_efficiency / T 86.8 [86.0, 88.4] against the truth 83.3). The spread of the refits over
+    n = 2–5 vehicles is itself a noisy estimate: on 20 recovery runs (180 s each) the bootstrap
+    interval of a weight was at times narrower than the observed information's, which is honest
+    for θ_efficiency ((estimate − truth) / se has an rms of 1.00 over its 55 identified values),
+    and 14 of 115 identified weights missed the truth. The observed information ignores what the
+    vehicles do not share (θ_safety's errors are 2.2 of its standard errors), so neither bound
+    alone is the interval; the wider is (docs/calibration_recovery.md)."""
+    from scipy.stats import norm
     from scipy.stats import t as student_t
     lo, hi = np.percentile(boots, 2.5, axis=0), np.percentile(boots, 97.5, axis=0)
     if n_vehicles < 2:
         return lo, hi
     half = student_t.ppf(0.975, n_vehicles - 1) * boots.std(axis=0, ddof=1)
+    if se is not None:
+        half = np.maximum(half, norm.ppf(0.975) * np.asarray(se, float))
     return np.minimum(lo, np.maximum(theta - half, 0.0)), np.maximum(hi, theta + half)
 
 
@@ -382,7 +396,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
             boots.append(refit(demos.subset(np.concatenate([rows_of[k] for k in pick]))))
     boots_arr = np.array(boots).reshape(-1, N_FEATURES)
     if len(boots_arr):
-        lo, hi = bootstrap_interval(theta, boots_arr, len(vehicles))
+        lo, hi = bootstrap_interval(theta, boots_arr, len(vehicles), se)
     else:
         lo, hi = np.zeros(N_FEATURES), np.full(N_FEATURES, np.inf)
 
