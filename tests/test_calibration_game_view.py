@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from ncl_sumo.calibration.demonstrations import DemoSettings, TrackBank, game_demonstrations
-from ncl_sumo.calibration.game_view import CONFLICT_WIDTH_M, Players, best_response, entry_radius, norm_zone
+from ncl_sumo.calibration.game_view import (
+    CONFLICT_WIDTH_M,
+    Players,
+    best_response,
+    entry_radius,
+    norm_zone,
+    shared_extent_m,
+)
 from ncl_sumo.calibration.irl import Demonstrations, feature_scale, fit_theta, sample_experts
 from ncl_sumo.calibration.loader import Track
 from ncl_sumo.calibration.paths import find_movements
@@ -63,6 +70,25 @@ def test_players_go_both_ways_between_leader_and_follower() -> None:
     players = Players(bank, [path, path, None], np.full(3, 10.0))
     assert list(players.of(0, 1.0)) == [1] and list(players.of(1, 1.0)) == [0]  # 15 m apart: only as leader
     assert len(players.of(2, 1.0)) == 0
+
+
+def test_a_guessed_path_finds_no_leader_past_where_it_is_known() -> None:
+    """Seed 2's follower: queued on its approach at the end of the recording, movement unknown, given
+    the straight path; the car ahead stands in the junction where the turns have already left it."""
+    straight = Path.from_polyline(np.array([[-50.0, 0.0], [50.0, 0.0]]))
+    arc = np.linspace(0.0, np.pi / 2, 20)
+    turn = Path.from_polyline(np.vstack([np.column_stack([np.linspace(-50.0, -10.0, 20), np.zeros(20)]),
+                                         np.column_stack([-10.0 + 10.0 * np.sin(arc), 10.0 - 10.0 * np.cos(arc)])[1:],
+                                         np.column_stack([np.zeros(10), np.linspace(10.0, 40.0, 10)])[1:]]))
+    shared = shared_extent_m([straight, turn])
+    assert 40.0 < shared[id(straight)] < 47.0 and np.isinf(shared_extent_m([straight])[id(straight)])
+    tracks = [_straight(-20.0, 0.0, 0.0, 0.0, "queued"), _straight(5.0, 0.0, 0.0, 0.0, "in the junction")]
+    bank = TrackBank(tracks)
+    assert list(Players(bank, [straight, straight], np.full(2, 10.0)).of(0, 1.0)) == [1]  # 25 m ahead: its leader
+    known = np.array([shared[id(straight)], np.inf])  # the queued car's path is a guess past the fork
+    assert len(Players(bank, [straight, straight], np.full(2, 10.0), known).of(0, 1.0)) == 0
+    ahead = [_straight(-20.0, 0.0, 0.0, 0.0, "queued"), _straight(-12.0, 0.0, 0.0, 0.0, "before the fork")]
+    assert list(Players(TrackBank(ahead), [straight, straight], np.full(2, 10.0), known).of(0, 1.0)) == [1]
 
 
 def test_game_demonstrations_predict_players_by_theta() -> None:

@@ -53,7 +53,7 @@ Decisions made here:
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Mapping, Sequence
+from typing import Mapping, Sequence, Set
 
 import numpy as np
 
@@ -298,8 +298,20 @@ class GameDemos:
 
 def game_demonstrations(tracks: Sequence[Track], paths: Mapping[str, Path], expert_ids: Sequence[str],
                         vstar_mps: Mapping[str, float] | float, settings: DemoSettings,
-                        centre_xy_m: np.ndarray | None = None) -> GameDemos:
-    """The decision points as the HV game sees them (:class:`GameDemos`, :mod:`.game_view`)."""
+                        centre_xy_m: np.ndarray | None = None, guessed_ids: Set[str] | None = None) -> GameDemos:
+    """The decision points as the HV game sees them (:class:`GameDemos`, :mod:`.game_view`).
+
+    ``guessed_ids``: tracks whose path is a guess (movement unknown, e.g. cut off on the approach
+    when the recording ends: the path they fit best). Such a path is known only as far as the
+    track was recorded or as far as every movement out of its lane shares it
+    (:func:`.game_view.shared_extent_m`); no leader is found on it beyond (:class:`.game_view.Players`). On the
+    recovery run of seed 2 (180 s) a conservative car queued on its approach at the end of the
+    run, given the straight path where it turned left, had the ego standing in the junction
+    11 m past its stop line as its leader (on its real path the ego is 4.7 m to the side), so
+    the follower's rear-end risk penalised the ego's braking at 153 decision points (the game's
+    f_safe 0 there, calibration's down to −0.23): θ_safety / T of the conservative type 55.5
+    with that ego's 714 points, 79.9 without them (truth 84.4).
+    """
     prep = _prepare(tracks, paths, expert_ids, vstar_mps, settings)
     if prep is None:
         raise ValueError("no decision point: no expert has a path and a recording as long as the horizon")
@@ -312,11 +324,22 @@ def game_demonstrations(tracks: Sequence[Track], paths: Mapping[str, Path], expe
     for tid, v in own_v.items():  # the experts' (and whoever has one) v*; the others' highest recorded speed
         if tid in bank.index:
             vmax[bank.index[tid]] = float(v)
+    shared = game_view.shared_extent_m(list({id(p): p for p in paths_of if p is not None}.values()))
+    known_s = np.array([max(_recorded_extent_m(t, p), shared[id(p)])
+                        if p is not None and t.track_id in (guessed_ids or ()) else np.inf
+                        for t, p in zip(bank.tracks, paths_of)])
     view = game_view.GameView(bank, paths_of, prep.ego_idx, prep.t0, (roll.xy_m, roll.yaw_rad, roll.speed_mps), vmax,
-                              lambda r, own: _match_gap(r, own, settings), settings, np.asarray(centre_xy_m, float))
+                              lambda r, own: _match_gap(r, own, settings), settings, np.asarray(centre_xy_m, float),
+                              known_s)
     length = prep.table.length_m[prep.pidx][:, None]
     own = np.stack([(roll.s_m[:, :, -1] - length) / length, comfort_feature(roll.d_m, settings.features)], axis=2)
     return GameDemos(prep, view, own, settings)
+
+
+def _recorded_extent_m(track: Track, path: Path) -> float:
+    """How far along ``path`` the track was recorded (its largest arc length on it) [m]."""
+    s_m, _ = path.to_frenet(np.asarray(track.xy_m, float))
+    return float(np.max(s_m))
 
 
 def _take(r: Rollout, idx: np.ndarray) -> Rollout:

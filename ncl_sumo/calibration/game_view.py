@@ -44,6 +44,13 @@ observed action is their equilibrium action only 71 % of the time. Here, per dec
   features as it was, 88.9 / 0 / 36.0 against 89.0 / 0 / 35.9 for the aggressive type).
 - **features**: the game's: f_eff = −(D − s_H) / D without the clamp at the path end (the
   game drops it), f_safe over every third horizon sample (``HVParams.ttc_stride``).
+- **since the norm's "clear the junction" rule** (hv_rules ``move_on_penalty``: standing inside
+  the junction with the way free is penalised) the points where it may bind are left out too
+  (:func:`move_on_zone`); on seed 1's records (180 s) the norm or that rule then binds at none
+  of the points kept. **Guessed paths** (movement unknown, e.g. a car queued on its approach
+  when the recording ends) find no leader past where they are known (:func:`shared_extent_m`):
+  on seed 2 the straight path of a car that turned left had made it the follower of the ego
+  standing in the junction (docs/calibration_recovery.md).
 """
 from __future__ import annotations
 
@@ -78,6 +85,7 @@ CONFLICT_WIDTH_M = 1.8  # centre lines of two paths closer than a car's width: t
 ACCEL_MPS2 = 2.0  # Table 2's "accelerate"
 BRAKE_MPS2 = 4.0  # Table 2's "brake" (HVParams.brake_mps2)
 NORM_MARGIN_M = 8.0  # how far before its first conflict point a path's stop line may lie (measured: norm_zone)
+WAITING_SPEED_MPS = 0.5  # RightOfWayParams.waiting_speed_mps: "standing" for the clear-the-junction rule
 PAIR_CHUNK = 2000  # risk tables computed this many pairs at a time (memory)
 
 
@@ -121,8 +129,11 @@ class Players:
     has no leader.
     """
 
-    def __init__(self, bank, paths_of: Sequence[Path | None], vmax_mps: np.ndarray) -> None:
+    def __init__(self, bank, paths_of: Sequence[Path | None], vmax_mps: np.ndarray,
+                 known_s_m: np.ndarray | None = None) -> None:
         self.bank, self.paths_of, self.vmax = bank, paths_of, vmax_mps
+        # how far each track's path is known (a guessed path only as far as the track was recorded)
+        self.known_s = np.full(len(paths_of), np.inf) if known_s_m is None else np.asarray(known_s_m, float)
         unique = list({id(p): p for p in paths_of if p is not None}.values())
         self.table = PathTable(unique) if unique else None
         self.pidx = np.array([self.table.index_of(p) if p is not None else -1 for p in paths_of], int) \
@@ -159,8 +170,9 @@ class Players:
         pi, pj = interacting_pairs(px, py, pyaw, bank.size_m[who, 0], bank.size_m[who, 1], INTERACTION_DISTANCE_M)
         leader = np.full(len(who), -1)
         if len(on) >= 1:
-            found, _ = find_leaders(self.table, np.maximum(self.pidx[who], 0), st[:, 0], st[:, 1], st[:, 2], s0,
-                                    HV_LEADER_LOOKAHEAD_M, LEADER_LATERAL_M)
+            found, lead_s = find_leaders(self.table, np.maximum(self.pidx[who], 0), st[:, 0], st[:, 1], st[:, 2], s0,
+                                         HV_LEADER_LOOKAHEAD_M, LEADER_LATERAL_M)
+            found[lead_s > self.known_s[who]] = -1  # a leader past where a guessed path is known is a guess
             leader[on] = found[on]
         f = np.flatnonzero(leader >= 0)
         ei, ej = np.r_[pi, f, leader[f]], np.r_[pj, leader[f], f]
@@ -192,6 +204,28 @@ def entry_radius(paths: Sequence[Path], centre_xy_m: np.ndarray) -> dict[int, fl
     return {id(p): out.get(id(p), widest) for p in paths}
 
 
+def shared_extent_m(paths: Sequence[Path]) -> dict[int, float]:
+    """{id(path): arc length up to which the path is that of every movement out of its lane} [m].
+
+    Paths that start within ``CONFLICT_WIDTH_M`` of each other leave the same lane; a path's
+    shared extent ends where its centre line first lies farther than ``LEADER_LATERAL_M`` (the
+    leader test's lane half-width) from one of theirs. A path no other shares its start with
+    keeps all of it (inf). A track whose movement is unknown knows its path only this far or as
+    far as it was recorded (:class:`Players`)."""
+    out: dict[int, float] = {}
+    for a in paths:
+        end = np.inf
+        for b in paths:
+            if a is b or np.hypot(*(a.xy_m[0] - b.xy_m[0])) >= CONFLICT_WIDTH_M:
+                continue
+            d = np.hypot(a.xy_m[:, None, 0] - b.xy_m[None, :, 0], a.xy_m[:, None, 1] - b.xy_m[None, :, 1]).min(axis=1)
+            apart = np.flatnonzero(d > LEADER_LATERAL_M)
+            if len(apart):
+                end = min(end, float(a.s_m[apart[0]]))
+        out[id(a)] = end
+    return out
+
+
 def norm_zone(state: np.ndarray, radius_m: np.ndarray, centre_xy_m: np.ndarray, horizon_s: float) -> np.ndarray:
     """(N,) True where the junction norm may remove actions: the vehicle (``state`` (N, 4) x, y,
     yaw, speed of the front bumper) heads towards the junction centre and its front is within
@@ -209,6 +243,21 @@ def norm_zone(state: np.ndarray, radius_m: np.ndarray, centre_xy_m: np.ndarray, 
     v_end = v + ACCEL_MPS2 * horizon_s
     reach = v * horizon_s + 0.5 * ACCEL_MPS2 * horizon_s ** 2 + v_end ** 2 / (2.0 * BRAKE_MPS2)
     return towards & (np.hypot(dx, dy) <= radius_m + reach + NORM_MARGIN_M)
+
+
+def move_on_zone(state: np.ndarray, radius_m: np.ndarray, centre_xy_m: np.ndarray, length_m: np.ndarray,
+                 end_speed_mps: np.ndarray) -> np.ndarray:
+    """(N,) True where the norm's "clear the junction" rule may remove actions (hv_rules
+    ``move_on_penalty``: a vehicle inside the junction whose way is free may not end the horizon
+    slower than ``WAITING_SPEED_MPS`` while one of its actions keeps it moving): the front is
+    within its path's entry radius plus its length plus ``NORM_MARGIN_M`` of the centre (the
+    rear may still be in a conflict area), heading in or out, and of its actions' end speeds
+    ``end_speed_mps`` (N, 6) some are below and some not below that speed. Like
+    :func:`norm_zone` a choice of points by their state: whether the norm leaves the way free
+    needs the controller's history and is not rebuilt."""
+    near = np.hypot(centre_xy_m[0] - state[:, 0], centre_xy_m[1] - state[:, 1]) <= radius_m + length_m + NORM_MARGIN_M
+    slow = end_speed_mps < WAITING_SPEED_MPS
+    return near & slow.any(axis=1) & ~slow.all(axis=1)
 
 
 # --- every player's six actions --------------------------------------------------------------
@@ -277,7 +326,8 @@ def action_rollouts(bank, paths_of: Sequence[Path | None], pairs: np.ndarray, vm
         own[sel, :, 1] = comfort_feature(roll.d_m, settings.features)
         lane_ok[sel] = (off_path_penalty(roll.d_m, d0, settings.max_offset_m)
                         + skew_penalty(table, pidx, roll, settings.max_skew_rad)) <= 0.0
-    zone = norm_zone(start, radius, centre_xy_m, settings.horizon_s)
+    zone = norm_zone(start, radius, centre_xy_m, settings.horizon_s) | move_on_zone(
+        start, radius, centre_xy_m, bank.size_m[j, 0], speed[:, :, -1])
     return Actions(xy, yaw, speed, own, lane_ok, matched, start, bank.size_m[j], zone, has_path)
 
 
@@ -330,9 +380,10 @@ class GameView:
 
     def __init__(self, bank, paths_of: Sequence[Path | None], ego_idx: np.ndarray, t0: np.ndarray,
                  ego: tuple[np.ndarray, np.ndarray, np.ndarray], vmax_mps: np.ndarray,
-                 match: Callable[[Rollout, np.ndarray], np.ndarray], settings, centre_xy_m: np.ndarray) -> None:
+                 match: Callable[[Rollout, np.ndarray], np.ndarray], settings, centre_xy_m: np.ndarray,
+                 known_s_m: np.ndarray | None = None) -> None:
         radius_of = entry_radius(list({id(p): p for p in paths_of if p is not None}.values()), centre_xy_m)
-        players = Players(bank, paths_of, vmax_mps)
+        players = Players(bank, paths_of, vmax_mps, known_s_m)
         self.mates = [players.of(int(e), float(t)) for e, t in zip(ego_idx, t0)]
         pairs = _pairs([(m, t) for m, t in zip(self.mates, t0)])  # the ego's players at t0
         # and theirs; the game's edges go both ways, so the ego is a player of each of its players
@@ -349,9 +400,11 @@ class GameView:
         self.track = pairs[:, 0].astype(int) if len(pairs) else np.zeros(0, int)
         self.time_s = pairs[:, 1] if len(pairs) else np.zeros(0)
         self.f, self.valid = self._players_features(mates2, pairs, row, settings.features)
-        self.zone_ego = norm_zone(states(bank, ego_idx, t0), np.array(
-            [radius_of.get(id(paths_of[int(e)]), max(radius_of.values(), default=0.0)) for e in ego_idx]),
-            centre_xy_m, settings.horizon_s)
+        ego_radius = np.array([radius_of.get(id(paths_of[int(e)]), max(radius_of.values(), default=0.0))
+                               for e in ego_idx])
+        now_ego = states(bank, ego_idx, t0)
+        self.zone_ego = norm_zone(now_ego, ego_radius, centre_xy_m, settings.horizon_s) | move_on_zone(
+            now_ego, ego_radius, centre_xy_m, bank.size_m[ego_idx, 0], ego[2][:, :, -1])
         # the ego's (6 x 6) tables against each of its players
         self.point = np.repeat(np.arange(len(ego_idx)), [len(m) for m in self.mates])
         pair_row = {(int(j), _key(t)): k for k, (j, t) in enumerate(pairs)}
