@@ -19,6 +19,7 @@ from ncl_sumo.calibration.clustering import (
     free_samples,
     free_speed,
     plot_elbow,
+    safety_steps,
     style_features,
     style_matrix,
     style_names,
@@ -110,6 +111,26 @@ def test_names_only_when_the_orderings_agree() -> None:
     names, why = style_names([7.0, 4.4, 1.6], [2.0, 3.0, 1.5], [3.7, 5.7, 8.4])  # the fastest approached slower
     assert names is None and "approach speed" in why
     assert style_names([7.0, 1.6], [5.0, 1.5], [3.7, 8.4])[0] is None  # k = 2
+
+
+def test_a_theta_safety_order_the_intervals_cannot_tell_is_not_resolved() -> None:
+    v, s = [7.0, 4.4, 1.6], [5.0, 3.0, 1.5]
+    # seed 1's intervals (θ / T): rises of 17.9 and 26.8 against half-widths 11.1 / 17.3 and 17.3 / 22.8
+    th, lo, hi = [38.1, 56.0, 82.8], [27.0, 38.7, 60.0], [49.1, 73.3, 105.6]
+    assert safety_steps(th, lo, hi, [True] * 3) == ["unresolved", "unresolved"]
+    names, why = style_names(v, s, th, (lo, hi), [True] * 3)
+    assert names is None and "θ_safety order not resolved" in why and "clusters 1 and 2" in why
+    assert "disagree" not in why
+    # seed 2's: the point estimates out of order (56.7 > 55.5) but the intervals cannot tell
+    names, why = style_names(v, s, [39.5, 56.7, 55.5], ([29.8, 26.4, 23.2], [49.3, 87.0, 87.7]), [True] * 3)
+    assert names is None and "not resolved" in why and "clusters 2 and 3" in why and "disagree" not in why
+    # narrow intervals: resolved, named
+    names, why = style_names(v, s, th, ([34.0, 52.0, 78.0], [42.0, 60.0, 88.0]), [True] * 3)
+    assert names == THREE_NAMES and "resolved" in why
+    # a resolved fall is a disagreement; a weight that is not identified resolves nothing
+    assert "θ_safety not monotone" in style_names(v, s, [60.0, 40.0, 80.0], ([55.0, 35.0, 75.0], [65.0, 45.0, 85.0]))[1]
+    assert safety_steps([30.0, 60.0, 90.0], [25.0, 55.0, 85.0], [35.0, 65.0, 95.0], [False, True, True]) == \
+        ["unresolved", "rises"]
 
 
 def test_style_features_use_the_approach_and_the_conflict_zones() -> None:

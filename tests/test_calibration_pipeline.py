@@ -34,12 +34,14 @@ def test_calibrate_100_vehicles_writes_everything(tmp_path: Path) -> None:
     assert {p.name for p in out.iterdir()} == OUTPUTS
     assert [p.name for p in tmp_path.iterdir() if "partial" in p.name] == []
 
-    # The driver-types file is what the simulator reads: the three Table-1 types, in order.
+    # The driver-types file is what the simulator reads: the three Table-1 types, in v* order. Their
+    # θ_safety rises (0.3, 1.4, 2.6) but the intervals do not resolve it (the first is not identified):
+    # named neutrally, and the report says why.
     population = DriverPopulation.load(out / "driver_types.json")
-    assert [t.name for t in population.hv_types] == ["aggressive", "normal", "conservative"]
+    assert [t.name for t in population.hv_types] == ["type_1", "type_2", "type_3"]
+    assert "θ_safety order not resolved" in result.naming
     for t, paper in zip(population.hv_types, (AGGRESSIVE, NORMAL, CONSERVATIVE)):
         assert t.v0_mps == pytest.approx(paper.v0_mps, rel=0.1) and t.vstar_mps == pytest.approx(paper.vstar_mps, rel=0.1)
-        assert t.color == paper.color
         assert all(np.isfinite(t.theta)) and min(t.theta) >= 0.0
     assert population.hv_types == result.population.hv_types
 

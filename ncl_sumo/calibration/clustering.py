@@ -40,8 +40,9 @@ vehicles alike) k = 1.
 **Order and names.** Clusters are ordered by v* (fastest first) and named ``type_1`` ..
 ``type_k``. The pipeline renames them *aggressive*, *normal*, *conservative* only when
 k = 3 and three orderings agree (:func:`style_names`): v* falls, the approach speed falls and
-θ_safety rises from the first to the third. Otherwise the names stay neutral and the
-reports say why.
+θ_safety rises from the first to the third, each rise resolved by the two types' 95 %
+intervals (:func:`safety_steps`; the pipeline passes them). Otherwise the names stay neutral
+and the reports say why, "θ_safety order not resolved" where the intervals cannot tell.
 
 **Stability** (:func:`bootstrap_ari`): K-means with the same k on bootstrap resamples of the
 vehicles; the adjusted Rand index between each resample's clusters and the original ones,
@@ -216,22 +217,67 @@ def cluster_names(k: int) -> tuple[str, ...]:
     return tuple(f"type_{i + 1}" for i in range(k))
 
 
+def safety_steps(theta: Sequence[float], lo: Sequence[float], hi: Sequence[float],
+                 identified: Sequence[bool]) -> list[str]:
+    """Per adjacent pair of clusters (in v* order): ``"rises"`` / ``"falls"`` where θ_safety's
+    difference is resolved by the two 95 % intervals, else ``"unresolved"``.
+
+    The clusters' vehicles are disjoint, so their estimates are independent: a difference is
+    resolved when it exceeds the root sum of squares of the two half-widths that face each
+    other (θ_b − θ_a > √((hi_a − θ_a)² + (θ_b − lo_b)²) for a rise) and both weights are
+    identified. Disjoint intervals are not needed, overlapping ones are not enough."""
+    th, lo, hi = (np.asarray(x, float) for x in (theta, lo, hi))
+    ok = np.asarray(identified, bool)
+    out = []
+    for a in range(len(th) - 1):
+        b = a + 1
+        if not (ok[a] and ok[b]):
+            out.append("unresolved")
+        elif th[b] - th[a] > np.hypot(hi[a] - th[a], th[b] - lo[b]):
+            out.append("rises")
+        elif th[a] - th[b] > np.hypot(th[a] - lo[a], hi[b] - th[b]):
+            out.append("falls")
+        else:
+            out.append("unresolved")
+    return out
+
+
 def style_names(vstar_mps: Sequence[float], approach_speed_mps: Sequence[float],
-                theta_safety: Sequence[float]) -> tuple[tuple[str, ...] | None, str]:
+                theta_safety: Sequence[float], safety_interval: tuple[Sequence[float], Sequence[float]] | None = None,
+                safety_identified: Sequence[bool] | None = None) -> tuple[tuple[str, ...] | None, str]:
     """(the three style names, or None; why) — named only if k = 3 and the three orderings agree.
 
     Agree: v* and approach speed fall and θ_safety rises strictly from cluster 1 to 3 (clusters
-    are in v* order already).
+    are in v* order already). With ``safety_interval`` (lo, hi) the rise of θ_safety must be
+    resolved by the intervals (:func:`safety_steps`; ``safety_identified`` default all): where
+    it is not, the order is reported as not resolved and the types are named neutrally.
     """
     v, s, th = (np.asarray(x, float) for x in (vstar_mps, approach_speed_mps, theta_safety))
     if len(v) != 3:
         return None, f"k = {len(v)}: style names need three clusters"
     falls = lambda x: bool(np.all(np.diff(x) < 0))  # noqa: E731
-    problems = [what for what, ok in (("v*", falls(v)), ("approach speed", falls(s)), ("θ_safety", falls(-th))) if not ok]
+    unresolved: list[str] = []
+    if safety_interval is None:
+        safety_ok = falls(-th)
+    else:
+        lo, hi = (np.asarray(x, float) for x in safety_interval)
+        ident = np.ones(len(th), bool) if safety_identified is None else np.asarray(safety_identified, bool)
+        steps = safety_steps(th, lo, hi, ident)
+        safety_ok = "falls" not in steps  # a point order the intervals cannot tell is "not resolved" below
+        unresolved = [f"clusters {a + 1} and {a + 2}: {th[a]:.1f} [{lo[a]:.1f}, {hi[a]:.1f}]"
+                      f"{'' if ident[a] else ' (not identified)'} vs {th[a + 1]:.1f} [{lo[a + 1]:.1f}, {hi[a + 1]:.1f}]"
+                      f"{'' if ident[a + 1] else ' (not identified)'}"
+                      for a, step in enumerate(steps) if step == "unresolved"]
+    problems = [what for what, ok in (("v*", falls(v)), ("approach speed", falls(s)), ("θ_safety", safety_ok)) if not ok]
+    parts = []
     if problems:
-        return None, (f"orderings disagree ({', '.join(problems)} not monotone in v* order); "
-                      "types named neutrally by v*")
-    return THREE_NAMES, "v*, approach speed and θ_safety orderings agree"
+        parts.append(f"orderings disagree ({', '.join(problems)} not monotone in v* order)")
+    if unresolved:
+        parts.append(f"θ_safety order not resolved by the 95 % intervals ({'; '.join(unresolved)})")
+    if parts:
+        return None, "; ".join(parts) + "; types named neutrally by v*"
+    return THREE_NAMES, ("v*, approach speed and θ_safety orderings agree"
+                         + ("" if safety_interval is None else " (θ_safety's rises resolved by the intervals)"))
 
 
 def _kmeans(z: np.ndarray, k: int, seed: int) -> tuple[np.ndarray, float]:

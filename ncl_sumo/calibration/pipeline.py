@@ -230,7 +230,8 @@ def _demonstrations_and_fits(tracks: Sequence[Track], paths: dict[str, Path], re
         lap("irl_s")
         return (demos, demo_ids, *out)
     try:
-        game = game_demonstrations(tracks, paths, ids, vstar_of, settings.demo, movements.centre_xy_m)
+        guessed = {t.track_id for t in tracks if movements.movement_of.get(t.track_id) is None}
+        game = game_demonstrations(tracks, paths, ids, vstar_of, settings.demo, movements.centre_xy_m, guessed)
     except ValueError:
         raise no_points from None
     demos, demo_ids, _ = game.demos(None)
@@ -287,8 +288,12 @@ def _cluster(tracks: Sequence[Track], events: Sequence[InteractionEvent], moveme
 def _name_types(result: clustering.ClusterResult, vstar: np.ndarray, fits: dict[str, IrlResult],
                 sources: dict[str, str], quality: dict[str, IrlQuality]) -> tuple[clustering.ClusterResult, str, tuple]:
     """Style names when the orderings agree (:func:`.clustering.style_names`), applied to every per-type dict."""
+    q = [quality.get(n) for n in result.names]
+    interval = None if any(x is None for x in q) else (
+        [x.interval_lo[SAFETY] for x in q], [x.interval_hi[SAFETY] for x in q])
     names, naming = clustering.style_names(vstar, result.style_centres[:, 1],
-                                           [fits[n].theta[SAFETY] for n in result.names])
+                                           [fits[n].theta[SAFETY] for n in result.names], interval,
+                                           None if interval is None else [bool(x.identified[SAFETY]) for x in q])
     if names is None:
         return result, naming, (fits, sources, quality)
     rename = dict(zip(result.names, names))
@@ -359,7 +364,8 @@ def irl_markdown(result: clustering.ClusterResult, fits: dict[str, IrlResult], s
              "the features' units). Each weight: estimate, standard error from the observed information "
              "(decision points taken as independent) and the 95 % interval of a bootstrap over vehicles "
              f"({BOOTSTRAP_SAMPLES} resamples; the percentile interval, widened to θ ± t(n − 1)·sd of the resamples "
-             "where that is wider: with few vehicles the percentile interval covers much less than 95 %). "
+             "and to θ ± 1.96·se where those are wider: with few vehicles the percentile interval covers much less "
+             "than 95 %, and the resamples' spread is itself a noisy estimate). "
              "**not identified** = the fit does not predict held-out vehicles better than a uniform choice, or "
              "the interval reaches 0, or its half-width exceeds the estimate; such a weight "
              "is a placeholder, not a measurement.", "",

@@ -8,7 +8,9 @@ fits it; :func:`compare` scores the result against the truth:
 - ``ari``: adjusted Rand index of the clusters against the simulated types (clustered vehicles);
 - each cluster is matched to the true type most of its members have; ``vstar_order`` /
   ``safety_order``: the matched types, in order of falling v* / rising θ_safety, are
-  aggressive, normal, conservative (each type matched once);
+  aggressive, normal, conservative (each type matched once); ``safety_resolved``: and the
+  calibration's own 95 % intervals resolve each rise of θ_safety in v* order
+  (:func:`.clustering.safety_steps`; the pipeline names the types only then);
 - per matched type and weight: truth, estimate, interval, identified, truth inside the interval.
 
 Used by tests/test_calibration_recovery.py (small) and tools/calibration_check.py (the numbers
@@ -24,6 +26,7 @@ import numpy as np
 import pandas as pd
 from sklearn.metrics import adjusted_rand_score
 
+from ncl_sumo.calibration.clustering import safety_steps
 from ncl_sumo.calibration.demonstrations import DemoSettings
 from ncl_sumo.calibration.export import export_tracks, truth_file
 from ncl_sumo.calibration.pipeline import WEIGHTS, CalibrationResult, CalibrationSettings
@@ -82,6 +85,7 @@ class Recovery:
     match: dict[str, str]  # cluster name → true type (majority of its members)
     vstar_order: bool
     safety_order: bool
+    safety_resolved: bool
     weights: pd.DataFrame  # one row per (cluster, weight): truth, estimate, lo, hi, identified, inside, why
     confusion: pd.DataFrame
 
@@ -92,7 +96,8 @@ class Recovery:
 
     def text(self) -> str:
         lines = [f"ARI vs simulated types: {self.ari:.3f}",
-                 f"v* order recovered: {self.vstar_order}; θ_safety order recovered: {self.safety_order}",
+                 f"v* order recovered: {self.vstar_order}; θ_safety order recovered: {self.safety_order} "
+                 f"(resolved by the intervals: {self.safety_resolved})",
                  "clusters x simulated types:", self.confusion.to_string(), "θ vs truth (95 % bootstrap interval):"]
         for r in self.weights.itertuples():
             lines.append(f"  {r.cluster:<13} ({r.true_type:<12}) {r.weight:<10} truth {r.truth:6.2f}  est {r.estimate:7.2f} "
@@ -118,6 +123,10 @@ def compare(result: CalibrationResult, truth: dict[str, str], temperature: float
     vstar_order = in_v_order == list(TRUE_ORDER)
     safety = sorted(cl.names, key=lambda n: result.irl[n].theta[2])
     safety_order = [match.get(n) for n in safety] == list(TRUE_ORDER)
+    q = [result.quality[n] for n in cl.names]
+    steps = safety_steps([result.irl[n].theta[2] for n in cl.names], [x.interval_lo[2] for x in q],
+                         [x.interval_hi[2] for x in q], [bool(x.identified[2]) for x in q])
+    safety_resolved = vstar_order and steps == ["rises"] * (len(cl.names) - 1)
     rows = []
     for n in cl.names:
         q, th = result.quality[n], result.irl[n].theta
@@ -127,8 +136,8 @@ def compare(result: CalibrationResult, truth: dict[str, str], temperature: float
             rows.append({"cluster": n, "true_type": true_type, "weight": w, "truth": t, "estimate": th[i],
                          "lo": q.interval_lo[i], "hi": q.interval_hi[i], "identified": bool(q.identified[i]),
                          "why": q.why[i], "inside": bool(q.interval_lo[i] <= t <= q.interval_hi[i])})
-    return Recovery(float(adjusted_rand_score(true, labels)), match, vstar_order, safety_order, pd.DataFrame(rows),
-                    confusion)
+    return Recovery(float(adjusted_rand_score(true, labels)), match, vstar_order, safety_order, safety_resolved,
+                    pd.DataFrame(rows), confusion)
 
 
 def doubling(one: CalibrationResult, two: CalibrationResult, truth_one: dict[str, str],
