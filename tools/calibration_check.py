@@ -8,7 +8,11 @@ conservative) on networks/xxjh.net.xml, exported with ``export-tracks`` and cali
 own: ARI against the simulated types, v* and θ_safety orderings, θ against the truth with its
 interval. With two or more seeds it also calibrates the first two runs together ("doubling the
 data": the same intersection, twice the vehicles) and prints how far each weight moved against
-the one-run interval. Runs already in --out are reused. Prints a report; exit 0.
+the one-run interval. At the end, the coverage over the seeds' own calibrations: how many of the
+weights flagged identified have the truth inside their 95 % interval (all weights, and per
+weight), and which miss. Runs already in --out are reused. Prints a report; exit 0.
+
+    python tools/calibration_check.py --out /tmp/calcov --seeds $(seq 1 20)   # the coverage study
 """
 from __future__ import annotations
 
@@ -60,7 +64,33 @@ def main(argv: list[str] | None = None) -> int:
         ident = table[table["identified_both"]]
         print(f"identified in both: {len(ident)} weights; moved by more than the one-run interval half-width: "
               f"{int((~ident['within_interval']).sum())}")
+    print(coverage_report({s: compare(res, truth) for s, (res, truth) in results.items()}))
     return 0
+
+
+def coverage_report(recoveries: dict) -> str:
+    """The coverage of the identified weights' intervals over the seeds' recoveries {seed: Recovery}."""
+    import pandas as pd
+    table = pd.concat([r.weights.assign(seed=s) for s, r in recoveries.items()], ignore_index=True)
+    ident = table[table["identified"]]
+    lines = [f"\n== coverage over {len(recoveries)} seed(s): {int(ident['inside'].sum())} of {len(ident)} identified "
+             f"weights have the truth inside their 95 % interval ({ident['inside'].mean():.1%}); "
+             f"{int((~table['identified']).sum())} of {len(table)} flagged not identified"]
+    for w, g in ident.groupby("weight"):
+        err = g["estimate"] - g["truth"]
+        lines.append(f"  {w:<10} {int(g['inside'].sum())}/{len(g)} inside; estimate − truth: mean {err.mean():+.1f}, "
+                     f"sd {err.std():.1f}; mean half-width {(0.5 * (g['hi'] - g['lo'])).mean():.1f}")
+    for (w, t), g in table.groupby(["weight", "true_type"]):
+        lines.append(f"  {w:<10} {t:<12} estimates: mean {g['estimate'].mean():.1f} (truth {g['truth'].iloc[0]:.1f}), "
+                     f"sd {g['estimate'].std():.1f}, identified {int(g['identified'].sum())}/{len(g)}")
+    miss = ident[~ident["inside"]]
+    lines += [f"  miss: seed {r.seed} {r.true_type} {r.weight}: truth {r.truth:.1f}, {r.estimate:.1f} [{r.lo:.1f}, {r.hi:.1f}]"
+              for r in miss.itertuples()]
+    order = [(s, r.vstar_order, r.safety_order, r.safety_resolved, r.ari) for s, r in recoveries.items()]
+    lines.append(f"  ARI ≥ 0.8 in {sum(o[4] >= 0.8 for o in order)}/{len(order)} seeds; v* order recovered in "
+                 f"{sum(o[1] for o in order)}; θ_safety order (estimates) in {sum(o[2] for o in order)}, resolved by the "
+                 f"intervals in {sum(o[3] for o in order)}")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
