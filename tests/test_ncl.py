@@ -616,8 +616,8 @@ def test_an_hv_whose_claim_is_old_reserves_its_area_except_for_older_claimants(c
         sim.step(k * DT)
     entered = sim.trajectory("cav").s_m.max() >= zone_a[1]
     assert entered != bound
-    # without the claims (another HV controller, or none), or by default (off), the standing HV reserves nothing
-    free = Sim(CROSS, NCLController(CROSS, hv_claims=lambda: claims))
+    # without the claims (another HV controller, or none), or with the rule off, the standing HV reserves nothing
+    free = Sim(CROSS, NCLController(CROSS, config=GameConfig(hv_claim_s=np.inf), hv_claims=lambda: claims))
     free.add("hv", B, zone_b[1] - 2.5, 0.0, cav=False)
     free.add("cav", A, *start)
     free.run(8.0)

@@ -297,7 +297,7 @@ class HVController:
         self._claim_at_commit: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → overdue when it committed [s]
         self._waited_s: dict[tuple[str, int], float] = {}  # (vehicle, stream code) → time waited at the entry
         # The norm's claims of the last frame (vehicle ids, overdue per conflict row); read through
-        # claims_s() by the NCL game's opt-in HV-claim rule, so kept as computed, not as a dict.
+        # claims_s() by the NCL game's HV-claim rule (hv_claim_s), so kept as computed, not as a dict.
         self._claims: tuple[list[str], np.ndarray, np.ndarray] = ([], np.zeros(0, dtype=int), np.zeros(0))
         # The norm's entry waits of the last frame: (waiter, other) index pairs (see waits_for()).
         self._waits: np.ndarray = np.zeros((0, 2), dtype=int)

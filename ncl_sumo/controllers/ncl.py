@@ -57,8 +57,8 @@ Liveness — why plans cannot wait on each other in a cycle (CAVs among themselv
   waiting; the guard gives a stream whose front waited ``starvation_s`` level 0 (not in the paper).
 
 With HVs the argument is weaker, because HVs follow their own game: CAVs avoid predicted HV
-occupancy, an HV standing or crawling before an area is taken as waiting (it reserves nothing;
-with ``hv_claim_s`` finite, off by default, only until its claim under the HV norm is that old:
+occupancy, an HV standing or crawling before an area is taken as waiting (it reserves nothing
+until its claim under the HV norm is ``hv_claim_s`` old, 4 s by default:
 then it reserves its areas against every uncommitted CAV with a younger claim, the vehicles the
 norm does not make it wait for). Where the HV norm holds an HV at its entry for a CAV (the CAV is
 committed, or a longer claimant; the HV controller's ``waits_for``), that CAV does not plan around
@@ -107,8 +107,8 @@ class NCLController:
                  hv_claims: Callable[[], Mapping[str, float]] | None = None,
                  hv_waits: Callable[[], Mapping[str, frozenset[str]]] | None = None):
         """``hv_claims``: the HV norm's claims of the last frame per vehicle id (the HV
-        controller's ``claims_s``); without it, or with ``hv_claim_s`` infinite (the default),
-        no HV reserves while it waits (see :meth:`static_rows`). ``hv_waits``: the norm's entry
+        controller's ``claims_s``); without it, or with ``hv_claim_s`` infinite, no HV reserves
+        while it waits (see :meth:`static_rows`). ``hv_waits``: the norm's entry
         waits of the last frame (the HV controller's ``waits_for``: HV id → the vehicles it is
         held for); without it, or with ``hv_norm_waits`` off, CAVs plan around every HV."""
         self.cfg = dataclasses.replace(config if config is not None else GameConfig(), normalized=normalized)

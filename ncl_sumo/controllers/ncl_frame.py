@@ -93,7 +93,7 @@ class Frame:
         (``self.statics``); returns those committed by their own state [D12]."""
         w, ctrl = self.w, self.c
         queued = self._queued()
-        on = ctrl.hv_claims is not None and np.isfinite(ctrl.cfg.hv_claim_s)  # the rule is opt-in
+        on = ctrl.hv_claims is not None and np.isfinite(ctrl.cfg.hv_claim_s)  # hv_claim_s = inf: off
         self._claims = ctrl.hv_claims() if on else {}
         waits = ctrl.hv_waits() if ctrl.hv_waits is not None and ctrl.cfg.hv_norm_waits else {}
         rows = ctrl.static_rows(w, self.vehs, self.mask, queued, self.exits, self._starving_hvs(queued), waits)

@@ -37,10 +37,11 @@ class GameConfig:
     hv_crawl_mps: float = 0.5  # an HV slower than this before an area waits (see NCLController.static_rows)
     # An HV whose claim under the HV norm (hv_rules: how long past its patience it has waited at its
     # entry) is this old reserves its areas as if it started now (see NCLController.static_rows): the
-    # HVs' counterpart of starvation_s, not in the paper. Off (inf) by default: at 4 s it removed
-    # the 30 s waits of single HVs on the corridor and four-arm nets but locked the skewed net
-    # (seed 2, ROP 0.6: NCL 5 deadlocks, CL 14 with 7 gridlocks; docs/results/README.md).
-    hv_claim_s: float = float("inf")
+    # HVs' counterpart of starvation_s, not in the paper; inf: off. Without it single HVs waited 30 s
+    # at their line while CAV streams passed (four-arm two-lane net, ROP 0.6: NCL 1, CL 2 deadlocks
+    # in seeds 0-4; with it 0 on every net, docs/results/README.md). It once locked the skewed net,
+    # before the HV norm's "clear the junction" and hv_norm_waits below.
+    hv_claim_s: float = 4.0
     # A CAV does not plan around an HV that the HV norm holds at its entry for that very CAV
     # (hv_rules: the CAV is committed, or a longer claimant) while the HV can still stop there: the
     # two controllers then agree on who goes first (see NCLController.static_rows).
