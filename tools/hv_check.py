@@ -23,6 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from ncl_sumo.cli_args import add_set_option  # noqa: E402
 from ncl_sumo.config import Method, RunConfig, parse_hv_mix  # noqa: E402
 from ncl_sumo.experiments.pool import ProcessPerCall  # noqa: E402
 
@@ -55,9 +56,7 @@ def main() -> int:
     ap.add_argument("--no-sumo", action="store_true", help="skip the runs with SUMO's own drivers")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=None)
-    ap.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
-                    help="an HV setting for every run of our game, repeatable (as 'python -m ncl_sumo --set', "
-                         "e.g. hv.right_of_way.move_on_penalty=0)")
+    add_set_option(ap)  # every run of our game (e.g. hv.right_of_way.move_on_penalty=0)
     args = ap.parse_args()
     from ncl_sumo.errors import UserError
     from ncl_sumo.settings import parse_settings

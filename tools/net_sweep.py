@@ -2,7 +2,7 @@
 
     python tools/net_sweep.py --workers 2                       # 5 nets × 4 methods × 2 ROPs × 5 seeds, 120 s
     python tools/net_sweep.py --nets skewed corridor --methods ncl batch --seeds 0 1 --duration 60
-    python tools/net_sweep.py --methods ncl cl --set ncl.hv_claim_s=4 --set cl.hv_claim_s=4 --runs runs/claim4
+    python tools/net_sweep.py --methods ncl cl --set ncl.hv_claim_s=inf --set cl.hv_claim_s=inf --runs runs/claim_off
 
 Each run is ``ncl_sumo.run.run`` at ``--volume`` veh/h per incoming lane (normal HVs at ROP < 1)
 into ``--runs/<net>/<method>_rop<R>_v<Q>_d<T>_s<seed>``, in its own spawned process
@@ -31,6 +31,7 @@ sys.path.insert(0, str(ROOT / "tools"))
 from build_networks import NETS  # noqa: E402
 from safety_table import cav_cav_pets, cav_ids  # noqa: E402
 
+from ncl_sumo.cli_args import add_set_option  # noqa: E402
 from ncl_sumo.errors import UserError  # noqa: E402
 
 METHODS = ("ncl", "cl", "fcfs", "batch")
@@ -227,9 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--volume", type=float, default=300.0, help="veh/h per incoming lane")
     ap.add_argument("--workers", type=int, default=1, help="runs at a time (one process each)")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "net_sweep", help="where the run directories go")
-    ap.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
-                    help="a controller setting for every run, repeatable (as 'python -m ncl_sumo --set'); "
-                         "give the sweep its own --runs, finished runs are not re-run")
+    add_set_option(ap)  # for every run; give such a sweep its own --runs (finished runs are not re-run)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "nets", help="where README.md and results.csv go")
     args = ap.parse_args(argv)
     try:

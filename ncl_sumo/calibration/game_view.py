@@ -61,6 +61,7 @@ import numpy as np
 
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.features import FeatureParams, Footprints, box_contact_depth, comfort_feature, max_risk
+from ncl_sumo.models.hv_rules import RightOfWayParams
 from ncl_sumo.models.kinematics import (
     CAUTION_RANK,
     MAINTAIN,
@@ -85,7 +86,7 @@ CONFLICT_WIDTH_M = 1.8  # centre lines of two paths closer than a car's width: t
 ACCEL_MPS2 = 2.0  # Table 2's "accelerate"
 BRAKE_MPS2 = 4.0  # Table 2's "brake" (HVParams.brake_mps2)
 NORM_MARGIN_M = 8.0  # how far before its first conflict point a path's stop line may lie (measured: norm_zone)
-WAITING_SPEED_MPS = 0.5  # RightOfWayParams.waiting_speed_mps: "standing" for the clear-the-junction rule
+WAITING_SPEED_MPS = RightOfWayParams().waiting_speed_mps  # "standing" for the clear-the-junction rule
 PAIR_CHUNK = 2000  # risk tables computed this many pairs at a time (memory)
 
 

@@ -171,7 +171,7 @@ def right_of_way(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndarray, r
     """(stop (n,), waits (W, 2)): the farthest each vehicle's front may go under the norm
     (module docstring; ∞: free), and the pairs (waiter, other) of vehicle indices where the norm
     holds ``waiter`` at its junction entry for ``other`` (a committed vehicle, or a longer
-    claimant, that needs an area they share).
+    claimant, that needs an area they share; once per shared area, so a pair may repeat).
 
     ``s_m``, ``speed_mps``, ``length_m`` (n,) per vehicle; ``rows``, ``owner`` as
     :func:`committed_rows`.
@@ -268,4 +268,4 @@ def right_of_way(s_m: np.ndarray, speed_mps: np.ndarray, length_m: np.ndarray, r
     limit[wait_area] = rows[mine[wait_area], S_IN] - params.keep_clear_margin_m
     limit[wait_entry] = rows[mine[wait_entry], ENTRY] - params.entry_margin_m
     np.minimum.at(stop, o1, limit)
-    return stop, np.unique(np.stack([o1[wait_entry], o2[wait_entry]], axis=1), axis=0)
+    return stop, np.stack([o1[wait_entry], o2[wait_entry]], axis=1)
