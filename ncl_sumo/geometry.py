@@ -152,6 +152,8 @@ class Path:
         or a prediction past the destination still has a position.
         Returns (xy (..., 2) [m], heading (...) [rad]).
         """
+        if np.ndim(s_m) == 0 and np.ndim(d_m) == 0:
+            return self._to_cartesian_point(float(s_m), float(d_m))
         s = np.asarray(s_m, dtype=float)
         d = np.asarray(d_m, dtype=float)
         theta = self.heading(s)
@@ -161,6 +163,17 @@ class Path:
         x = c[..., 0] + over * tx - d * ty
         y = c[..., 1] + over * ty + d * tx
         return np.stack([x, y], axis=-1), theta
+
+    def _to_cartesian_point(self, s: float, d: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`to_cartesian` of one point, the same arithmetic without the array calls (a
+        controller converts every vehicle's next step each frame: half the cost was overhead)."""
+        inside = min(max(s, 0.0), self.length_m)
+        theta = np.interp(inside, self.s_m, self.heading_rad)
+        cx = np.interp(inside, self.s_m, self.xy_m[:, 0])
+        cy = np.interp(inside, self.s_m, self.xy_m[:, 1])
+        over = max(s - self.length_m, 0.0) - max(-s, 0.0)
+        tx, ty = np.cos(theta), np.sin(theta)
+        return np.array([cx + over * tx - d * ty, cy + over * ty + d * tx]), theta
 
     def to_frenet(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Cartesian → Frenet (s, d) by projection onto the nearest station's tangent.

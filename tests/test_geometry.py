@@ -41,6 +41,16 @@ def test_frenet_round_trip(s, d):
     assert abs(float(d2) - d) < 2e-3
 
 
+@settings(max_examples=200, deadline=None)
+@given(s=st.floats(-10.0, 80.0), d=st.floats(-1.6, 1.6))
+def test_one_point_converts_bit_for_bit_as_in_an_array(s, d):
+    """The scalar shortcut of to_cartesian must not change a trajectory by one bit."""
+    p = quarter_turn(12.0)
+    xy, h = p.to_cartesian(s, d)
+    xy_arr, h_arr = p.to_cartesian(np.array([s, 0.0]), np.array([d, 0.0]))
+    assert xy.tolist() == xy_arr[0].tolist() and float(h) == float(h_arr[0])
+
+
 @given(st.floats(-720, 720))
 def test_sumo_angle_round_trip(angle_deg):
     back = sumo_angle_deg(heading_from_sumo_deg(angle_deg))
