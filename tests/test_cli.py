@@ -321,8 +321,10 @@ def test_killing_an_experiment_stops_its_workers(tmp_path):  # item 8
     workers: list[int] = []
 
     def started() -> bool:
-        workers[:] = [c for c in _children(p.pid)
-                      if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()] if _alive(p.pid) else []
+        # the run processes: spawned children of the sweep, or forked children of its fork server
+        kids = _children(p.pid) if _alive(p.pid) else []
+        workers[:] = [c for c in kids + [g for k in kids for g in _children(k)]
+                      if b"multiprocessing" in Path(f"/proc/{c}/cmdline").read_bytes()]
         return bool(workers) and any((out / "runs").glob(".*.partial/routes.rou.xml"))
     assert _wait_for(started), "no worker started"
     p.send_signal(signal.SIGKILL)  # the parent dies without stopping anything

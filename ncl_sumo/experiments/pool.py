@@ -1,4 +1,4 @@
-"""A ``concurrent.futures`` executor that runs every call in a fresh spawned process.
+"""A ``concurrent.futures`` executor that runs every call in a fresh process.
 
 libsumo holds one simulation per process, and a fresh process per run also means no state
 leaks from one run into the next. ``ProcessPoolExecutor(max_tasks_per_child=1)`` does the same
@@ -9,10 +9,17 @@ spawned process for it and wait for its answer or its death. Stopping (:meth:`sh
 ``cancel_futures=True``) cancels queued calls and sends SIGTERM to running ones, which the
 child turns into ``KeyboardInterrupt`` so that ``run()`` removes its partial directory.
 
+Processes come from a fork server that has imported the simulation's modules once
+(:data:`PRELOAD`; ``spawn`` where there is no fork server): a spawned child spent 1.5–2.5 s of
+every run importing numpy, pandas, scipy and libsumo again, a sixth of a 120 s Case 1 run. A
+forked child is still a fresh process for the run — nothing of an earlier run is in the server,
+which never starts a simulation — and libsumo is only started inside the child.
+
 A parent that dies without stopping its children (SIGKILL, a crash) would leave them running
-on: each child watches its parent's pid and stops itself the same way (SIGTERM to itself) once
-it has been orphaned, and a child whose parent is gone does not try to answer it (no
-BrokenPipeError traceback).
+on: each child watches its parent and stops itself the same way (SIGTERM to itself) once it
+has been orphaned — its own parent changed (a spawned child's parent is the sweep; a forked
+one's the fork server, which exits with the sweep) or the sweep's pid is gone — and a child
+whose parent is gone does not try to answer it (no BrokenPipeError traceback).
 """
 from __future__ import annotations
 
@@ -38,13 +45,39 @@ def _raise_interrupt(signum, frame) -> None:
 ORPHAN_CHECK_S = 0.5  # how often a child looks whether its parent is still there
 
 
+# What a fork server imports once for all runs (the modules of ``sweep.run_one``).
+PRELOAD = ("ncl_sumo.experiments.sweep", "ncl_sumo.run", "ncl_sumo.experiments.interaction8")
+
+
+def _orphaned(parent_pid: int, start_ppid: int) -> bool:
+    if os.getppid() != start_ppid:
+        return True  # re-parented: our parent (the sweep, or the fork server that exits with it) died
+    try:
+        os.kill(parent_pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        pass
+    return False
+
+
 def _watch_parent(parent_pid: int) -> None:
-    """Daemon thread of a child: SIGTERM to itself once the parent is gone (the child is re-parented)."""
+    """Daemon thread of a child: SIGTERM to itself once the sweep is gone."""
+    start_ppid = os.getppid()
     stop = threading.Event()
     while not stop.wait(ORPHAN_CHECK_S):
-        if os.getppid() != parent_pid:
+        if _orphaned(parent_pid, start_ppid):
             os.kill(os.getpid(), signal.SIGTERM)
             return
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    """The fork server with :data:`PRELOAD` where the platform has one, else ``spawn``."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(list(PRELOAD))
+    return ctx
 
 
 def _send(conn, message) -> None:
@@ -83,12 +116,12 @@ def _child(conn, fn: Callable, args: tuple, kwargs: dict, parent_pid: int | None
 
 
 class ProcessPerCall(cf.Executor):
-    """Up to ``max_workers`` calls at a time, each in its own process (``spawn`` start method)."""
+    """Up to ``max_workers`` calls at a time, each in its own process (see the module docs)."""
 
     def __init__(self, max_workers: int):
         if max_workers < 1:
             raise ValueError("max_workers must be >= 1")
-        self._ctx = multiprocessing.get_context("spawn")
+        self._ctx = _context()
         self._queue: queue.Queue = queue.Queue()
         self._lock = threading.Lock()
         self._running: set = set()
