@@ -11,6 +11,9 @@ decision time per frame (p50, p99 over all frames with vehicles), as wall time (
 compare the ratios, which come from the same run, and the CPU times, which do not count the
 time spent waiting for a core.
 
+It also prints, per method, how the decision's CPU time per frame grows with the number of
+vehicles in the frame (pooled over volumes and seeds).
+
 For ``optimal`` it also prints how the solve time grows with the number of vehicles in the
 programme (the uncommitted CAVs in the control zone): solves, p50 and p99 of the wall time per
 solve (compile + HiGHS), the share stopped by the time limit and their median gap, per bucket.
@@ -53,6 +56,7 @@ run_module.build_controllers = _keep_controllers(run_module.build_controllers)
 # The decision's CPU time per frame beside its wall time (the run's decision_ms): on a shared
 # machine the wall time also counts the time the process waits for a core, the CPU time hardly.
 _cpu_ms: list[float] = []
+_frame_n: list[int] = []  # vehicles in the frame of each _cpu_ms entry
 
 
 def _cpu_timed(decide):
@@ -61,6 +65,7 @@ def _cpu_timed(decide):
         cmd = decide(self, world)
         if world.n:  # the frames the run's decision_ms counts
             _cpu_ms.append((time.thread_time() - tic) * 1e3)
+            _frame_n.append(world.n)
         return cmd
     return wrapped
 
@@ -83,6 +88,20 @@ def solve_table(logs: list[tuple[float, float, int, float, float]]) -> list[str]
                      f"{np.percentile(b[:, 3], 50):.1f} | {np.percentile(b[:, 3], 99):.1f} | {len(cut) / len(b):.0%} | "
                      f"{f'{np.median(cut[:, 4]):.0%}' if cut.size else '—'} |")
     return lines
+
+def growth_table(by_method: dict[str, list[tuple[int, float]]]) -> list[str]:
+    """Decision CPU time per frame by vehicles in the frame, per method: frames, p50, p99."""
+    lines = ["| method | vehicles in the frame | frames | decision CPU p50 [ms] | decision CPU p99 [ms] |",
+             "|---|---|---|---|---|"]
+    for method, rows in by_method.items():
+        a = np.array(rows, dtype=float).reshape(-1, 2)
+        for lo, hi in BUCKETS:
+            b = a[(a[:, 0] >= lo) & (a[:, 0] <= hi), 1]
+            if b.size:
+                lines.append(f"| {method} | {lo}–{hi if hi < 10_000 else ''} | {b.size} | "
+                             f"{np.percentile(b, 50):.2f} | {np.percentile(b, 99):.2f} |")
+    return lines
+
 
 # HV game, NCL/CL, FCFS and Batch appear here as their controllers land.
 CANDIDATES = ["follower", "hv", "ncl", "cl", "fcfs", "batch", "optimal"]
@@ -146,6 +165,7 @@ def main() -> None:
           "| decision CPU p50 [ms] | decision CPU p99 [ms] |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     solves: dict[float, list] = {}
+    growth: dict[str, list[tuple[int, float]]] = {}
     for method in args.methods:
         for vol in args.volumes:
             walls, alone, p50, p99, nveh, cpu50, cpu99 = [], [], [], [], [], [], []
@@ -162,7 +182,9 @@ def main() -> None:
                     cfg = RunConfig(args.net, Path(tmp) / "run", m, rop=0.0 if method == "hv" else 1.0,
                                     volume_veh_h=vol, duration_s=args.duration, seed=seed, hv_mix=parse_hv_mix("normal=1"))
                     _cpu_ms.clear()
+                    _frame_n.clear()
                     run_dir, metrics = run(cfg)
+                    growth.setdefault(method, []).extend(zip(_frame_n, _cpu_ms))
                     cpu50.append(float(np.percentile(_cpu_ms, 50)) if _cpu_ms else 0.0)
                     cpu99.append(float(np.percentile(_cpu_ms, 99)) if _cpu_ms else 0.0)
                     if method == "optimal":
@@ -178,6 +200,8 @@ def main() -> None:
             print(f"| {method} | {vol:g} | {np.mean(nveh):.0f} | {w:.2f} | {a:.2f} | {w / a:.1f} | "
                   f"{np.mean(p50):.2f} | {np.max(p99):.2f} | {np.mean(cpu50):.2f} | {np.max(cpu99):.2f} |", flush=True)
     print(f"\nload average at the end: {load()}", flush=True)
+    print("\nDecision CPU time per frame by vehicles in the frame (every volume and seed above)\n")
+    print("\n".join(growth_table(growth)), flush=True)
     for vol, logs in solves.items():
         print(f"\noptimal, {vol:g} veh/h/lane, seeds {args.seeds}: solve time by vehicles in the programme\n")
         print("\n".join(solve_table(logs)), flush=True)
