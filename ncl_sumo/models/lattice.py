@@ -103,12 +103,26 @@ def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
     return np.array(sorted({round(x, 3) for x in stops if x > ego.s_m + _TOL}), dtype=float)
 
 
-def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> list[tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
-    """Per ego, (K, N) s, v, a of candidates that reach the first conflict area's entry at
-    chosen times with the speed to cross it [D14] (None once it is at or past that entry): a
-    car that must wait for a slot slows down early and arrives as the slot opens, instead of
-    stopping at the line and starting again from rest. One vectorised call per v*."""
-    out: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(egos)
+@dataclass(frozen=True, eq=False)
+class _Part:
+    """Non-polynomial candidates of a batch: per row (K,) its ego and its place among that
+    ego's rows of this kind; (K, N) s, v, a."""
+
+    owner: np.ndarray
+    place: np.ndarray
+    s: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np.ndarray]:
+    """Candidates that reach the first conflict area's entry at chosen times with the speed to
+    cross it [D14] (none once an ego is at or past that entry): a car that must wait for a slot
+    slows down early and arrives as the slot opens, instead of stopping at the line and
+    starting again from rest. One vectorised call per v*: its rows, ego-major, are one part;
+    also the rows per ego (E,)."""
+    parts: list[_Part] = []
+    count = np.zeros(len(egos), dtype=int)
     n_t = int(cfg.slot_span_s / cfg.slot_step_s + 1e-9) + 1
     todo: dict[float, list[tuple[int, float]]] = {}
     for i, e in enumerate(egos):
@@ -128,18 +142,26 @@ def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> list[tuple[np.ndarray
         # Only the valid profiles are evaluated (rows are independent).
         s, v, a = Profiles(prof.dur_s[valid], prof.v_mps[valid], prof.acc_mps2[valid], valid[valid]).state_at(cfg.t_s)
         s = np.repeat([egos[i].s_m for i in idx], n_t)[valid][:, None] + s
-        cut = np.concatenate([[0], np.cumsum(valid.reshape(len(idx), n_t).sum(1))]).tolist()
-        for k, i in enumerate(idx):
-            if cut[k + 1] > cut[k]:
-                out[i] = (s[cut[k]:cut[k + 1]], v[cut[k]:cut[k + 1]], a[cut[k]:cut[k + 1]])
-    return out
+        per = valid.reshape(len(idx), n_t)
+        owner = np.repeat(np.array(idx), n_t)[valid]
+        count[idx] = per.sum(1)
+        parts.append(_Part(owner, (per.cumsum(1) - 1)[per], s, v, a))
+    return parts, count
 
 
-def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
-    """Per ego, the candidates that are not polynomials: wait-then-go and slot arrivals (in
-    this order; each part (K, N) s, v, a)."""
-    return [[x for x in (_delayed_starts(e, cfg), slot) if x is not None]
-            for e, slot in zip(egos, _slot_arrivals(egos, cfg))]
+def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np.ndarray]:
+    """The candidates that are not polynomials, each ego's wait-then-go rows before its slot
+    arrivals: the parts (``place`` counted over both kinds) and the rows per ego (E,)."""
+    parts, count = [], np.zeros(len(egos), dtype=int)
+    for i, e in enumerate(egos):
+        x = _delayed_starts(e, cfg)
+        if x is not None:
+            k = x[0].shape[0]
+            parts.append(_Part(np.full(k, i), np.arange(k), *x))
+            count[i] = k
+    slots, n_slots = _slot_arrivals(egos, cfg)
+    parts += [_Part(q.owner, q.place + count[q.owner], q.s, q.v, q.a) for q in slots]
+    return parts, count + n_slots
 
 
 def _delayed_starts(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -209,6 +231,13 @@ def _tile(x: np.ndarray, n: int) -> np.ndarray:
     return np.repeat(x[None, :], n, axis=0).ravel()
 
 
+@functools.lru_cache(maxsize=256)
+def _durations(Ts: tuple[float, ...], Tstop: tuple[float, ...], n_speeds: int, n_stops: int) -> list[float]:
+    """The duration column of an ego's quartics (duration-major) and stop quintics (stop-major):
+    it depends on the counts only, so it is made once per count (callers must not modify it)."""
+    return [T for T in Ts for _ in range(n_speeds)] + list(Tstop) * n_stops
+
+
 def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     """Sample end conditions. Per ego: quartics (duration-major, then target speed), quintics
     (stop-major, then duration), constant-deceleration stops (a quadratic ending at rest, its
@@ -236,37 +265,50 @@ def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     target: list[float] = []
     zeros = [0.0] * nb
     for v, x, tb, fo in zip(speeds, stops, T_brake.tolist(), follow):
-        T_col += [T for T in Ts for _ in v] + list(Tstop) * len(x) + tb + list(Ts) * (len(fo) // len(Ts))
+        T_col += _durations(Ts, Tstop, len(v), len(x)) + tb + _durations((), Ts, 0, len(fo) // len(Ts))
         target += v * len(Ts) + [p for p in x for _ in Tstop] + zeros + [p[0] for p in fo]
     return _Rows(s0, v0, a0, vstar, n_rows, np.repeat(np.arange(E), n_rows), kind, np.array(T_col), np.array(target),
                  v_end)
 
 
-def _fit(rows: _Rows, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fit the polynomials of ``rows`` and evaluate them on the grid: (R, N) s, v, a."""
-    kind, T_all, target, owner = rows.kind, rows.T, rows.target, rows.owner
+def _fit(rows: _Rows, cfg: LatticeConfig) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Fit the polynomials of ``rows`` and evaluate them on the grid: the rows in the order of
+    their duration (stable), and their (R, N) s, v, a in that order. (:func:`evaluate` sorts
+    so anyway, one product per duration; here the products are the same and the rows are put
+    in place once, with the non-polynomial ones, by :func:`_assemble`.)"""
+    order = rows.T.argsort(kind="stable")
+    kind, T_all, target, owner = rows.kind[order], rows.T[order], rows.target[order], rows.owner[order]
     x0, vv0, aa0 = rows.s0[owner], rows.v0[owner], rows.a0[owner]
-    coeffs = np.where((kind == 0)[:, None], quartic(x0, vv0, aa0, np.where(kind == 0, target, 0.0), T_all),
-                      quintic(x0, vv0, aa0, np.where(kind == 1, target, x0 + 1.0), rows.v_end, 0.0, T_all))
-    brake = kind == 2
-    coeffs[brake] = 0.0
+    coeffs = np.zeros((kind.size, 6))
+    quart, quint, brake = kind == 0, kind == 1, kind == 2
+    coeffs[quart] = quartic(x0[quart], vv0[quart], aa0[quart], target[quart], T_all[quart])
+    coeffs[quint] = quintic(x0[quint], vv0[quint], aa0[quint], target[quint], rows.v_end[order][quint], 0.0,
+                            T_all[quint])
     coeffs[brake, 0], coeffs[brake, 1] = x0[brake], np.maximum(vv0[brake], 0.0)
     coeffs[brake, 2] = -0.5 * np.maximum(vv0[brake], 0.0) / T_all[brake]
-    return evaluate(coeffs, cfg.t_s, T_all)
+    return order, evaluate(coeffs, cfg.t_s, T_all)
 
 
-def _append_extra(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np.ndarray, np.ndarray],
-                  n_rows: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
-    """Insert each ego's non-polynomial rows (:func:`_extra_rows`) at the end of its block:
-    the new (s, v, a) and rows per ego."""
-    extra = _extra_rows(egos, cfg)
-    if not any(extra):
-        return sva, n_rows
-    cut = np.concatenate([[0], np.cumsum(n_rows)]).tolist()
-    n_rows = n_rows + np.array([sum(x[0].shape[0] for x in parts) for parts in extra], dtype=n_rows.dtype)
-    out = tuple(np.concatenate([b for i, parts in enumerate(extra) for b in [arr[cut[i]:cut[i + 1]]] + [x[k] for x in parts]])
-                for k, arr in enumerate(sva))
-    return out, n_rows  # type: ignore[return-value]
+def _assemble(egos: list[Ego], cfg: LatticeConfig, rows: _Rows, order: np.ndarray,
+              sva: tuple[np.ndarray, np.ndarray, np.ndarray]
+              ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    """The candidates ego-major: each ego's polynomial rows in sampling order (``sva`` holds
+    them in ``order``), then its non-polynomial rows (:func:`_extra_rows`); the (R, N) s, v, a
+    and the rows per ego."""
+    parts, n_extra = _extra_rows(egos, cfg)
+    n_poly = rows.n_rows
+    n_rows = n_poly + n_extra
+    start = np.cumsum(n_rows) - n_rows
+    dest = [(np.arange(order.size) + np.repeat(start - (np.cumsum(n_poly) - n_poly), n_poly))[order]]
+    dest += [start[q.owner] + n_poly[q.owner] + q.place for q in parts]
+    out = []
+    for k, arr in enumerate(sva):
+        full = np.empty((int(n_rows.sum()), arr.shape[1]))
+        full[dest[0]] = arr
+        for where, q in zip(dest[1:], parts):
+            full[where] = (q.s, q.v, q.a)[k]
+        out.append(full)
+    return tuple(out), n_rows  # type: ignore[return-value]
 
 
 # --- the named feasibility checks: (R,) True where a candidate passes -------------------------
@@ -305,8 +347,11 @@ def _hold_line_ok(egos: list[Ego], cfg: LatticeConfig, sva: tuple[np.ndarray, np
     return ok
 
 
-def _zone_windows(egos: list[Ego], cfg: LatticeConfig, s: np.ndarray, v: np.ndarray, owner: np.ndarray) -> np.ndarray:
-    """(R, Zmax, 2) each candidate's (t_enter, t_exit) at its ego's zones (padded: never reached)."""
+def _zone_windows(egos: list[Ego], cfg: LatticeConfig, s: np.ndarray, v: np.ndarray, owner: np.ndarray,
+                  live: np.ndarray) -> np.ndarray:
+    """(R, Zmax, 2) each candidate's (t_enter, t_exit) at its ego's zones (padded: never
+    reached), computed for the rows ``live`` only (NaN elsewhere): the others already failed a
+    static check, so no query judges their windows."""
     Zmax = max((len(e.zones) for e in egos), default=0)
     if not Zmax:
         return np.zeros((s.shape[0], 0, 2))
@@ -315,10 +360,11 @@ def _zone_windows(egos: list[Ego], cfg: LatticeConfig, s: np.ndarray, v: np.ndar
         Z = len(e.zones)
         thr[i, :Z] = [z.s_in_m - cfg.zone_margin_m for z in e.zones]
         thr[i, Zmax:Zmax + Z] = [z.s_out_m + e.length_m + cfg.zone_margin_m for z in e.zones]
-    tc = crossing_times(s, v[:, -1], cfg.t_s, thr[owner])
-    enter, leave = tc[:, :Zmax], tc[:, Zmax:]
-    out = np.empty(enter.shape + (2,))
-    out[..., 0], out[..., 1] = np.where(leave == -np.inf, -np.inf, enter), leave
+    out = np.full((s.shape[0], Zmax, 2), np.nan)
+    if live.size:
+        tc = crossing_times(s, v[:, -1], cfg.t_s, thr[owner], rows=live)
+        enter, leave = tc[:, :Zmax], tc[:, Zmax:]
+        out[live, :, 0], out[live, :, 1] = np.where(leave == -np.inf, -np.inf, enter), leave
     return out
 
 
@@ -342,7 +388,7 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     conditions, fit and evaluate, add the non-polynomial rows, check feasibility, compute the
     windows and the cost, then per ego the static reservations and the lateral candidates."""
     rows = _sample_rows(egos, cfg, wide)
-    sva, n_rows = _append_extra(egos, cfg, _fit(rows, cfg), rows.n_rows)
+    sva, n_rows = _assemble(egos, cfg, rows, *_fit(rows, cfg))
     s, v, a = sva
     owner = np.repeat(np.arange(len(egos)), n_rows)
     speed_ok = _speed_ok(v, np.maximum(rows.vstar, rows.v0)[owner])
@@ -350,7 +396,7 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     ok = accel_ok & speed_ok
     hold_ok = _hold_line_ok(egos, cfg, sva, owner, ok)
     ok &= hold_ok
-    windows = _zone_windows(egos, cfg, s, v, owner)
+    windows = _zone_windows(egos, cfg, s, v, owner, ok.nonzero()[0])
     cost = _base_cost(egos, cfg, sva, owner, rows.vstar)
     bounds = np.concatenate([[0], np.cumsum(n_rows)])
     out = []
@@ -365,12 +411,26 @@ def _build_batch(egos: list[Ego], statics: list[Reservations], cfg: LatticeConfi
     return out
 
 
+_ZEROS: dict[int, np.ndarray] = {}  # grid size → a read-only block of zero rows
+
+
+def _zero_rows(n_rows: int, n: int) -> np.ndarray:
+    """Read-only (n_rows, n) zeros, a view of one shared block (the lateral offset of every
+    candidate of a vehicle on its centre line; ``np.broadcast_to`` costs more than the rest of
+    that vehicle's lateral step)."""
+    z = _ZEROS.get(n)
+    if z is None or z.shape[0] < n_rows:
+        z = np.zeros((max(n_rows, 1024), n))
+        z.setflags(write=False)
+        _ZEROS[n] = z
+    return z[:n_rows]
+
+
 def _lateral(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(L, N) lateral offset, rate and acceleration: zero, or quintics back to the centre line."""
     t = cfg.t_s
     if max(abs(ego.d_m), abs(ego.dd_mps), abs(ego.ddd_mps2)) < _TOL:
-        z = np.zeros((1, t.size))
-        z.setflags(write=False)
+        z = _zero_rows(1, t.size)
         return z, z, z
     T = np.asarray(cfg.lateral_horizons_s)
     d, dd, ddd = evaluate(quintic(ego.d_m, ego.dd_mps, ego.ddd_mps2, 0.0, 0.0, 0.0, T), t, T)
@@ -381,7 +441,7 @@ def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost, chec
     """Combine longitudinal candidates (C, N) with the lateral ones: C × L candidates."""
     d, dd, ddd = _lateral(ego, cfg)
     if d.shape[0] == 1:
-        z = np.broadcast_to(d, s.shape)
+        z = _zero_rows(*s.shape)
         return _Candidates(s, v, a, z, z, z, windows, ok, cost, checks + (("curvature", None),))
     C, L, h = s.shape[0], d.shape[0], cfg.n_horizon
     # Curvature ≈ path curvature + d''/v² (v floored at 1 m/s); only what the offset adds is limited.

@@ -329,10 +329,23 @@ def time_mean(s_m: np.ndarray, t_s: np.ndarray) -> np.ndarray:
     return (0.5 * (s_m[..., 1:] + s_m[..., :-1]) * (t_s[1:] - t_s[:-1])).sum(axis=-1) / t_s[-1]
 
 
-def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thresholds_m: np.ndarray) -> np.ndarray:
+def _running_max(s_m: np.ndarray) -> np.ndarray:
+    """``np.maximum.accumulate(s_m, axis=1)`` of a NaN-free (C, N) array, in place: only the
+    rows that dip are accumulated (few: a row-wise accumulate costs as much as ten whole-array
+    operations; a non-decreasing row is its own running maximum)."""
+    dips = (s_m[:, 1:] < s_m[:, :-1]).any(1)
+    if dips.any():
+        s_m[dips] = np.maximum.accumulate(s_m[dips], axis=1)
+    return s_m
+
+
+def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thresholds_m: np.ndarray,
+                   rows: np.ndarray | None = None) -> np.ndarray:
     """First time each (non-decreasing) trajectory reaches each threshold.
 
-    Args: s_m (C, N); v_end_mps (C,) speed after the grid; t_s (N,); thresholds_m (Z,) or (C, Z).
+    Args: s_m (C, N); v_end_mps (C,) speed after the grid; t_s (N,); thresholds_m (Z,) or (C, Z);
+    rows: if given, only these rows are judged (the result has one row per entry), each exactly
+    as the call over all C rows judges it.
     Returns (C, Z): −inf if already reached at t = 0, interpolated on the grid, extrapolated at
     the end speed after it, +inf if never.
     """
@@ -340,14 +353,28 @@ def crossing_times(s_m: np.ndarray, v_end_mps: np.ndarray, t_s: np.ndarray, thre
     thr = np.asarray(thresholds_m, dtype=float)
     if thr.shape != (C, thr.shape[-1]):
         thr = np.broadcast_to(thr, (C, thr.shape[-1]))
-    # One searchsorted over all rows: each row is shifted by row · span, so that the rows are
-    # sorted one after another (a running maximum absorbs tolerance-sized dips in s).
-    s_m = np.maximum.accumulate(s_m, axis=1)
     finite = thr[np.isfinite(thr)]
-    lo = min(float(s_m.min()), float(finite.min(initial=np.inf)))
-    span = max(float(s_m.max()), float(finite.max(initial=-np.inf))) - lo + 1.0
-    base = (np.arange(C) * N)[:, None]
-    shift = (np.arange(C) * span)[:, None]
+    if rows is None:
+        # a running maximum absorbs tolerance-sized dips in s
+        s_m = np.maximum.accumulate(s_m, axis=1)
+        s_lo, s_hi = float(s_m.min()), float(s_m.max())
+        rows = np.arange(C)
+    else:
+        # The running maximum of all rows has the same extremes (the least first sample, the
+        # greatest sample); with a NaN (both NaN then) the shifts below are not separating:
+        # judge all rows as the full call does.
+        s_hi = float(s_m.max())
+        if s_hi != s_hi:
+            return crossing_times(s_m, v_end_mps, t_s, thr)[rows]
+        s_lo = float(s_m[:, 0].min())
+        s_m, thr, v_end_mps = _running_max(s_m[rows]), thr[rows], v_end_mps[rows]
+    # One searchsorted over all rows: each row is shifted by row · span, so that the rows are
+    # sorted one after another. The shift is the row's index among all C rows, so that a row's
+    # shifted values (and so its comparisons) do not depend on which rows are judged.
+    lo = min(s_lo, float(finite.min(initial=np.inf)))
+    span = max(s_hi, float(finite.max(initial=-np.inf))) - lo + 1.0
+    base = (np.arange(rows.size) * N)[:, None]
+    shift = (rows * span)[:, None]
     j = np.searchsorted((s_m - lo + shift).ravel(), (thr - lo + shift).ravel(), side="left").reshape(thr.shape)
     n_below = np.minimum(j - base, N)  # samples of the row below the threshold; (C, Z)
     i1 = np.minimum(np.maximum(n_below, 1), N - 1)  # integers: np.clip without its wrapper
