@@ -461,12 +461,14 @@ def _with_lateral(ego: Ego, cfg: LatticeConfig, s, v, a, windows, ok, cost, chec
 
 
 def _leader_gap_ok(gap_m: np.ndarray, v_mps: np.ndarray, v_lead_mps: np.ndarray, cfg: LatticeConfig,
-                   finite: bool = False) -> np.ndarray:
+                   finite: bool = False, v2_mps2: np.ndarray | None = None) -> np.ndarray:
     """(C,) a safe distance to the leader's rear on the whole grid: min_gap + headway · v +
     (v² − v_lead²)⁺ / (2 |accel_min|) (it can stop behind a leader braking as hard as it can).
     ``finite``: every speed is finite (checked candidates), so a zero headway adds exactly zero
-    and is skipped (the comparison below cannot tell the sum from min_gap)."""
-    stop_gap = np.maximum(v_mps**2 - v_lead_mps**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
+    and is skipped (the comparison below cannot tell the sum from min_gap). ``v2_mps2``:
+    ``v_mps**2`` if the caller keeps it (the same lattice is judged behind many leader tracks)."""
+    v2 = v_mps**2 if v2_mps2 is None else v2_mps2
+    stop_gap = np.maximum(v2 - v_lead_mps**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
     if finite and cfg.headway_s == 0.0:
         req = cfg.min_gap_m + stop_gap
     else:
@@ -518,7 +520,7 @@ class EgoPlanner:
         self._free: dict[int, tuple[LeaderTrack | None, Plan]] = {}
         self._fallback: Plan | None = None
         self._lead: dict[tuple[int, int], _Ranked] = {}
-        self._ok_rows: dict[int, tuple] = {}  # id(candidates) → (candidates, rows, cost, (s, v) or None)
+        self._ok_rows: dict[int, tuple] = {}  # id(candidates) → (candidates, rows, cost, (s, v, v²) or None)
         self._zone_keys = tuple(z.key for z in ego.zones)
 
     def _candidates(self, wide: bool) -> _Candidates:
@@ -576,12 +578,13 @@ class EgoPlanner:
             self._ok_rows[id(c)] = hit
         return hit[1], hit[2]
 
-    def _feasible_sv(self, c: _Candidates) -> tuple[np.ndarray, np.ndarray]:
-        """Position and speed (R_ok, N) of the statically feasible rows of ``c``, gathered once
-        per lattice (every leader track asks about the same rows)."""
+    def _feasible_sv(self, c: _Candidates) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, speed and squared speed (R_ok, N) of the statically feasible rows of ``c``,
+        made once per lattice (every leader track asks about the same rows)."""
         hit = self._ok_rows[id(c)]
         if hit[3] is None:
-            hit = (c, hit[1], hit[2], (c.s[hit[1]], c.v[hit[1]]))
+            v = c.v[hit[1]]
+            hit = (c, hit[1], hit[2], (c.s[hit[1]], v, v**2))
             self._ok_rows[id(c)] = hit
         return hit[3]
 
@@ -590,10 +593,10 @@ class EgoPlanner:
         """Of ``rows`` (the statically feasible ones, with their ``cost``), those that keep the
         gap to ``lead``, with the leader's safety and speed-credit terms added to their cost."""
         cfg, ego = self.cfg, self.ego
-        s, v = self._feasible_sv(c)
+        s, v, v2 = self._feasible_sv(c)
         gap = lead.rear_s_m[None, :] - s
         v_lead = lead.speed_mps[None, :]
-        keep = _leader_gap_ok(gap, v, v_lead, cfg, finite=True)
+        keep = _leader_gap_ok(gap, v, v_lead, cfg, finite=True, v2_mps2=v2)
         n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
         closing = v[:, :n_safe] - v_lead[:, :n_safe]
         g = gap[:, :n_safe]
