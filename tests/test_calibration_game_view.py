@@ -107,6 +107,28 @@ def test_game_demonstrations_predict_players_by_theta() -> None:
     np.testing.assert_allclose(fast.features[:, :, :2], held.features[:, :, :2])
 
 
+def test_a_player_in_the_norm_zone_seen_off_maintain_leaves_the_point_out() -> None:
+    """A leader inside the norm zone is held at the action it was seen to take, its own logit draw
+    (the ego's game had it at its equilibrium): where that action changes the ego's risk from
+    what "maintain" gives, the decision point is left out (GameView.zone_deviation)."""
+    path = Path.from_polyline(np.array([[-60.0, 0.0], [60.0, 0.0]]))
+    t = np.round(np.arange(0.0, 4.0 + 1e-9, 0.1), 1)
+    v = np.maximum(3.0 - 2.0 * t, 0.0)  # "decelerate" until it stands
+    x = -10.0 + np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * 0.1)]
+    slowing = Track("2", 0, t, np.column_stack([x, np.zeros_like(x)]), np.zeros_like(x), v, np.gradient(v, t), 4.5, 1.8)
+    settings = DemoSettings(decision_every_s=0.5, match_s=0.1, lane_keeping=True, others="game")
+    dropped = {}
+    for name, lead in (("steady", _straight(-10.0, 0.0, 0.0, 3.0, "2", 4.0)), ("slowing", slowing)):
+        game = game_demonstrations([_straight(-20.0, 0.0, 0.0, 3.0, "1", 4.0), lead], {"1": path, "2": path}, ["1"],
+                                   {"1": 4.0, "2": 4.0}, settings, centre_xy_m=np.array([0.0, 0.0]))
+        assert game.view.acts.zone[game.view.q].any()  # the leader is inside the zone, the ego not yet
+        outside = ~game.view.zone_ego
+        assert outside.any()
+        dropped[name] = game.view.zone_deviation() & outside
+        np.testing.assert_array_equal(game.kept, outside & ~dropped[name])
+    assert not dropped["steady"].any() and dropped["slowing"].any()
+
+
 def test_a_track_cut_off_on_its_approach_has_no_movement() -> None:
     cross = [_straight(-30.0, 0.0, 0.0, 10.0, "we", 6.0), _straight(30.0, 0.5, np.pi, 10.0, "ew", 6.0),
              _straight(0.0, -30.0, np.pi / 2, 10.0, "sn", 6.0), _straight(0.5, 30.0, -np.pi / 2, 10.0, "ns", 6.0)]

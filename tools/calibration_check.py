@@ -13,15 +13,30 @@ weights flagged identified have the truth inside their 95 % interval (all weight
 weight), and which miss. Runs already in --out are reused. Prints a report; exit 0.
 
     python tools/calibration_check.py --out /tmp/calcov --seeds $(seq 1 20)   # the coverage study
+    python tools/calibration_check.py --out /tmp/calcov --seeds 1 2 3 9 --trace  # calibration vs the game's records
+
+``--trace`` (diagnosis; instead of the report above): every seed is simulated again with the
+game's per-decision records (``ncl_sumo.controllers.hv.recording``; the trajectories must be
+byte-identical with the run in --out) and calibrated; at the calibration's decision points of
+its last pass, per true type and pooled over the seeds, it fits θ on calibration's features,
+on the game's own features and choice sets, and on calibration's features with the game's
+equilibrium actions for the ego's players inside the norm zone / outside it; both for the points
+the calibration keeps and with the points ``game_view.GameView.zone_deviation`` leaves out put
+back. And, over the ego-player pairs inside the norm zone where the player's action changes the
+ego's risk: how often the game's equilibrium action, and the action calibration saw, equal
+"maintain" in their effect.
 """
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
 
 from ncl_sumo.calibration.pipeline import calibrate  # noqa: E402
 from ncl_sumo.calibration.recovery import RECOVERY_SETTINGS, compare, doubling, export_runs, simulate  # noqa: E402
@@ -34,7 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     p.add_argument("--duration", type=float, default=180.0)
     p.add_argument("--volume", type=float, default=400.0)
+    p.add_argument("--trace", action="store_true", help="compare calibration with the game's records (docstring)")
     args = p.parse_args(argv)
+    if args.trace:
+        print(trace_report([trace_seed(args.net, args.out, s, args.duration, args.volume) for s in args.seeds]))
+        return 0
     settings = RECOVERY_SETTINGS  # k = 3 (the truth has three types), a decision point every frame, lane keeping
     runs = []
     for s in args.seeds:
@@ -81,8 +100,10 @@ def coverage_report(recoveries: dict) -> str:
         lines.append(f"  {w:<10} {int(g['inside'].sum())}/{len(g)} inside; estimate − truth: mean {err.mean():+.1f}, "
                      f"sd {err.std():.1f}; mean half-width {(0.5 * (g['hi'] - g['lo'])).mean():.1f}")
     for (w, t), g in table.groupby(["weight", "true_type"]):
+        e = (g["estimate"] - g["truth"])[g["identified"]]
         lines.append(f"  {w:<10} {t:<12} estimates: mean {g['estimate'].mean():.1f} (truth {g['truth'].iloc[0]:.1f}), "
-                     f"sd {g['estimate'].std():.1f}, identified {int(g['identified'].sum())}/{len(g)}")
+                     f"sd {g['estimate'].std():.1f}, identified {int(g['identified'].sum())}/{len(g)}"
+                     + (f"; identified ones' error: mean {e.mean():+.1f}, median {e.median():+.1f}" if len(e) else ""))
     miss = ident[~ident["inside"]]
     lines += [f"  miss: seed {r.seed} {r.true_type} {r.weight}: truth {r.truth:.1f}, {r.estimate:.1f} [{r.lo:.1f}, {r.hi:.1f}]"
               for r in miss.itertuples()]
@@ -91,6 +112,128 @@ def coverage_report(recoveries: dict) -> str:
                  f"{sum(o[1] for o in order)}; θ_safety order (estimates) in {sum(o[2] for o in order)}, resolved by the "
                  f"intervals in {sum(o[3] for o in order)}")
     return "\n".join(lines)
+
+
+def trace_seed(net: Path, out: Path, seed: int, duration_s: float, volume: float) -> dict:
+    """One seed's game records and calibration's view of its decision points (last pass)."""
+    from unittest import mock
+
+    import pandas as pd
+
+    from ncl_sumo.calibration.demonstrations import GameDemos
+    from ncl_sumo.controllers.hv import recording
+    recs = {}
+    sink = lambda r: recs.__setitem__((r.veh_id, round(r.time_s, 1)), r)  # noqa: E731
+    run = out / f"run_s{seed}"
+    shutil.rmtree(out / f"trace_run_s{seed}", ignore_errors=True)  # the records come only with a new run
+    with recording(sink):
+        rd = simulate(net, out / f"trace_run_s{seed}", seed=seed, duration_s=duration_s, volume_veh_h=volume)
+    if (run / "trajectories.csv").is_file() and (run / "trajectories.csv").read_bytes() != (rd / "trajectories.csv").read_bytes():
+        raise SystemExit(f"seed {seed}: the recorded run differs from {run}")
+    seen = {}
+    orig = GameDemos.demos
+
+    def spy(self, theta_of):
+        seen.update(game=self, theta_of=theta_of)
+        return orig(self, theta_of)
+    files, truth = export_runs([rd], out / f"trace_tracks_s{seed}")
+    with mock.patch.object(GameDemos, "demos", spy):
+        res = calibrate(files, out / f"trace_calib_s{seed}", settings=RECOVERY_SETTINGS)
+    veh = pd.read_csv(str(files[0]).replace(".csv", ".vehicles.csv"))
+    vid = dict(zip(veh.track_id.astype(str), veh.veh_id))
+    g, bank = seen["game"], seen["game"].prep.bank
+    by_index = {bank.index[t]: np.asarray(th, float) for t, th in seen["theta_of"].items() if t in bank.index}
+    return dict(seed=seed, game=g, by_index=by_index, recs=recs, vid=vid, truth=truth, clusters=res.clusters,
+                tid=np.array([t.track_id for t in bank.tracks]))
+
+
+def _trace_points(d: dict, keep: np.ndarray) -> dict:
+    """Per kept point of ``d`` (trace_seed) and per type: calibration's and the game's features, choice sets, choices."""
+    from ncl_sumo.calibration.demonstrations import _match_gap
+    from ncl_sumo.calibration.game_view import MAINTAIN
+    from ncl_sumo.controllers.hv import off_path_penalty, skew_penalty
+    g, v = d["game"], d["game"].view
+    pred = v.predicted(d["by_index"])
+    f_safe, contact = v.ego_terms(d["by_index"])
+    p, st = g.prep, g.settings
+    ok6 = (off_path_penalty(p.roll.d_m, p.d0, st.max_offset_m) + skew_penalty(p.table, p.pidx, p.roll, st.max_skew_rad)) <= 0.0
+    expert = np.argmin(_match_gap(p.roll, p.own, st), axis=1)  # the action nearest the recording, as calibration's
+    rec = [d["recs"].get((d["vid"][d["tid"][e]], round(t, 1))) for e, t in zip(p.ego_idx, p.t0)]
+    q = v.q[v.player]
+    risk_at = lambda b: v.risk[np.arange(len(v.point)), :, b]  # noqa: E731
+    game_b = np.array([r.others_actions[r.others.index(d["vid"][d["tid"][v.track[j]]])]
+                       if r is not None and d["vid"][d["tid"][v.track[j]]] in r.others else pred[j]
+                       for r, j in zip((rec[i] for i in v.point), v.player)], int)
+    zone = v.acts.zone[q]
+    rows = {}
+    for name, b in (("zone at game eq", np.where(zone, game_b, pred[v.player])),
+                    ("free at game eq", np.where(zone, pred[v.player], game_b))):
+        worst = np.zeros((v.n_points, 6))
+        np.maximum.at(worst, v.point, risk_at(b))
+        rows[name] = -worst
+    matters = zone & ((v.risk.max(axis=2) - v.risk.min(axis=2)).max(axis=1) > 1e-6) & np.isin(v.point, np.flatnonzero(keep))
+    same = lambda a, b: (np.abs(risk_at(a) - risk_at(b)).max(axis=1) <= 1e-6)  # noqa: E731
+    seen_b, m = v.acts.matched[q], np.full(len(q), MAINTAIN)
+    pairs = dict(n=int(matters.sum()), eq_maintain=int((matters & same(game_b, m)).sum()),
+                 seen_eq=int((matters & same(seen_b, game_b)).sum()), seen_not_maintain=int((matters & ~same(seen_b, m)).sum()),
+                 seen_not_maintain_eq=int((matters & ~same(seen_b, m) & same(seen_b, game_b)).sum()))
+    out = {}
+    deviation = v.zone_deviation()
+    cl = d["clusters"]
+    for c in range(cl.k):
+        ty = max(set(d["truth"].get(t) for t in cl.members(c)), key=[d["truth"].get(t) for t in cl.members(c)].count)
+        sel = np.flatnonzero(keep & np.isin(d["tid"][p.ego_idx], cl.members(c)) & np.array([r is not None for r in rec]))
+        own = g.own_features[sel]
+        gf = np.stack([np.stack([rec[i].f_eff, rec[i].f_comf, rec[i].f_safe], 1) for i in sel]).reshape(-1, 6, 3)
+        gok = np.stack([(rec[i].rules <= 0) & (rec[i].pair_penalty <= 0) for i in sel]).reshape(-1, 6)
+        cat = lambda fs: np.concatenate([own, fs[sel][..., None]], axis=2)  # noqa: E731
+        cok = ok6[sel] & ~contact[sel]
+        out[ty] = dict(cal=(cat(f_safe), cok, expert[sel]), game=(gf, gok, np.array([rec[i].action for i in sel], int)),
+                       **{k: (cat(fs), cok, expert[sel]) for k, fs in rows.items()},
+                       who=(np.array([f"s{d['seed']}:{d['vid'][t]}" for t in d["tid"][p.ego_idx[sel]]]), deviation[sel]))
+    return dict(types=out, pairs=pairs)
+
+
+def trace_report(traced: list[dict]) -> str:
+    """Pooled fits of :func:`_trace_points` per type and kept set, and the zone pairs' counts."""
+    from ncl_sumo.calibration.irl import DEFAULT_L2, Demonstrations, fit_theta
+    from ncl_sumo.calibration.recovery import TRUE_ORDER, true_theta
+    lines = [f"== trace, seeds {', '.join(str(d['seed']) for d in traced)} (θ / T = efficiency, comfort, safety; truth "
+             + "; ".join(f"{t} {np.round(true_theta()[t], 1).tolist()}" for t in TRUE_ORDER) + ")"]
+    for label, put_back in (("kept points", False), ("with the zone-deviation points put back", True)):
+        parts = [_trace_points(d, ~d["game"].view.zone_ego if put_back else d["game"].kept) for d in traced]
+        pairs = {k: sum(x["pairs"][k] for x in parts) for k in parts[0]["pairs"]}
+        lines.append(f"-- {label}; zone pairs where the player's action matters: {pairs}")
+        for ty in TRUE_ORDER:
+            fits = {}
+            for variant in ("cal", "game", "zone at game eq", "free at game eq"):
+                f, ok, e = (np.concatenate(x) for x in zip(*(x["types"][ty][variant] for x in parts if ty in x["types"])))
+                good = ok[np.arange(len(e)), e]
+                fits[variant] = (f, ok, e, good, fit_theta(Demonstrations.make(f[good], e[good], ok[good]), DEFAULT_L2).theta)
+            text = "; ".join(f"{k} {np.round(v[4], 1).tolist()}" for k, v in fits.items())
+            lines.append(f"  {ty:<12} {len(e)} points: {text}")
+            if put_back:
+                who = (np.concatenate(x) for x in zip(*(x["types"][ty]["who"] for x in parts if ty in x["types"])))
+                lines.append("    " + _safety_scores(*fits["cal"][:4], fits["zone at game eq"][4], *who))
+    return "\n".join(lines)
+
+
+def _safety_scores(f: np.ndarray, ok: np.ndarray, e: np.ndarray, good: np.ndarray, theta: np.ndarray,
+                   who: np.ndarray, deviation: np.ndarray) -> str:
+    """Where the θ_safety score (gradient of the summed log-likelihood) of calibration's features
+    ``f`` comes from at ``theta``: in all, at the zone-deviation points, and the vehicles with the largest."""
+    from ncl_sumo.calibration.irl import Demonstrations, choice_probabilities
+    d = Demonstrations.make(f[good], e[good], ok[good])
+    prob = choice_probabilities(theta, d)
+    mean = np.einsum("pm,pm->p", prob, np.where(d.valid, d.features[..., 2], 0.0))
+    score = d.features[np.arange(d.n_points), d.expert, 2] - mean
+    who, dev = who[good], deviation[good]
+    per = {w: float(score[who == w].sum()) for w in np.unique(who)}
+    top = sorted(per.items(), key=lambda kv: kv[1])[:3]
+    return (f"θ_safety score of calibration's features at θ = {np.round(theta, 1).tolist()} (zone players at the game's "
+            f"equilibrium): {score.sum():+.3f} in all, {score[dev].sum():+.3f} at the {int(dev.sum())} zone-deviation "
+            "points; most negative vehicles: " + ", ".join(f"{w} {x:+.3f} ({score[(who == w) & dev].sum():+.3f} at "
+                                                          f"{int(((who == w) & dev).sum())} deviation points)" for w, x in top))
 
 
 if __name__ == "__main__":

@@ -276,8 +276,9 @@ class GameDemos:
 
     @property
     def kept(self) -> np.ndarray:
-        """(P,) the decision points outside the norm zone."""
-        return ~self.view.zone_ego
+        """(P,) the decision points outside the norm zone, and where no player inside it was seen
+        to take an action that differs from "maintain" for the ego (:meth:`.game_view.GameView.zone_deviation`)."""
+        return ~self.view.zone_ego & ~self.view.zone_deviation()
 
     def demos(self, theta_of: Mapping[str, np.ndarray] | None) -> tuple[Demonstrations, np.ndarray, np.ndarray]:
         """(demonstrations, track id per point, time per point); ``theta_of`` {track id: θ} of the

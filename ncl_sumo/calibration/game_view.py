@@ -50,7 +50,11 @@ observed action is their equilibrium action only 71 % of the time. Here, per dec
   of the points kept. **Guessed paths** (movement unknown, e.g. a car queued on its approach
   when the recording ends) find no leader past where they are known (:func:`shared_extent_m`):
   on seed 2 the straight path of a car that turned left had made it the follower of the ego
-  standing in the junction (docs/calibration_recovery.md).
+  standing in the junction (docs/calibration_recovery.md). **A player in the norm zone** is held
+  at the action it was seen to take, its own logit draw, which the ego's game never saw: where
+  that draw changes the ego's risk or contact from what "maintain" gives, the point is left out
+  (:meth:`GameView.zone_deviation`; such draws had pulled the conservative θ_safety / T from
+  the game's 88.9 down to 69.6 on seeds 1, 2, 3, 9).
 """
 from __future__ import annotations
 
@@ -442,6 +446,35 @@ class GameView:
         np.logical_or.at(hit, owner, worse[:, :, 0])
         f[:, :, 2] = -worst
         return f, valid & ~hit
+
+    def zone_deviation(self) -> np.ndarray:
+        """(P,) True where one of the ego's players inside the norm zone (whose action
+        :meth:`predicted` does not predict: the norm is not rebuilt) was seen to take an action
+        whose risk or contact against the ego's actions differs from "maintain"'s.
+
+        There calibration's f_safe carries that player's own logit draw, which the ego's game
+        never saw (its neighbours are at their equilibrium actions) and which is independent of
+        the ego's own draw: added risk the ego could not have answered reads as an ego that
+        ignores risk, and θ_safety is pulled down (errors in the variables). On the game's
+        records (seeds 1, 2, 3, 9, 180 s) the equilibrium action of a zone player was
+        maintain's equal (for the ego's risk) at 87 % of the pairs where its action matters; an
+        observed action that was not was the equilibrium at only 59 %; with the game's
+        equilibrium actions for the zone players the conservative θ_safety / T came out 90.7
+        instead of 69.6 (truth 84.4; the game's own features and choice sets at the same
+        points: 88.9; ``tools/calibration_check.py --trace``). Leaving such points out is a
+        choice by the others' draws and the state, which the ego's draw does not depend on, so
+        the likelihood stays that of the game (docs/calibration_recovery.md)."""
+        out = np.zeros(self.n_points, bool)
+        if len(self.point) == 0:
+            return out
+        a = self.acts
+        q = self.q[self.player]
+        seen = a.matched[q]
+        e = np.arange(len(self.point))
+        differs = (np.abs(self.risk[e, :, seen] - self.risk[e, :, MAINTAIN]).max(axis=1) > 1e-6) | \
+            (self.contact[e, :, seen] != self.contact[e, :, MAINTAIN]).any(axis=1)
+        np.logical_or.at(out, self.point, a.zone[q] & differs)
+        return out
 
     def predicted(self, theta_of: Mapping[int, np.ndarray] | None) -> np.ndarray:
         """(Q1,) each player's action: its best response under ``theta_of[track]`` where known,
