@@ -201,11 +201,13 @@ class Reservations:
     def of(zone, t_enter_s, t_exit_s, gap_s) -> "Reservations":
         """From row lists/arrays; windows that impose nothing (never entered, or entered and
         left in the past without a gap) are dropped."""
-        if type(zone) is list and type(t_enter_s) is list and type(t_exit_s) is list and np.ndim(gap_s) == 0 \
-                and all(a < np.inf and b > -np.inf for a, b in zip(t_enter_s, t_exit_s)):  # the callers' usual rows
-            z = np.array(zone, dtype=int)
-            return Reservations(z, np.array(t_enter_s, dtype=float), np.array(t_exit_s, dtype=float),
-                                np.full(z.shape, float(gap_s)))
+        # The callers' usual rows: lists and one gap (a Python float; np.ndim and np.full cost
+        # more than the arrays of a few rows).
+        if type(zone) is list and type(t_enter_s) is list and type(t_exit_s) is list \
+                and (isinstance(gap_s, float) or np.ndim(gap_s) == 0) \
+                and all(a < np.inf and b > -np.inf for a, b in zip(t_enter_s, t_exit_s)):
+            return Reservations(np.array(zone, dtype=int), np.array(t_enter_s, dtype=float),
+                                np.array(t_exit_s, dtype=float), np.array([float(gap_s)] * len(zone)))
         z = np.asarray(zone, dtype=int).ravel()
         te, tx = np.asarray(t_enter_s, dtype=float).ravel(), np.asarray(t_exit_s, dtype=float).ravel()
         g = np.full(z.shape, float(gap_s)) if np.ndim(gap_s) == 0 else np.asarray(gap_s, dtype=float).ravel()
