@@ -446,3 +446,20 @@ def test_sampled_rows_and_lattices_of_a_batch_equal_those_of_single_egos() -> No
         rows = _sample_rows(egos, CFG, wide)
         assert rows.kind.dtype == rows.owner.dtype and rows.T.size == rows.target.size == rows.v_end.size == rows.kind.size
         assert (np.bincount(rows.owner) == rows.n_rows).all()
+
+
+def test_crossing_times_of_some_rows_are_bit_identical_to_those_of_all_rows() -> None:
+    rng = np.random.default_rng(3)
+    t = CFG.t_s
+    for _ in range(50):
+        C = int(rng.integers(1, 40))
+        s = np.cumsum(rng.uniform(-0.05, 1.0, (C, t.size)), axis=1) + rng.uniform(0.0, 50.0, (C, 1))  # some rows dip
+        v_end = rng.choice([0.0, 1e-7, 3.0], C)
+        thr = rng.uniform(0.0, 90.0, (C, 6))
+        thr[:, 4:] = np.inf  # padding: never reached
+        rows = np.flatnonzero(rng.random(C) < 0.6)
+        before = s.copy()
+        some = crossing_times(s, v_end, t, thr, rows=rows)
+        assert np.array_equal(s, before)  # the caller's candidates are left as they were
+        full = crossing_times(s, v_end, t, thr)
+        assert some.shape == (rows.size, 6) and some.tobytes() == full[rows].tobytes()
