@@ -37,24 +37,31 @@ The HV model changed since those were measured (fde1e99, ab99731: the junction n
 the junction" rule); calibration leaves out the points where that rule may bind
 (``game_view.move_on_zone``) and finds no leader on a guessed path past where it is known
 (``game_view.shared_extent_m``: seed 2's phantom follower). Intervals are at least the observed
-information's ± 1.96 se (``irl.bootstrap_interval``). Measured with this model and these
-settings (``compare``; θ / T truth, estimate [95 % interval]; docs/calibration_recovery.md):
+information's ± 1.96 se (``irl.bootstrap_interval``). A player inside the norm zone is held at
+the action it was seen to take, its own logit draw, which the ego's game never saw; points
+where that draw changes the ego's risk from "maintain"'s are left out
+(``game_view.GameView.zone_deviation``: such draws had pulled the conservative θ_safety / T
+to 69.6 where the game's own data at the same points give 88.9, seeds 1, 2, 3, 9; now 88.2).
+Measured with this model and these settings (``compare``; θ / T truth, estimate [95 %
+interval]; docs/calibration_recovery.md):
 
 - seed 1, 180 s (this test; 5 / 6 / 8 cars per type): ARI 1.00, v* and θ_safety orders
-  recovered, θ_efficiency and θ_safety identified for every type; efficiency 86.1 [69.4, 102.9]
-  / 77.4 [68.8, 86.1] / 89.9 [81.4, 98.5] against 83.3 / 82.0 / 77.9, safety 38.2 [22.5, 53.9] /
-  67.3 [58.7, 75.9] / 77.7 [56.9, 103.8] against 36.9 / 57.0 / 84.4: two misses (conservative
-  θ_efficiency; IRL on the game's own features at the same points gives 88.8, so it is in this
-  run's choices; normal θ_safety), each within 1.4 half-widths. The names stay neutral: the
-  intervals do not resolve the θ_safety order (``safety_resolved`` False), and the report says so;
-- 20 seeds at 180 s (``tools/calibration_check.py --seeds $(seq 1 20)``): 104 of 116 identified
-  weights inside their interval (89.7 %), none off by more than 1.41 half-widths, 10 seeds with
+  recovered, θ_efficiency and θ_safety identified for every type; efficiency 80.6 [60.1, 101.2]
+  / 76.2 [67.4, 84.9] / 88.0 [79.3, 96.6] against 83.3 / 82.0 / 77.9, safety 38.1 [8.7, 67.6] /
+  67.9 [58.2, 78.0] / 90.1 [59.3, 122.3] against 36.9 / 57.0 / 84.4: two misses (conservative
+  θ_efficiency, which is in this run's choices: IRL on the game's own features at the kept points
+  gave 88.8 before this fix; normal θ_safety, the upward bias of the players outside the zone,
+  whose best responses answer the ego's drawn action), each within 1.43 half-widths. The names
+  stay neutral: the intervals do not resolve the θ_safety order (``safety_resolved`` False), and
+  the report says so;
+- 20 seeds at 180 s (``tools/calibration_check.py --seeds $(seq 1 20)``): 108 of 121 identified
+  weights inside their interval (89.3 %), none off by more than 1.43 half-widths, 11 seeds with
   a miss; ARI ≥ 0.8 and the v* order in all 20; the θ_safety estimates in order in 19, resolved
-  by the intervals in 1. Biases the intervals do not carry: aggressive θ_safety +3.6,
-  conservative θ_safety −7.4, conservative θ_efficiency +3.7 (means over the seeds);
+  by the intervals in 2. Mean errors of the identified θ_safety: aggressive +3.4, normal +3.7,
+  conservative +2.4 (−9.1 before the zone-deviation fix);
 - doubling (seed 1, 180 → 360 s, 19 → 48 cars): every weight identified in both moves by less
-  than its 180 s half-width; at 360 s the aggressive θ_safety 40.4 [37.3, 43.5] and the
-  conservative 71.6 [60.5, 82.7] miss (the biases above).
+  than its 180 s half-width; at 360 s the conservative θ_safety 85.1 [72.8, 97.4] is inside
+  (71.6 [60.5, 82.7] before the fix), the aggressive 41.3 [37.3, 45.2] misses.
 
 So "every true θ inside its interval" on one seed fails about one run in two here (and would in
 one in four to one in three with honest intervals and no bias: six or seven weights at 95 %): it is kept, marked
@@ -151,7 +158,7 @@ def test_efficiency_and_safety_are_identified_for_every_type(recovered) -> None:
 
 @pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 def test_no_true_theta_is_off_by_more_than_twice_its_interval_half_width(recovered) -> None:
-    # for an honest 95 % interval that is a 3.9-sigma miss; the largest on 20 seeds (docstring) was 1.4
+    # for an honest 95 % interval that is a 3.9-sigma miss; the largest on 20 seeds (docstring) was 1.43
     w = recovered[1].weights
     w = w[w["identified"]]
     half = 0.5 * (w["hi"] - w["lo"])
@@ -160,9 +167,10 @@ def test_no_true_theta_is_off_by_more_than_twice_its_interval_half_width(recover
 
 @pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 @pytest.mark.xfail(strict=False, reason=(
-    "since the HV game's clear-the-junction rule (fde1e99, ab99731) seed 1 misses two 95 % intervals "
-    "(conservative θ_efficiency 89.9 [81.4, 98.5], truth 77.9; the game's own features at the same points give "
-    "88.8); over 20 seeds 104 of 116 identified weights are inside (docstring)"))
+    "seed 1 misses two 95 % intervals: the conservative θ_efficiency 88.0 [79.3, 96.6] (truth 77.9; in this run's "
+    "choices: the game's own features at the points kept before the zone-deviation fix gave 88.8) and the normal "
+    "θ_safety 67.9 [58.2, 78.0] (truth 57.0; the upward θ_safety bias traced to the players outside the norm zone); "
+    "over 20 seeds 108 of 121 identified weights are inside (docstring)"))
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok
 
