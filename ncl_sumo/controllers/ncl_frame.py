@@ -78,7 +78,6 @@ class Frame:
         self.fell: dict[int, tuple] = {}
         self.why: dict[int, tuple[dict[int, Plan], dict[int, tuple]]] = {}  # id(plans) → (plans, i → key)
         self.shared: dict[tuple[int, str | None], list[tuple[int, Hashable]]] = {}
-        self.wins: dict[tuple[int, int], tuple[Plan, list[tuple[int, float, float]]]] = {}
         self.tracks: dict[tuple[int, int], LeaderTrack | None] = {}
         self.remain: dict[int, tuple[Plan, float]] = {}  # holds the plan so that its id stays unique
         self.own = own  # committed by their own state (the others joined through _yielded_to)
@@ -227,30 +226,21 @@ class Frame:
             self.shared[(i, stream)] = hit
         return hit
 
-    def _windows(self, i: int, j: int, p: Plan) -> list[tuple[int, float, float]]:
-        """(i's zone index, entry, exit) of j's plan p at the areas i shares with j's stream
-        (cached per plan: the game poses i the same plans under many allocations)."""
-        hit = self.wins.get((i, id(p)))
-        if hit is None or hit[0] is not p:  # the plan is held, so a reused id is told apart
+    def plan(self, i: int, lead: LeaderTrack | None, avoid: list[tuple[int, Plan]]) -> Plan:
+        """i's lattice plan behind ``lead`` keeping the CAV gap to the windows of ``avoid``."""
+        z_idx, te, tx = [], [], []
+        used = []
+        for j, p in avoid:
             win_of = p.window_of
-            out = []
             for k, key in self._shared(i, self.vehs[j].stream):
                 win = win_of.get(key)
                 if win is not None and win[0] < np.inf and win[1] > -np.inf:
-                    out.append((k, win[0], win[1]))
-            hit = (p, out)
-            self.wins[(i, id(p))] = hit
-        return hit[1]
-
-    def plan(self, i: int, lead: LeaderTrack | None, avoid: list[tuple[int, Plan]]) -> Plan:
-        """i's lattice plan behind ``lead`` keeping the CAV gap to the windows of ``avoid``."""
-        hits = [(p, self._windows(i, j, p)) for j, p in avoid]
-        hits = [(p, h) for p, h in hits if h]
-        key = (i, id(lead), tuple(sorted({id(p) for p, _ in hits})))
+                    z_idx.append(k)
+                    te.append(win[0])
+                    tx.append(win[1])
+                    used.append(id(p))
+        key = (i, id(lead), tuple(sorted(set(used))))
         if key not in self.memo:
-            z_idx = [k for _, h in hits for k, _, _ in h]
-            te = [e for _, h in hits for _, e, _ in h]
-            tx = [x for _, h in hits for _, _, x in h]
             gap = self.lat.cav_gap_s + (0.0 if i in self.committed else self.c.cfg.plan_slack_s)
             res = Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
             p = self.planners[i].plan(Occupancy(res, lead))
