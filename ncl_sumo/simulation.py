@@ -7,6 +7,7 @@ the trip normally, so tripinfo and the arrived count stay right.
 """
 from __future__ import annotations
 
+import gc
 import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -303,6 +304,11 @@ class Simulation:
             self.recorder = Recorder(keep_frames=self.keep_frames)
         self._t0 = time.perf_counter()
         self.sumo = SumoSession(["-c", str(self.run_dir / "run.sumocfg")], STEP_S, log_file=self.run_dir / "sumo.log")
+        # The modules, net and scenario (~90k objects) live for the whole episode: frozen, the
+        # garbage collector's full passes skip them. Each pass had cost ~50 ms, the slowest
+        # frames of a run (NCL, 500 veh/h); unfrozen again at close.
+        gc.collect()
+        gc.freeze()
 
     def close(self) -> None:
         """Book the vehicles arriving in the very last step, stop SUMO, close the recorder."""
@@ -314,6 +320,7 @@ class Simulation:
         finally:
             self.sumo.close()
             self.sumo = None
+            gc.unfreeze()
         self.recorder.close()
         self._wall_s = time.perf_counter() - self._t0
 
