@@ -21,7 +21,7 @@ Every frame and junction (SPEC §5):
    plans behind its leader's plan. Everybody avoids predicted HVs (constant velocity along their
    path, widened by a margin) and keeps the gap to whoever left a conflict area recently.
 4. Objective (Eqs. 14–17, [D11]): d̄_j = mean remaining distance over stream j's vehicles and
-   the plans' time samples (the 5 s cost horizon); turning streams use d_gs = (d̄ + 25.4) / 1.44
+   the plans' time samples (up to ``lattice.cost_horizon_s``, 10 s); turning streams use d_gs = (d̄ + 25.4) / 1.44
    (NCL; CL skips this); O = Σ_j 1 / max(d̄_j, 1 m), committed vehicles included in d̄. The
    best allocation is the one with the fewest fallback plans, then the largest O.
 5. Every CAV executes the first step of its plan; the game is replayed next frame.
