@@ -89,6 +89,7 @@ def solve_table(logs: list[tuple[float, float, int, float, float]]) -> list[str]
                      f"{f'{np.median(cut[:, 4]):.0%}' if cut.size else '—'} |")
     return lines
 
+
 def growth_table(by_method: dict[str, list[tuple[int, float]]]) -> list[str]:
     """Decision CPU time per frame by vehicles in the frame, per method: frames, p50, p99."""
     lines = ["| method | vehicles in the frame | frames | decision CPU p50 [ms] | decision CPU p99 [ms] |",
@@ -105,7 +106,7 @@ def growth_table(by_method: dict[str, list[tuple[int, float]]]) -> list[str]:
 
 # HV game, NCL/CL, FCFS and Batch appear here as their controllers land.
 CANDIDATES = ["follower", "hv", "ncl", "cl", "fcfs", "batch", "optimal"]
-BUCKETS = ((1, 4), (5, 8), (9, 12), (13, 16), (17, 24), (25, 10_000))  # vehicles per solve
+BUCKETS = ((1, 4), (5, 8), (9, 12), (13, 16), (17, 24), (25, 10_000))  # vehicles per solve, and per frame (growth_table)
 
 
 def available(name: str) -> bool:
