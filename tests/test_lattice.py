@@ -27,6 +27,7 @@ from ncl_sumo.models.lattice import (
     _build_batch,
     _first_separated,
     _sample_rows,
+    _slot_times,
     braking_distance_m,
     crossing_times,
     make_planners,
@@ -54,7 +55,7 @@ def drive(ego: Ego, steps: int, windows=None, leader=None):
         lead = leader(k) if leader else None
         rear = (float(lead.rear_s_m[0]),) * len(ego.follow_speeds_mps) if lead is not None else ()
         e = Ego(ego.path, s, v, a, d, dd, ddd, ego.vstar_mps, ego.theta, ego.length_m, ego.zones, ego.junction_out_s_m,
-                ego.stop_points_m, ego.follow_speeds_mps, rear, ego.junction_in_s_m)
+                ego.stop_points_m, ego.follow_speeds_mps, rear, ego.junction_in_s_m, ego.clock_s + k * DT)
         occ = Occupancy(windows(k) if windows else Reservations(), lead)
         p = plan_trajectory(e, occ)
         plans.append(p)
@@ -352,6 +353,27 @@ def test_config_checks() -> None:
 
 
 # --- speed-ups that must not change a bit (issue 12) -------------------------------------------
+def test_slot_times_start_at_the_earliest_then_follow_the_clock() -> None:
+    got = _slot_times(np.array([1.23, 1.0]), np.array([5.6, 5.0]), 4, 0.5)
+    # 5.6 + 1.23 = 6.83 → 7.0, 7.5, 8.0 on the clock; 6.0 is the earliest itself → from 6.5
+    np.testing.assert_allclose(got, [[1.23, 1.4, 1.9, 2.4], [1.0, 1.5, 2.0, 2.5]])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.0, 12.0), st.floats(0.0, 30.0), st.floats(-0.1, 0.5))
+def test_a_slot_chosen_in_one_frame_is_a_candidate_in_the_next(earliest: float, clock: float, slip: float) -> None:
+    """[D14] receding horizon: one frame later (the earliest arrival having moved by ``slip``)
+    every clock slot of this frame that is still reachable and within the span is sampled again,
+    at the same clock time."""
+    n, step = int(CFG.slot_span_s / CFG.slot_step_s) + 1, CFG.slot_step_s
+    now = _slot_times(np.array([earliest]), np.array([clock]), n, step)[0] + clock
+    later_e = max(earliest + slip - DT, 0.0)
+    nxt = _slot_times(np.array([later_e]), np.array([clock + DT]), n, step)[0] + clock + DT
+    keep = now[1:][(now[1:] > nxt[0] + 1e-3) & (now[1:] <= nxt[-1])]
+    assert keep.size >= n - 3
+    assert np.abs(nxt[None, :] - keep[:, None]).min(1).max() < 1e-9
+
+
 def _arrival_reference(d_m, v0_mps, T: np.ndarray, lim) -> tuple[np.ndarray, ...]:
     """The regime-by-regime arrival_profiles as it was before the speed-up (masked assignment
     per regime; the first regime that fits a row fills it): the bit-exact reference."""

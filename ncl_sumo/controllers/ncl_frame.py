@@ -203,7 +203,7 @@ class Frame:
         ddd = self.mem.lateral_acc.get(info.veh_id, 0.0)
         return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, ddd, info.driver.vstar_mps,
                    info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow, rear,
-                   vh.junction_in_s_m)
+                   vh.junction_in_s_m, w.time_s)
 
     def leader_track(self, i: int, plans: dict[int, Plan] | None) -> LeaderTrack | None:
         """Leader of i: its plan in this allocation, else its final plan, else a prediction."""

@@ -132,10 +132,12 @@ def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np
     for vstar, rows in todo.items():
         lim = SpeedLimits(vstar, cfg.accel_max_mps2, cfg.slot_decel_mps2)
         idx = [i for i, _ in rows]
-        d = np.repeat([x for _, x in rows], n_t)
-        v0 = np.repeat([max(egos[i].v_mps, 0.0) for i in idx], n_t)
-        earliest = earliest_arrival_s(d, v0, lim)
-        prof = arrival_profiles(d, v0, earliest + _tile(np.arange(n_t) * cfg.slot_step_s, len(idx)), lim, earliest)
+        d1 = np.array([x for _, x in rows])
+        v1 = np.array([max(egos[i].v_mps, 0.0) for i in idx])
+        first = earliest_arrival_s(d1, v1, lim)
+        times = _slot_times(first, np.array([egos[i].clock_s for i in idx]), n_t, cfg.slot_step_s)
+        d, v0, earliest = np.repeat(d1, n_t), np.repeat(v1, n_t), np.repeat(first, n_t)
+        prof = arrival_profiles(d, v0, times.ravel(), lim, earliest)
         valid = prof.valid
         if not valid.any():
             continue
@@ -147,6 +149,19 @@ def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np
         count[idx] = per.sum(1)
         parts.append(_Part(owner, (per.cumsum(1) - 1)[per], s, v, a))
     return parts, count
+
+
+def _slot_times(earliest_s: np.ndarray, clock_s: np.ndarray, n_t: int, step_s: float) -> np.ndarray:
+    """(E, n_t) slot arrival times [s from now]: the earliest, then the next n_t − 1 multiples of
+    ``step_s`` on the simulation clock. On a clock-fixed grid the slot a plan chose is still a
+    candidate in the next frame; a grid counted from the earliest arrival slid later with it
+    whenever the car slowed, so a car that had to wait took a slightly later slot every frame
+    and crept up to its line (0.09 s later per 0.1 s frame, 8-vehicle case, seed 1)."""
+    absolute = clock_s + earliest_s
+    first = np.ceil(absolute / step_s - 1e-9) * step_s
+    first = np.where(first - absolute < 1e-3, first + step_s, first)  # not a near-copy of the earliest
+    grid = first[:, None] + np.arange(n_t - 1)[None, :] * step_s - clock_s[:, None]
+    return np.hstack([earliest_s[:, None], grid])
 
 
 def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np.ndarray]:
@@ -224,11 +239,6 @@ def _targets(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> tuple[list, lis
     follow = [[(r + vl * T - cfg.min_gap_m - cfg.headway_s * vl - cfg.follow_margin_m, vl) for r, vl in
                zip(e.follow_rear_m, e.follow_speeds_mps) for T in Ts] for e in egos]
     return speeds, stops, follow
-
-
-def _tile(x: np.ndarray, n: int) -> np.ndarray:
-    """``np.tile(x, n)`` of a 1-D array, without its generality."""
-    return np.repeat(x[None, :], n, axis=0).ravel()
 
 
 @functools.lru_cache(maxsize=256)

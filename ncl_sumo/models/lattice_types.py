@@ -43,8 +43,8 @@ class LatticeConfig:
     wide_stop_range_m: float = 24.0  # ... up to this far
     lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
     # [D14] Slot-reaching candidates: reach the first conflict area's entry at chosen times
-    # (every slot_step_s from the earliest reachable one, over slot_span_s) with the speed to
-    # cross it — models/arrival.py's closed-form profiles, the ones FCFS and Batch drive.
+    # (the earliest reachable one, then every slot_step_s on the simulation clock, over slot_span_s)
+    # with the speed to cross it — models/arrival.py's closed-form profiles, the ones FCFS and Batch drive.
     slot_step_s: float = 0.5
     slot_span_s: float = 10.0
     slot_decel_mps2: float = DECEL_MPS2  # Table 2's "decelerate": how hard a slot profile may slow down
@@ -277,6 +277,7 @@ class Ego:
     follow_speeds_mps: tuple[float, ...] = ()
     follow_rear_m: tuple[float, ...] = ()  # leaders' rear now, paired with follow_speeds_mps
     junction_in_s_m: float = np.inf  # where the junction begins on the ego path (inf: not given)
+    clock_s: float = 0.0  # simulation time of this state: the slot grid [D14] is fixed on this clock
 
     @property
     def commit_s_m(self) -> float:
