@@ -356,6 +356,31 @@ def test_a_starving_stream_does_not_override_a_committed_vehicle() -> None:
     assert first_time(sim.trajectory("b0"), area.s_in_b_m) - first_time(a0, area.s_out_a_m + L) >= 1.5 - DT
 
 
+@pytest.mark.parametrize("latched", [True, False])
+def test_the_guard_holds_a_front_it_put_first_until_it_commits(latched: bool) -> None:
+    """Found at 400-500 veh/h: a left turner the guard put at level 0 set off, reached 0.5 m/s,
+    its wait clock restarted and it lost level 0 on the way to its line (seed 4 at 300 veh/h:
+    three times); it then waited over 30 s there. A front the guard put first keeps its clock,
+    moving or not, until it commits; one it did not put first restarts it when it moves."""
+    from ncl_sumo.controllers.ncl_frame import Frame, Memory
+
+    area = CROSS.junctions[0].conflicts[0]
+    ctrl = NCLController(CROSS)
+    sim = Sim(CROSS, ctrl)
+    sim.add("b0", B, area.s_in_b_m - 12.0, 1.0)  # moving at 1 m/s, far from committed
+    sim.add("a0", A, area.s_in_a_m - 30.0, CAV.vstar_mps)
+    sim.step(0.0)
+    world = sim.worlds[-1]
+    mem = Memory(still_since={"b0": -20.0}, urgent=frozenset({"b0"}) if latched else frozenset())
+    frame = Frame(ctrl, world, np.ones(world.n, dtype=bool), mem)
+    _, memory = frame.run()
+    b0 = world.ids.index("b0")
+    assert b0 not in frame.committed
+    assert (frame.level[b0] == 0) is latched
+    assert (memory.urgent == frozenset({"b0"})) is latched
+    assert (memory.still_since.get("b0") == -20.0) is latched
+
+
 def test_a_vehicle_that_can_no_longer_stop_before_the_area_is_committed() -> None:
     """Commitment starts where comfortable braking (the HV norm's 2 m/s²) can no longer stop
     the vehicle before its hold line (the junction entry or the first area, whichever comes

@@ -28,7 +28,8 @@ Every frame and junction (SPEC §5):
 
 Trajectories realise the allocation [D14]: besides polynomials to target speeds and stop points,
 every uncommitted CAV samples profiles that reach its first conflict area at chosen times with
-the speed to cross it, and the cost values the state at a 10 s horizon (position plus the
+the speed to cross it (the earliest, then a grid fixed on the simulation clock, so that the slot
+chosen in one frame is on offer in the next), and the cost values the state at a 10 s horizon (position plus the
 distance still to be lost regaining v*), so a car that must yield slows early and meets its
 slot instead of stopping at the line. Every CAV–CAV passage keeps ``separation_s`` [D13]
 (``lattice.cav_gap_s``); an uncommitted vehicle plans with ``plan_slack_s`` more.

@@ -41,6 +41,8 @@ class Memory:
     last_zone_entry: the same per conflict area.
     lateral_acc: the last commanded lateral acceleration (the world does not report it).
     falling_back: vehicles on their fallback plan in the last frame (a fallback counts once).
+    urgent: stream fronts the starvation guard put first in the last frame; their wait clock
+        holds until they commit, however fast they start.
     """
 
     exits: Mapping[tuple[str, Hashable], tuple[float, str]] = field(default_factory=dict)
@@ -51,6 +53,7 @@ class Memory:
     last_zone_entry: Mapping[str, Mapping[Hashable, float]] = field(default_factory=dict)
     lateral_acc: Mapping[str, float] = field(default_factory=dict)
     falling_back: frozenset[str] = frozenset()
+    urgent: frozenset[str] = frozenset()
 
 
 class Frame:
@@ -65,6 +68,7 @@ class Frame:
         self.planned = [int(i) for i in np.flatnonzero(mask) if world.s_m[i] < world.info[i].path.length_m]
         self.still_since = {world.ids[i]: memory.still_since.get(world.ids[i], world.time_s) for i in range(world.n)
                             if world.speed_mps[i] < ctrl.cfg.waiting_speed_mps}  # creeping up a few cm is still waiting
+        self.urgent: set[str] = set()  # fronts the guard puts first this frame (Memory.urgent)
         self.leader = self._leaders()
         own = self._make_planners()
         self.relaxed: set[int] = set()  # committed vehicles that kept less than the separation this frame
@@ -452,7 +456,8 @@ class Frame:
         in front (giving the queued stream level 0 moved nobody while the left turner ahead of
         it starved)."""
         limit, now, w = self.c.cfg.starvation_s, self.w.time_s, self.w
-        waited = {s: now - self.still_since.get(w.ids[v[0]], now) for s, v in streams.items()}
+        start = {s: self._wait_start(w.ids[v[0]]) for s, v in streams.items()}
+        waited = {s: now - t for s, t in start.items()}
         member = {i: s for s, v in streams.items() for i in v}
         for s, v in streams.items():
             j = int(self.leader[v[0]])
@@ -461,7 +466,22 @@ class Frame:
                 if gap < self.c.cfg.queue_gap_m:
                     waited[member[j]] = max(waited[member[j]], waited[s])
                     waited[s] = 0.0
-        return sorted((s for s in streams if waited[s] >= limit), key=lambda s: (-waited[s], s))
+        urgent = sorted((s for s in streams if waited[s] >= limit), key=lambda s: (-waited[s], s))
+        for s in urgent:  # the clock holds until the front commits (leaves ``streams``)
+            fid = w.ids[streams[s][0]]
+            self.urgent.add(fid)
+            self.still_since[fid] = start[s]
+        return urgent
+
+    def _wait_start(self, vid: str) -> float:
+        """Since when ``vid`` has waited: while slower than ``waiting_speed_mps``, and for a front
+        the guard put first, until it commits — released as soon as it reached 0.5 m/s, a
+        left turner handed level 0 lost it again on its way to the line, three times (300
+        veh/h, seed 4), and at 400–500 veh/h waited at its line for over 30 s."""
+        now = self.w.time_s
+        if vid in self.still_since:
+            return self.still_since[vid]
+        return self.mem.still_since.get(vid, now) if vid in self.mem.urgent else now
 
     def _admissible(self, allocs: list[dict[str, int]], urgent: list[str]) -> list[dict[str, int]]:
         """Liveness guard (not in the paper): the starving streams (:meth:`_urgent`) go first —
@@ -541,5 +561,5 @@ class Frame:
         last_zone_entry = {w.ids[i]: {k: w.time_s + float(e) for k, e in zip(p.zone_keys, p.windows_s[:, 0])}
                                    for i, p in self.final.items()}
         memory = Memory(self.exits, self.still_since, self.committed_at, self.commit_stream, last_entry,
-                        last_zone_entry, lat_acc, falling_back)
+                        last_zone_entry, lat_acc, falling_back, frozenset(self.urgent))
         return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events), memory
