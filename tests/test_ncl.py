@@ -705,3 +705,20 @@ def test_a_committed_car_waiting_at_its_line_lets_nobody_go_first_by_waiting() -
            for k in range(8)]
     assert np.isfinite(t_a) and t_a < max(t_b)  # it does not wait for the whole platoon
     assert not any(any_overlap(w) for w in sim.worlds)
+
+
+def test_the_planning_slack_applies_to_uncertain_windows_not_to_committed_plans() -> None:
+    """``plan_slack_s`` absorbs what another vehicle's plan may still change; a committed
+    vehicle's plan is made first, in a fixed order, and an exit that happened is a fact. An
+    uncommitted car behind a committed one therefore plans with the separation itself (at
+    100 veh/h the slack against committed cars cost NCL 0.003 m/s against Batch)."""
+    area = CROSS.junctions[0].conflicts[0]
+    cfg = dataclasses.replace(GameConfig(), plan_slack_s=1.0)
+    sep = cfg.lattice.cav_gap_s
+    sim = Sim(CROSS, NCLController(CROSS, cfg))
+    sim.add("a0", A, area.s_in_a_m - 3.0, CAV.vstar_mps)  # committed from the first frame
+    sim.add("b0", B, area.s_in_b_m - 15.0, CAV.vstar_mps)  # at v* it would enter 0.4 s after a0 left
+    sim.run(12.0)
+    pets = sim.pets()
+    assert not any(any_overlap(w) for w in sim.worlds)
+    assert sep - 0.09 <= pets.pet_s.min() < sep + 0.2  # 1.67 s with the slack against a0 as well

@@ -32,7 +32,8 @@ the speed to cross it (the earliest, then a grid fixed on the simulation clock, 
 chosen in one frame is on offer in the next), and the cost values the state at a 10 s horizon (position plus the
 distance still to be lost regaining v*), so a car that must yield slows early and meets its
 slot instead of stopping at the line. Every CAV–CAV passage keeps ``separation_s`` [D13]
-(``lattice.cav_gap_s``); an uncommitted vehicle plans with ``plan_slack_s`` more.
+(``lattice.cav_gap_s``); an uncommitted vehicle plans with ``plan_slack_s`` more around windows
+that may still move (uncommitted CAVs' plans, predicted HVs), not around committed plans or past exits.
 
 Liveness — why plans cannot wait on each other in a cycle (CAVs among themselves):
 
@@ -253,7 +254,8 @@ class NCLController:
                 z_idx.append(k)
                 te.append(a)
                 tx.append(b)
-                gap.append(slack + (g if g is not None else (lat.cav_gap_s if mask_cav.get(owner, False) else lat.hv_gap_s)))
+                # exits (g None) happened: no slack; predicted HVs (g given) may still move
+                gap.append(slack + g if g is not None else (lat.cav_gap_s if mask_cav.get(owner, False) else lat.hv_gap_s))
         return Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
 
     def prediction(self, world: World, j: int) -> tuple[np.ndarray, np.ndarray]:

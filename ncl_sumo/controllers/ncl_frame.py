@@ -232,21 +232,23 @@ class Frame:
 
     def plan(self, i: int, lead: LeaderTrack | None, avoid: list[tuple[int, Plan]]) -> Plan:
         """i's lattice plan behind ``lead`` keeping the CAV gap to the windows of ``avoid``."""
-        z_idx, te, tx = [], [], []
+        z_idx, te, tx, gap = [], [], [], []
         used = []
+        slack = 0.0 if i in self.committed else self.c.cfg.plan_slack_s
         for j, p in avoid:
             win_of = p.window_of
+            g = self.lat.cav_gap_s + (0.0 if j in self.committed else slack)
             for k, key in self._shared(i, self.vehs[j].stream):
                 win = win_of.get(key)
                 if win is not None and win[0] < np.inf and win[1] > -np.inf:
                     z_idx.append(k)
                     te.append(win[0])
                     tx.append(win[1])
+                    gap.append(g)
                     used.append(id(p))
         key = (i, id(lead), tuple(sorted(set(used))))
         if key not in self.memo:
-            gap = self.lat.cav_gap_s + (0.0 if i in self.committed else self.c.cfg.plan_slack_s)
-            res = Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
+            res = Reservations.of(z_idx, te, tx, np.array(gap)) if z_idx else Reservations()
             p = self.planners[i].plan(Occupancy(res, lead))
             if p.fallback and i in self.own:
                 p = self._relaxed(i, res, lead, p)

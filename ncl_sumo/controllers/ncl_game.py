@@ -46,9 +46,12 @@ class GameConfig:
     # (hv_rules: the CAV is committed, or a longer claimant) while the HV can still stop there: the
     # two controllers then agree on who goes first (see NCLController.static_rows).
     hv_norm_waits: bool = True
-    # An uncommitted vehicle plans with this much more than the separation, a committed one with
-    # the separation itself: the slack absorbs the difference between a plan and what the other
-    # vehicle then does (a late exit), so that commitment rarely finds the separation broken.
+    # An uncommitted vehicle plans with this much more than the separation around the windows that
+    # may still move (uncommitted CAVs' plans, predicted HVs), a committed one with the separation
+    # itself: the slack absorbs the difference between a plan and what the other vehicle then does
+    # (a late exit), so that commitment rarely finds the separation broken. Committed plans (made
+    # first, in a fixed order) and exits that happened get none (with it: NCL 0.006 m/s below Batch
+    # at 100 veh/h, significantly; docs/results/README.md).
     plan_slack_s: float = 0.2
     lattice: LatticeConfig = field(default_factory=LatticeConfig)
 
