@@ -485,3 +485,30 @@ def test_crossing_times_of_some_rows_are_bit_identical_to_those_of_all_rows() ->
         assert np.array_equal(s, before)  # the caller's candidates are left as they were
         full = crossing_times(s, v_end, t, thr)
         assert some.shape == (rows.size, 6) and some.tobytes() == full[rows].tobytes()
+
+
+def test_the_last_plan_continued_is_a_candidate() -> None:
+    """A receding-horizon lattice re-plans from the current acceleration every frame; without
+    the last plan among its candidates nothing guarantees that the plan it chose a frame ago is
+    still on offer, and a soft-starting quartic could be put off frame after frame. The last
+    plan, shifted by one frame, is a candidate: the chosen plan costs no more than it or than the
+    choice without it."""
+    ego = Ego(ROAD, 0.0, CAV.v0_mps)
+    first = plan_trajectory(ego)
+    t = CFG.t_s
+    k = 1  # one frame later the vehicle is where the plan put it
+    tq = t + k * DT
+    s_c, v_c, a_c = (np.interp(tq, t, x) for x in (first.s_m, first.v_mps, first.a_mps2))
+    past = tq > t[-1]
+    s_c[past] = first.s_m[-1] + first.v_mps[-1] * (tq[past] - t[-1])
+    v_c[past], a_c[past] = first.v_mps[-1], 0.0
+    nxt = dataclasses.replace(ego, s_m=float(first.s_m[k]), v_mps=float(first.v_mps[k]), a_mps2=float(first.a_mps2[k]),
+                              clock_s=k * DT, continuation=(s_c, v_c, a_c))
+    planner = EgoPlanner(nxt, None, CFG)
+    cand = planner._candidates(False)
+    row = np.flatnonzero(np.all(np.isclose(cand.s, s_c[None, :]), axis=1))
+    assert row.size  # on offer
+    p = planner.plan()
+    assert p.cost <= float(cand.cost[row].min()) + 1e-12
+    without = EgoPlanner(dataclasses.replace(nxt, continuation=None), None, CFG).plan()
+    assert p.cost <= without.cost + 1e-12

@@ -353,7 +353,8 @@ def test_a_starving_stream_does_not_override_a_committed_vehicle() -> None:
     a0 = sim.trajectory("a0")
     inside = (a0.s_m > area.s_in_a_m) & (a0.s_m - L < A.junction_out_s_m)
     assert (a0.speed_mps[inside] > 0.1).all() and sim.events.get("fallback", 0) == 0
-    assert first_time(sim.trajectory("b0"), area.s_in_b_m) - first_time(a0, area.s_out_a_m + L) >= 1.5 - DT
+    gap_s = first_time(sim.trajectory("b0"), area.s_in_b_m) - first_time(a0, area.s_out_a_m + L)
+    assert gap_s >= ctrl.cfg.lattice.cav_gap_s - DT - 1e-9  # the separation, on the 0.1 s frame grid
 
 
 @pytest.mark.parametrize("latched", [True, False])
@@ -522,6 +523,8 @@ def test_one_frame_is_a_function_of_world_and_memory() -> None:
     assert ctrl.memory is before  # the frame did not write into the controller
     (c1, m1), (c2, m2) = runs
     assert np.array_equal(c1.x_m, c2.x_m) and np.array_equal(c1.speed_mps, c2.speed_mps) and m1 == m2
+    assert m1.last_plan.keys() == m2.last_plan.keys() and all(
+        np.array_equal(a, b) for v in m1.last_plan for a, b in zip(m1.last_plan[v], m2.last_plan[v]))
     waiting = set(m1.still_since) & set(before.still_since)
     assert waiting and all(m1.still_since[v] == before.still_since[v] < world.time_s for v in waiting)
     assert set(m1.committed_at) <= set(world.ids) and m1.lateral_acc.keys() == set(world.ids)
@@ -722,3 +725,25 @@ def test_the_planning_slack_applies_to_uncertain_windows_not_to_committed_plans(
     pets = sim.pets()
     assert not any(any_overlap(w) for w in sim.worlds)
     assert sep - 0.09 <= pets.pet_s.min() < sep + 0.2  # 1.67 s with the slack against a0 as well
+
+
+def test_a_frame_hands_its_plans_on_and_the_next_frame_continues_them() -> None:
+    """Memory.last_plan: the next frame's lattice of a vehicle that followed its plan holds that
+    plan continued (one frame later, where the vehicle is); a vehicle that is not where its plan
+    put it (here: moved by hand) gets none."""
+    ctrl = NCLController(CROSS)
+    sim = Sim(CROSS, ctrl)
+    sim.add("a0", A, 10.0, CAV.v0_mps)
+    sim.add("b0", B, 12.0, CAV.v0_mps)
+    sim.step(0.0)
+    assert set(ctrl.memory.last_plan) == {"a0", "b0"}
+    sim.state["b0"][0] += 1.0  # b0 did not do what its plan said
+    S = {v: sim.state[v] for v in ("a0", "b0")}
+    cols = (np.array([S[v][k] for v in S]) for k in (3, 4, 5, 1, 2, 0))  # x, y, yaw, v, a, s
+    w = World(DT, ["a0", "b0"], [sim.info[v] for v in ("a0", "b0")], *cols, np.zeros(2))
+    frame = Frame(ctrl, w, np.array([True, True]), ctrl.memory)
+    cont = {v: frame.planners[i].ego.continuation for i, v in enumerate(w.ids)}
+    made = ctrl.memory.last_plan["a0"]
+    assert cont["b0"] is None
+    assert cont["a0"] is not None and cont["a0"][0][0] == pytest.approx(S["a0"][0])
+    assert cont["a0"][1][:10] == pytest.approx(np.asarray(made[2])[1:11], abs=1e-9)

@@ -26,6 +26,8 @@ if TYPE_CHECKING:
     from ncl_sumo.controllers.ncl import NCLController
 
 _TOL_M = 1e-6
+_CONTINUE_MAX_S = 0.25  # a last plan older than this (a skipped frame) is not continued
+_CONTINUE_TOL_M, _CONTINUE_TOL_MPS = 0.2, 0.1  # ... nor one the vehicle did not follow
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,8 @@ class Memory:
     falling_back: vehicles on their fallback plan in the last frame (a fallback counts once).
     urgent: stream fronts the starvation guard put first in the last frame; their wait clock
         holds until they commit, however fast they start.
+    last_plan: each vehicle's final plan of the last frame that was not a fallback, as (when it
+        was made [s], its s, v, a on the lattice grid): continued, it is one more candidate.
     """
 
     exits: Mapping[tuple[str, Hashable], tuple[float, str]] = field(default_factory=dict)
@@ -54,6 +58,8 @@ class Memory:
     lateral_acc: Mapping[str, float] = field(default_factory=dict)
     falling_back: frozenset[str] = frozenset()
     urgent: frozenset[str] = frozenset()
+    # arrays: not in ==; compare them with np.array_equal
+    last_plan: Mapping[str, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict, compare=False)
 
 
 class Frame:
@@ -207,7 +213,32 @@ class Frame:
         ddd = self.mem.lateral_acc.get(info.veh_id, 0.0)
         return Ego(info.path, s, v, float(w.accel_mps2[i]), float(w.d_m[i]), dd, ddd, info.driver.vstar_mps,
                    info.driver.theta, info.length_m, vh.zones, vh.junction_out_s_m, stops, follow, rear,
-                   vh.junction_in_s_m, w.time_s)
+                   vh.junction_in_s_m, w.time_s, self._continuation(info.veh_id, s, v))
+
+    def _continuation(self, vid: str, s_m: float, v_mps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The last frame's plan of ``vid`` from now on the lattice grid (beyond its end at its
+        final speed), shifted to where the vehicle is; None if there is none or the vehicle is
+        not where that plan put it (it was not executed). Traced in the 8-vehicle case (seed 4):
+        a car inserted at 3.31 m/s behind a leader planned every frame to reach 3.9 m/s within
+        1 s, yet each frame executed only the soft first step of a new quartic from its current
+        acceleration, and took 3.5 s to reach v* where Batch's took 0.6 s."""
+        hit = self.mem.last_plan.get(vid)
+        if hit is None:
+            return None
+        t0, ps, pv, pa = hit
+        t = self.lat.t_s
+        tq = t + (self.w.time_s - t0)
+        if not 0.0 < tq[0] <= _CONTINUE_MAX_S:
+            return None
+        end = float(t[-1])
+        sc, vc, ac = np.interp(tq, t, ps), np.interp(tq, t, pv), np.interp(tq, t, pa)
+        past = tq > end
+        if past.any():
+            sc[past] = ps[-1] + pv[-1] * (tq[past] - end)
+            vc[past], ac[past] = pv[-1], 0.0
+        if abs(sc[0] - s_m) > _CONTINUE_TOL_M or abs(vc[0] - v_mps) > _CONTINUE_TOL_MPS:
+            return None
+        return sc + (s_m - sc[0]), vc, ac
 
     def leader_track(self, i: int, plans: dict[int, Plan] | None) -> LeaderTrack | None:
         """Leader of i: its plan in this allocation, else its final plan, else a prediction."""
@@ -248,7 +279,7 @@ class Frame:
                     used.append(id(p))
         key = (i, id(lead), tuple(sorted(set(used))))
         if key not in self.memo:
-            res = Reservations.of(z_idx, te, tx, np.array(gap)) if z_idx else Reservations()
+            res = Reservations.of(z_idx, te, tx, gap) if z_idx else Reservations()
             p = self.planners[i].plan(Occupancy(res, lead))
             if p.fallback and i in self.own:
                 p = self._relaxed(i, res, lead, p)
@@ -562,6 +593,7 @@ class Frame:
                               for i, p in self.final.items()}
         last_zone_entry = {w.ids[i]: {k: w.time_s + float(e) for k, e in zip(p.zone_keys, p.windows_s[:, 0])}
                                    for i, p in self.final.items()}
+        last_plan = {w.ids[i]: (w.time_s, p.s_m, p.v_mps, p.a_mps2) for i, p in self.final.items() if not p.fallback}
         memory = Memory(self.exits, self.still_since, self.committed_at, self.commit_stream, last_entry,
-                        last_zone_entry, lat_acc, falling_back, frozenset(self.urgent))
+                        last_zone_entry, lat_acc, falling_back, frozenset(self.urgent), last_plan)
         return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events), memory

@@ -176,7 +176,13 @@ def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np.nd
             count[i] = k
     slots, n_slots = _slot_arrivals(egos, cfg)
     parts += [_Part(q.owner, q.place + count[q.owner], q.s, q.v, q.a) for q in slots]
-    return parts, count + n_slots
+    count = count + n_slots
+    for i, e in enumerate(egos):
+        if e.continuation is not None:
+            s, v, a = e.continuation
+            parts.append(_Part(np.array([i]), np.array([count[i]]), s[None, :], v[None, :], a[None, :]))
+            count[i] += 1
+    return parts, count
 
 
 def _delayed_starts(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:

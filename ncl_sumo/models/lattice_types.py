@@ -201,13 +201,14 @@ class Reservations:
     def of(zone, t_enter_s, t_exit_s, gap_s) -> "Reservations":
         """From row lists/arrays; windows that impose nothing (never entered, or entered and
         left in the past without a gap) are dropped."""
-        # The callers' usual rows: lists and one gap (a Python float; np.ndim and np.full cost
-        # more than the arrays of a few rows).
+        # The callers' usual rows: lists and one gap (a Python float) or a list of gaps (np.ndim
+        # and np.full cost more than the arrays of a few rows).
         if type(zone) is list and type(t_enter_s) is list and type(t_exit_s) is list \
-                and (isinstance(gap_s, float) or np.ndim(gap_s) == 0) \
+                and (type(gap_s) is list or isinstance(gap_s, float) or np.ndim(gap_s) == 0) \
                 and all(a < np.inf and b > -np.inf for a, b in zip(t_enter_s, t_exit_s)):
+            gaps = gap_s if type(gap_s) is list else [float(gap_s)] * len(zone)
             return Reservations(np.array(zone, dtype=int), np.array(t_enter_s, dtype=float),
-                                np.array(t_exit_s, dtype=float), np.array([float(gap_s)] * len(zone)))
+                                np.array(t_exit_s, dtype=float), np.array(gaps, dtype=float))
         z = np.asarray(zone, dtype=int).ravel()
         te, tx = np.asarray(t_enter_s, dtype=float).ravel(), np.asarray(t_exit_s, dtype=float).ravel()
         g = np.full(z.shape, float(gap_s)) if np.ndim(gap_s) == 0 else np.asarray(gap_s, dtype=float).ravel()
@@ -278,6 +279,10 @@ class Ego:
     follow_rear_m: tuple[float, ...] = ()  # leaders' rear now, paired with follow_speeds_mps
     junction_in_s_m: float = np.inf  # where the junction begins on the ego path (inf: not given)
     clock_s: float = 0.0  # simulation time of this state: the slot grid [D14] is fixed on this clock
+    # The last frame's plan continued from now on the grid (s, v, a, each (N,)), one more candidate: without it
+    # a receding horizon never keeps a plan's promise (a quartic from the current acceleration starts
+    # softly, so every frame's plan puts the acceleration off by one more step). None: no such plan.
+    continuation: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def commit_s_m(self) -> float:
