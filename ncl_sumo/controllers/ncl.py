@@ -31,7 +31,9 @@ every uncommitted CAV samples profiles that reach its first conflict area at cho
 the speed to cross it (the earliest, then a grid fixed on the simulation clock, so that the slot
 chosen in one frame is on offer in the next), and the cost values the state at a 10 s horizon (position plus the
 distance still to be lost regaining v*), so a car that must yield slows early and meets its
-slot instead of stopping at the line. Every CAV–CAV passage keeps ``separation_s`` [D13]
+slot instead of stopping at the line. Each lattice also holds the vehicle's last plan, continued
+from where it is (:class:`~ncl_sumo.controllers.ncl_frame.Memory` ``last_plan``), so a plan that stays
+the best is executed as made instead of re-started softly every frame. Every CAV–CAV passage keeps ``separation_s`` [D13]
 (``lattice.cav_gap_s``); an uncommitted vehicle plans with ``plan_slack_s`` more around windows
 that may still move (uncommitted CAVs' plans, predicted HVs), not around committed plans or past exits.
 
