@@ -19,8 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-from scipy import stats
+import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -28,6 +27,7 @@ sys.path.insert(0, str(ROOT))
 from ncl_sumo.config import CAV, DriverPopulation, DriverType, Method, RunConfig  # noqa: E402
 from ncl_sumo.errors import UserError  # noqa: E402
 from ncl_sumo.experiments.interaction8 import run_with_routes  # noqa: E402
+from ncl_sumo.experiments.stats import ratio  # noqa: E402
 
 
 def total_delay_s(method: Method, seed: int, population: DriverPopulation, out: Path) -> float:
@@ -53,17 +53,15 @@ def main() -> int:
         return 2
     population = dataclasses.replace(DriverPopulation(), cav=cav)
     out = args.out or Path(tempfile.mkdtemp(prefix="cav_theta_"))
-    ncl = np.array([total_delay_s(Method.NCL, s, population, out) for s in args.seeds])
-    batch = np.array([total_delay_s(Method.BATCH, s, population, out) for s in args.seeds])
-    ratio = ncl / batch
-    half = float(stats.t.ppf(0.975, ratio.size - 1) * ratio.std(ddof=1) / np.sqrt(ratio.size))
+    ncl = pd.Series({s: total_delay_s(Method.NCL, s, population, out) for s in args.seeds})
+    batch = pd.Series({s: total_delay_s(Method.BATCH, s, population, out) for s in args.seeds})
     print(f"CAV theta {tuple(args.theta)}; runs in {out}")
     print("| seed | NCL total delay [s] | Batch total delay [s] | NCL / Batch |")
     print("|---|---|---|---|")
-    for s, a, b in zip(args.seeds, ncl, batch):
-        print(f"| {s} | {a:.2f} | {b:.2f} | {a / b:.3f} |")
-    print(f"NCL / Batch {ratio.mean():.3f} [{ratio.mean() - half:.3f}, {ratio.mean() + half:.3f}] "
-          f"(NCL {ncl.mean():.2f} s, Batch {batch.mean():.2f} s)")
+    for s in args.seeds:
+        print(f"| {s} | {ncl[s]:.2f} | {batch[s]:.2f} | {ncl[s] / batch[s]:.3f} |")
+    # the estimate REPORT.md's F6 uses: the per-seed ratio, its mean and 95 % t interval
+    print(f"NCL / Batch {ratio(ncl, batch).fmt(3)} (NCL {ncl.mean():.2f} s, Batch {batch.mean():.2f} s)")
     return 0
 
 

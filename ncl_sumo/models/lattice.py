@@ -177,11 +177,11 @@ def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np.nd
     slots, n_slots = _slot_arrivals(egos, cfg)
     parts += [_Part(q.owner, q.place + count[q.owner], q.s, q.v, q.a) for q in slots]
     count = count + n_slots
-    for i, e in enumerate(egos):
-        if e.continuation is not None:
-            s, v, a = e.continuation
-            parts.append(_Part(np.array([i]), np.array([count[i]]), s[None, :], v[None, :], a[None, :]))
-            count[i] += 1
+    kept = [i for i, e in enumerate(egos) if e.continuation is not None]  # one row each: the last plan continued
+    if kept:
+        s, v, a = (np.stack([egos[i].continuation[k] for i in kept]) for k in range(3))  # type: ignore[index]
+        parts.append(_Part(np.array(kept), count[kept], s, v, a))
+        count[kept] += 1
     return parts, count
 
 
