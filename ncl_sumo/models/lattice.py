@@ -21,9 +21,10 @@ pick the lowest cost, widening the sampling when nothing survives, and braking a
   10 s horizon: −(d + (v_ref − v)⁺² / (2 a_max)) / D, d the remaining path, v_ref = v* (a
   follower's leader's end speed if lower), plus 0.1 × the time-mean remaining distance as a
   tie-break; comfort −ō/w over 5 s; safety −min(1/TTC, 1/τ)·τ against the leader over SPEC's
-  1 s evaluation horizon; a tiny acceleration term breaks ties. Crossing traffic is a hard
-  constraint (the window gap), not a cost, so an unconstrained optimum that respects the
-  windows is also the constrained optimum: it is reused.
+  1 s evaluation horizon (no contact within 10 s: 0, as in the HVs' feature); a tiny
+  acceleration term breaks ties. Crossing traffic is a hard constraint (the window gap), not a
+  cost, so an unconstrained optimum that respects the windows is also the constrained optimum:
+  it is reused.
 
 The feasibility checks are named (``CHECKS``, in the order they are applied): ``speed``,
 ``accel``, ``hold_line`` ([D12]), ``static_windows`` (predicted HVs, recent exits), ``curvature``
@@ -492,6 +493,19 @@ def _leader_gap_ok(gap_m: np.ndarray, v_mps: np.ndarray, v_lead_mps: np.ndarray,
     return ~(gap_m < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
 
 
+def leader_risk(gap_m: np.ndarray, closing_mps: np.ndarray, cfg: LatticeConfig) -> np.ndarray:
+    """−f_safe (SPEC §2) against the same-lane leader, per row: max over the samples of
+    min(1/TTC, 1/τ_min) · τ_min, TTC = gap / closing speed at constant velocity; a contact
+    further than ``ttc_horizon_s`` ahead, or none (opening gap), counts 0 — as in the HVs'
+    feature (:func:`ncl_sumo.models.features.inverse_ttc`); touching (gap ≤ 0) counts 1, a NaN
+    gap or speed (the leader off the ego path) 0."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_ttc = np.where(gap_m > 0.0, np.where(closing_mps > 0, closing_mps, 0.0) / gap_m,
+                           np.where(gap_m <= 0.0, np.inf, 0.0))
+    inv_ttc[inv_ttc * cfg.ttc_horizon_s < 1.0] = 0.0
+    return np.minimum(inv_ttc.max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
+
+
 class _Ranked:
     """The candidates of one lattice feasible behind one leader track, in the order of their
     cost (with the leader's terms), and those costs; ``plans``: the plan made of each position,
@@ -614,11 +628,7 @@ class EgoPlanner:
         v_lead = lead.speed_mps[None, :]
         keep = _leader_gap_ok(gap, v, v_lead, cfg, finite=True, v2_mps2=v2)
         n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
-        closing = v[:, :n_safe] - v_lead[:, :n_safe]
-        g = gap[:, :n_safe]
-        inv_ttc = np.where(closing > 0, closing, 0.0) / np.where(g > 0.01, g, np.inf)
-        f_safe = np.minimum(inv_ttc.max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
-        cost = cost + ego.theta[2] * f_safe
+        cost = cost + ego.theta[2] * leader_risk(gap[:, :n_safe], v[:, :n_safe] - v_lead[:, :n_safe], cfg)
         # The speed a follower can still use at the cost horizon is capped by its leader's: the
         # distance lost regaining speed counts up to that speed, not up to v* (else a car behind
         # a standing leader would be paid to creep towards it instead of stopping).

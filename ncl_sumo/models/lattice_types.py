@@ -80,6 +80,7 @@ class LatticeConfig:
     lane_half_width_m: float = 1.6
     tau_min_s: float = 0.5  # SPEC §2
     safety_horizon_s: float = 1.0  # SPEC §2's evaluation horizon H [D4]: TTC is taken over it
+    ttc_horizon_s: float = 10.0  # SPEC §2: no contact within this at constant velocity → 1/TTC = 0
     accel_weight: float = 1e-3  # tie-break only: mean a² over the horizon
 
     def __post_init__(self) -> None:
@@ -130,6 +131,8 @@ class LatticeConfig:
             raise UserError("lattice: need slot_step_s > 0, slot_span_s >= 0, 0 < slot_decel_mps2 <= |accel_min|")
         if not 0 < self.safety_horizon_s <= self.horizon_s:
             raise UserError("lattice: safety_horizon_s must lie in (0, horizon_s]")
+        if not self.ttc_horizon_s > 0:
+            raise UserError("lattice: ttc_horizon_s must be > 0")
 
     @property
     def n_horizon(self) -> int:
