@@ -281,11 +281,11 @@ def test_a_feasible_plan_leaves_candidates_no_check_rejected() -> None:
 
 # --- leader, lateral, reuse, arrival ---------------------------------------------------------
 def test_leader_risk_is_the_feature_s_capped_inverse_ttc_and_zero_beyond_its_horizon() -> None:
-    # Rows: TTC 20 s (beyond 10 s), 5 s, 0.2 s (capped at 1/τ_min), opening, touching, no leader.
-    gap = np.array([[20.0, 20.0], [10.0, 10.0], [2.0, 2.0], [5.0, 5.0], [0.0, 0.0], [np.nan, np.nan]])
-    closing = np.array([[1.0, 1.0], [2.0, 2.0], [10.0, 10.0], [-1.0, -1.0], [0.0, 0.0], [1.0, 1.0]])
+    # Rows: TTC 20 s (beyond 10 s), 5 s, 0.2 s (capped at 1/τ_min), opening, no leader.
+    gap = np.array([[20.0, 20.0], [10.0, 10.0], [2.0, 2.0], [5.0, 5.0], [np.nan, np.nan]])
+    closing = np.array([[1.0, 1.0], [2.0, 2.0], [10.0, 10.0], [-1.0, -1.0], [1.0, 1.0]])
     risk = leader_risk(gap, closing, CFG)
-    assert risk.tolist() == pytest.approx([0.0, 0.2 * CFG.tau_min_s, 1.0, 0.0, 1.0, 0.0])
+    assert risk.tolist() == pytest.approx([0.0, 0.2 * CFG.tau_min_s, 1.0, 0.0, 0.0])
     assert leader_risk(np.array([[5.0, 5.0]]), np.array([[np.nan, np.nan]]), CFG)[0] == 0.0
     # The worst sample counts: a contact within the horizon at the second sample only.
     assert leader_risk(np.array([[20.0, 8.0]]), np.array([[1.0, 1.0]]), CFG)[0] == pytest.approx(CFG.tau_min_s / 8.0)

@@ -497,11 +497,10 @@ def leader_risk(gap_m: np.ndarray, closing_mps: np.ndarray, cfg: LatticeConfig) 
     """−f_safe (SPEC §2) against the same-lane leader, per row: max over the samples of
     min(1/TTC, 1/τ_min) · τ_min, TTC = gap / closing speed at constant velocity; a contact
     further than ``ttc_horizon_s`` ahead, or none (opening gap), counts 0 — as in the HVs'
-    feature (:func:`ncl_sumo.models.features.inverse_ttc`); touching (gap ≤ 0) counts 1, a NaN
-    gap or speed (the leader off the ego path) 0."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv_ttc = np.where(gap_m > 0.0, np.where(closing_mps > 0, closing_mps, 0.0) / gap_m,
-                           np.where(gap_m <= 0.0, np.inf, 0.0))
+    feature (:func:`ncl_sumo.models.features.inverse_ttc`). For rows that keep the leader gap
+    (every gap ≥ ``min_gap_m`` > 0, or NaN where the leader is off the ego path: 0); a gap under
+    1 cm counts as no contact too, which no such row has."""
+    inv_ttc = np.where(closing_mps > 0, closing_mps, 0.0) / np.where(gap_m > 0.01, gap_m, np.inf)
     inv_ttc[inv_ttc * cfg.ttc_horizon_s < 1.0] = 0.0
     return np.minimum(inv_ttc.max(1), 1.0 / cfg.tau_min_s) * cfg.tau_min_s
 
@@ -627,8 +626,10 @@ class EgoPlanner:
         gap = lead.rear_s_m[None, :] - s
         v_lead = lead.speed_mps[None, :]
         keep = _leader_gap_ok(gap, v, v_lead, cfg, finite=True, v2_mps2=v2)
-        n_safe = int(round(cfg.safety_horizon_s / cfg.step_s)) + 1
-        cost = cost + ego.theta[2] * leader_risk(gap[:, :n_safe], v[:, :n_safe] - v_lead[:, :n_safe], cfg)
+        # The leader's terms only for the rows that keep the gap (their gaps are >= min_gap or NaN).
+        rows, cost, v = rows[keep], cost[keep], v[keep]
+        n_safe = cfg.n_safety
+        cost = cost + ego.theta[2] * leader_risk(gap[keep, :n_safe], v[:, :n_safe] - v_lead[:, :n_safe], cfg)
         # The speed a follower can still use at the cost horizon is capped by its leader's: the
         # distance lost regaining speed counts up to that speed, not up to v* (else a car behind
         # a standing leader would be paid to creep towards it instead of stopping).
@@ -637,7 +638,7 @@ class EgoPlanner:
             v_end = v[:, k]
             lag = lambda ref: np.maximum(ref - v_end, 0.0) ** 2 / (2.0 * cfg.accel_max_mps2)  # noqa: E731
             cost = cost + ego.theta[0] * (lag(v_lead_end) - lag(ego.vstar_mps)) / max(ego.path.length_m, 1.0)
-        return rows[keep], cost[keep]
+        return rows, cost
 
     def _select(self, c: _Candidates, occ: Occupancy) -> Plan | None:
         r = self._ranked(c, occ.leader)

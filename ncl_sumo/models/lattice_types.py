@@ -134,6 +134,11 @@ class LatticeConfig:
         if not self.ttc_horizon_s > 0:
             raise UserError("lattice: ttc_horizon_s must be > 0")
 
+    @functools.cached_property
+    def n_safety(self) -> int:
+        """Grid samples within the safety horizon (from t = 0)."""
+        return int(round(self.safety_horizon_s / self.step_s)) + 1
+
     @property
     def n_horizon(self) -> int:
         """Grid index of the cost horizon's end."""
