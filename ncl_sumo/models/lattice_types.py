@@ -3,9 +3,9 @@ state, what others occupy (zones, reservations, a leader's track), plans and the
 conflict-area windows, and the window arithmetic shared by every caller."""
 from __future__ import annotations
 
-import functools
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -14,6 +14,27 @@ from ncl_sumo.errors import UserError
 from ncl_sumo.geometry import Path
 
 _TOL = 1e-3
+
+
+class _cached:
+    """``functools.cached_property`` without its lock: Python 3.11 takes an RLock on the first
+    access of each instance, and the game makes tens of thousands of plans and reservations per
+    run, each read once or twice (about 2 % of NCL's decision time). Not thread-safe; nothing here
+    shares a plan between threads."""
+
+    def __init__(self, func: Callable[[Any], Any]) -> None:
+        self.func, self.attr, self.__doc__ = func, func.__name__, func.__doc__
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.attr = name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            return self
+        value = self.func(obj)
+        obj.__dict__[self.attr] = value  # an instance attribute from now on: the descriptor is not asked again
+        return value
+
 # np.clip of a float array with both bounds is this ufunc (numpy/_core/_methods.py:_clip); called
 # directly it skips the Python wrapper.
 _clip = getattr(getattr(np, "_core", None), "umath", np).clip
@@ -134,7 +155,7 @@ class LatticeConfig:
         if not self.ttc_horizon_s > 0:
             raise UserError("lattice: ttc_horizon_s must be > 0")
 
-    @functools.cached_property
+    @_cached
     def n_safety(self) -> int:
         """Grid samples within the safety horizon (from t = 0)."""
         return int(round(self.safety_horizon_s / self.step_s)) + 1
@@ -144,14 +165,14 @@ class LatticeConfig:
         """Grid index of the cost horizon's end."""
         return int(round(self.horizon_s / self.step_s))
 
-    @functools.cached_property
+    @_cached
     def cost_index(self) -> int | None:
         """Grid index of ``cost_horizon_s`` (None if it is not a grid time); cached, the planner
         asks for it per candidate batch and per leader."""
         k = int(np.argmin(np.abs(self.t_s - self.cost_horizon_s)))
         return k if abs(float(self.t_s[k]) - self.cost_horizon_s) < 1e-9 else None
 
-    @functools.cached_property
+    @_cached
     def t_s(self) -> np.ndarray:
         """(N,) the planning grid [s]: every step up to horizon_s, then every tail_step_s."""
         head = np.arange(self.n_horizon + 1) * self.step_s
@@ -189,17 +210,17 @@ class Reservations:
         return int(self.zone.size)
 
     # Derived once per set (the game asks many candidates and plans about the same set).
-    @functools.cached_property
+    @_cached
     def exit_plus_gap(self) -> np.ndarray:
         """(k,) when the ego may enter after each window: its exit plus the gap."""
         return self.t_exit_s + self.gap_s
 
-    @functools.cached_property
+    @_cached
     def ended(self) -> np.ndarray:
         """(k,) windows that ended before now."""
         return self.t_exit_s <= 0.0
 
-    @functools.cached_property
+    @_cached
     def rows(self) -> list[tuple[int, float, float, float, bool]]:
         """Per window (zone, exit + gap, gap, t_enter, ended) in plain Python values."""
         return list(zip(self.zone.tolist(), self.exit_plus_gap.tolist(), self.gap_s.tolist(), self.t_enter_s.tolist(),
@@ -328,12 +349,12 @@ class Plan:
     def window(self, key: Hashable) -> tuple[float, float] | None:
         return self.window_of.get(key)
 
-    @functools.cached_property
+    @_cached
     def windows_list(self) -> list[list[float]]:
         """``windows_s`` as plain lists (for :func:`separated_one`)."""
         return self.windows_s.tolist()
 
-    @functools.cached_property
+    @_cached
     def window_of(self) -> dict[Hashable, tuple[float, float]]:
         """zone key → (t_enter, t_exit) (the game looks windows up many times per plan)."""
         return {k: (float(w[0]), float(w[1])) for k, w in zip(self.zone_keys, self.windows_s)}
