@@ -747,3 +747,22 @@ def test_a_frame_hands_its_plans_on_and_the_next_frame_continues_them() -> None:
     assert cont["b0"] is None
     assert cont["a0"] is not None and cont["a0"][0][0] == pytest.approx(S["a0"][0])
     assert cont["a0"][1][:10] == pytest.approx(np.asarray(made[2])[1:11], abs=1e-9)
+
+
+def test_a_committed_car_standing_past_its_line_waits_the_full_separation_for_a_slow_cav() -> None:
+    """A committed car a fallback left standing past its hold line has no plan that both waits
+    and keeps moving inside the junction [D12]; relaxing the separation to the CAV ahead of it
+    in the committed order (which never waits for it) let it merge 0.80 s behind one held up
+    by a conservative HV (Case 3a, seed 3). Standing, it waits instead: nothing stops by it."""
+    area = CROSS.junctions[0].conflicts[0]
+    sep = GameConfig().lattice.cav_gap_s
+    sim = Sim(CROSS, NCLController(CROSS))
+    sim.add("hv", A, area.s_out_a_m + L + 0.5, 1.0, cav=False)  # just past the area, at 1 m/s
+    sim.add("a0", A, area.s_in_a_m - 0.3, 1.0)  # behind it: crosses at about 1 m/s
+    sim.add("b0", B, B.junction_in_s_m + 0.5, 0.0)  # standing inside the junction, short of the area
+    sim.run(15.0)
+    assert not any(any_overlap(w) for w in sim.worlds)
+    b0 = sim.trajectory("b0")
+    assert first_time(b0, area.s_in_b_m) < 15.0  # it does go
+    assert sim.pets().pet_s.min() >= sep - DT
+    assert sim.events.get("separation_relaxed", 0) == 0

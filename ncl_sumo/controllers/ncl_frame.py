@@ -313,12 +313,22 @@ class Frame:
         keeps half of it, else none (entering only after the other has left). Braking hard
         instead would stop it inside the junction, where it blocks every stream it crosses
         (on a skewed net a late exit of the car ahead left 0.1 s too little, and such stops
-        became gridlocks). Counted as ``separation_relaxed``; a real overlap still falls back."""
+        became gridlocks). Counted as ``separation_relaxed``; a real overlap still falls back.
+
+        A vehicle already standing (below ``stop_speed_mps``) stops nothing by waiting: it
+        keeps the full separation to other CAVs' plans, which are ahead of it in the committed
+        order and so never wait for it (module docstring, Liveness), and relaxes only the
+        static windows (predicted HVs, past exits), where an HV may be waiting for it; with no
+        such plan it stands (its fallback) until one exists. Relaxed against a CAV, a car that
+        a fallback had stopped past its line merged 0.80 s behind the CAV ahead, which was late
+        behind a conservative HV (Case 3a, half conservative HVs, seed 3)."""
+        standing = self.w.speed_mps[i] < self.lat.stop_speed_mps
         for scale in (0.5, 0.0):
             st = self.statics[i]
             relaxed_static = Reservations(st.zone, st.t_enter_s, st.t_exit_s, st.gap_s * scale)
             q = EgoPlanner(self.planners[i].ego, relaxed_static, self.lat).plan(
-                Occupancy(Reservations(res.zone, res.t_enter_s, res.t_exit_s, res.gap_s * scale), lead))
+                Occupancy(res if standing else Reservations(res.zone, res.t_enter_s, res.t_exit_s, res.gap_s * scale),
+                          lead))
             if not q.fallback:
                 self.relaxed.add(i)
                 return q
