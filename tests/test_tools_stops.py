@@ -39,3 +39,12 @@ def test_cavs_are_binned_by_delay_with_their_stops_and_level_changes(tmp_path):
 def test_a_directory_without_runs_is_one_line_and_exit_2(tmp_path):
     p = subprocess.run([sys.executable, str(TOOL), str(tmp_path)], capture_output=True, text=True)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
+
+
+def test_a_car_through_two_junctions_counts_once(tmp_path):
+    _run(tmp_path, "a", "ncl", [("c1", 11.0, [4.0, 3.0], [0, 0])])
+    veh_csv = tmp_path / "case1" / "runs" / "a" / "vehicles.csv"
+    veh = pd.read_csv(veh_csv)
+    pd.concat([veh, veh[veh.veh_id == "c1"]]).to_csv(veh_csv, index=False)  # one row per (vehicle, stream)
+    out = subprocess.run([sys.executable, str(TOOL), str(tmp_path)], capture_output=True, text=True, check=True).stdout
+    assert [c.strip() for c in out.splitlines()[-1].split("|")[1:-1]][2] == "1, 0, 0.0"

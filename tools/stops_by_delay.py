@@ -21,26 +21,32 @@ from pathlib import Path
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
 from safety_table import STOP_MPS  # noqa: E402
+
+from ncl_sumo.metrics.efficiency import completed_trips  # noqa: E402
 
 BINS_S = (-1e9, 2.0, 5.0, 10.0, 20.0, 1e9)
 
 
 def run_table(run_dir: Path) -> pd.DataFrame:
-    """One row per CAV that completed the study area: delay [s], stopped, level changes."""
-    veh = pd.read_csv(run_dir / "vehicles.csv")
-    veh = veh[veh["is_cav"].astype(bool) & veh["arrived_s"].notna()].set_index("veh_id")
+    """One row per CAV that completed the study area: delay [s] (``completed_trips``, the
+    metrics' own), stopped, level changes."""
+    veh = pd.read_csv(run_dir / "vehicles.csv")  # one row per (vehicle, stream)
+    cavs = set(veh.loc[veh["is_cav"].astype(bool), "veh_id"].astype(str))
+    trips = completed_trips(veh)
+    trips = trips[trips["veh_id"].isin(cavs)].set_index("veh_id")
     traj = pd.read_csv(run_dir / "trajectories.csv", usecols=["veh_id", "speed_mps", "level_k"])
-    traj = traj[traj["veh_id"].isin(veh.index)]
+    traj = traj[traj["veh_id"].astype(str).isin(trips.index)]
     slowest = traj.groupby("veh_id")["speed_mps"].min()
     levels = traj[traj["level_k"] >= 0].groupby("veh_id")["level_k"]
     changes = levels.apply(lambda k: int((k.diff().fillna(0) != 0).sum()))
     return pd.DataFrame({
-        "delay_s": veh["arrived_s"] - veh["depart_s"] - veh["path_length_m"] / veh["vstar_mps"],
-        "stopped": slowest.reindex(veh.index) < STOP_MPS,
-        "level_changes": changes.reindex(veh.index).fillna(0),
+        "delay_s": trips["delay_s"],
+        "stopped": slowest.reindex(trips.index) < STOP_MPS,
+        "level_changes": changes.reindex(trips.index).fillna(0),
     })
 
 
