@@ -47,7 +47,7 @@ LENGTH = 4.5  # Ego's default vehicle length [m]
 BLOCKED = Reservations.of([0], [-np.inf], [np.inf], [CFG.cav_gap_s])  # somebody stays in the zone
 
 
-def drive(ego: Ego, steps: int, windows=None, leader=None):
+def drive(ego: Ego, steps: int, windows=None, leader=None, cfg: LatticeConfig = CFG):
     """Execute first steps for ``steps`` frames. ``windows(k)`` / ``leader(k)`` give the
     occupancy at frame k. Returns arrays t, s, v, a, d and the plans."""
     s, v, a, d, dd, ddd = ego.s_m, ego.v_mps, ego.a_mps2, ego.d_m, ego.dd_mps, ego.ddd_mps2
@@ -58,7 +58,7 @@ def drive(ego: Ego, steps: int, windows=None, leader=None):
         e = Ego(ego.path, s, v, a, d, dd, ddd, ego.vstar_mps, ego.theta, ego.length_m, ego.zones, ego.junction_out_s_m,
                 ego.stop_points_m, ego.follow_speeds_mps, rear, ego.junction_in_s_m, ego.clock_s + k * DT)
         occ = Occupancy(windows(k) if windows else Reservations(), lead)
-        p = plan_trajectory(e, occ)
+        p = plan_trajectory(e, occ, cfg)
         plans.append(p)
         s, v, a, d, dd, ddd = p.s_m[1], p.v_mps[1], p.a_mps2[1], p.d_m[1], p.dd_mps[1], p.ddd_mps2[1]
         out.append(((k + 1) * DT, s, v, a, d))
@@ -526,3 +526,40 @@ def test_the_last_plan_continued_is_a_candidate() -> None:
     assert p.cost <= float(cand.cost[row].min()) + 1e-12
     without = EgoPlanner(dataclasses.replace(nxt, continuation=None), None, CFG).plan()
     assert p.cost <= without.cost + 1e-12
+
+
+# --- where a waiting car stands (lattice.slot_rest_m, off by default) -------------------------
+REST = dataclasses.replace(CFG, slot_rest_m=1.0)
+
+
+def test_a_slot_profile_that_waits_is_flagged_only_when_it_waits_short_of_the_stop_point() -> None:
+    from ncl_sumo.models.lattice import _rests_short
+
+    lim = SpeedLimits(VSTAR, CFG.accel_max_mps2, CFG.slot_decel_mps2)
+    # From 4 m/s, arriving 6 m ahead at 12 s: brake to rest (4 m), stand, go; 10 m ahead: brake
+    # to a 0.14 m/s crawl; 5 s: only slow down to above the crawl speed.
+    prof = arrival_profiles(np.array([6.0, 10.0, 10.0]), 4.0, np.array([12.0, 12.0, 5.0]), lim)
+    assert prof.valid.all() and prof.v_mps[0, 1] == 0.0
+    assert 0.0 < prof.v_mps[1, 1] < REST.slot_crawl_mps < prof.v_mps[2, 1]
+    brake_d = (4.0**2 - prof.v_mps[:, 1] ** 2) / (2.0 * REST.slot_decel_mps2)
+    far = _rests_short(prof, np.full(3, 9.5), REST)  # the stop point 9.5 m ahead: they wait 5.5 / 1.5 m short
+    near = _rests_short(prof, brake_d + 0.5 * REST.slot_rest_m, REST)
+    assert far.tolist() == [True, True, False] and near.tolist() == [False, False, False]
+    assert not _rests_short(prof, np.full(3, 9.5), CFG).any()  # the default: anywhere
+
+
+@pytest.mark.parametrize("rest", [True, False])
+def test_a_car_standing_short_of_its_line_moves_up_to_it_while_it_waits(rest: bool) -> None:
+    """Standing 6 m short of its stop point with the area taken for 8 s: with ``slot_rest_m``
+    the car waits (stands or crawls below the HV norm's 0.5 m/s) only within it of its stop
+    point, where the HV norm sees it waiting (within 3 m of the entry), then crosses; by default
+    it waits where it stands, for a run-up."""
+    cfg = REST if rest else CFG
+    stop = ZONE.s_in_m - CFG.zone_margin_m - CFG.stop_margin_m
+    ego = Ego(ROAD, stop - 6.0, 0.0, zones=(ZONE,), junction_out_s_m=ZONE.s_out_m + 5.0, junction_in_s_m=ZONE.s_in_m)
+    t, s, v, a, d, plans = drive(ego, 120, windows=lambda k: Reservations.of([0], [-np.inf], [8.0 - k * DT], [CFG.cav_gap_s]),
+                                 cfg=cfg)
+    assert not any(p.fallback for p in plans)
+    waiting = (v < REST.slot_crawl_mps) & (t > 3.0) & (s < ZONE.s_in_m)
+    assert waiting.any() and (s[waiting].min() >= stop - REST.slot_rest_m - 0.05) == rest
+    assert first_time(t, s, ZONE.s_in_m) >= 8.0 + CFG.cav_gap_s - 0.05 and s[-1] > ZONE.s_out_m

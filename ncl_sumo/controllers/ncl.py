@@ -251,7 +251,10 @@ class NCLController:
             if s_m >= z.s_in_m:
                 continue
             for owner, a, b, g, yields, claim, held_for in rows.get((z.key, other), ()):
-                if owner == vid or (yields and (committed or vid in held_for)) or claim_s >= claim:
+                # An HV that may still stop at its entry is left to stop there (with
+                # hv_at_area_blocks: unless it is at the area already, its window begun)
+                ahead = a > -np.inf or not self.cfg.hv_at_area_blocks
+                if owner == vid or (yields and ahead and (committed or vid in held_for)) or claim_s >= claim:
                     continue
                 z_idx.append(k)
                 te.append(a)

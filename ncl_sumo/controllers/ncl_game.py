@@ -23,7 +23,9 @@ class GameConfig:
     min_distance_m: float = 1.0  # O sums 1 / max(d̄, this)
     exit_memory_s: float = 10.0  # how long a conflict-area exit is remembered for the gap
     # a stream whose front CAV waited (below waiting_speed_mps) this long goes first (inf: off); below the 10 s after
-    # which a vehicle standing inside a junction counts as blocked (SPEC §7 deadlocks)
+    # which a vehicle standing inside a junction counts as blocked (SPEC §7 deadlocks). Every firing re-orders
+    # streams whose cars then brake: with 15 s plans (300 veh/h, 10 seeds) 4 s stopped 14.2 % of NCL's CAVs,
+    # 8 s 8.4 %, 12 s 7.6 % (docs/results/README.md, "15 s plans")
     starvation_s: float = 8.0
     waiting_speed_mps: float = 0.5  # slower than this counts as waiting, for starvation_s
     per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
@@ -54,6 +56,13 @@ class GameConfig:
     # at 100 veh/h, significantly; docs/results/README.md).
     plan_slack_s: float = 0.2
     lattice: LatticeConfig = field(default_factory=LatticeConfig)
+
+    # An HV that can still stop at its junction entry but is within hv_margin_m of a conflict area
+    # already (standing at its line) is planned around even by committed CAVs and by those the
+    # norm holds it for. On the skewed net two lanes' paths cross 0.5 m past the stop line, and a
+    # committed CAV that set off across the nose of an HV standing at its line touched it (CL,
+    # ROP 0.6, seed 2, 15 s plans; docs/results/README.md). Off by default: not yet swept at the defaults.
+    hv_at_area_blocks: bool = False
 
     def __post_init__(self) -> None:
         if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0 \

@@ -10,7 +10,7 @@ pick the lowest cost, widening the sampling when nothing survives, and braking a
   longer than 5 s), following quintics that end at the leader's speed at the required gap, and
   [D14] slot profiles (:mod:`ncl_sumo.models.arrival`) that reach the first conflict area at a
   chosen time with the speed to cross it; a standing vehicle also samples wait-then-go. All
-  continue at their end speed on one 10 s grid (Δt = 0.1 s for the first 5 s). Lateral:
+  continue at their end speed on one 10 s grid (Δt = 0.1 s for the first 5 s, then 0.5 s). Lateral:
   quintics from the offset back to zero.
 - Feasible: a ∈ [−4, 2] m/s², v ∈ [0, v*], the curvature limit, no stop inside the junction
   after the first conflict area ([D12]), a safe distance to the same-lane leader's track
@@ -93,10 +93,16 @@ class _Candidates:
 CHECKS = ("speed", "accel", "hold_line", "static_windows", "curvature", "leader_gap", "plan_windows")
 
 
+def _line_stop_m(ego: Ego, cfg: LatticeConfig) -> float:
+    """Where the ego stops to wait before the junction: ``stop_margin_m`` short of its hold line
+    as the planner deems a zone entered."""
+    return ego.hold_s_m(cfg.zone_margin_m) - (cfg.stop_margin_m - cfg.zone_margin_m)
+
+
 def _stop_points(ego: Ego, cfg: LatticeConfig, wide: bool) -> np.ndarray:
     # Only before the first conflict area: a stop before a later one lies past the first one's
     # entry, inside the junction, where [D12] rejects every stop anyway.
-    stops = [ego.hold_s_m(cfg.zone_margin_m) - (cfg.stop_margin_m - cfg.zone_margin_m)] if ego.zones else []
+    stops = [_line_stop_m(ego, cfg)] if ego.zones else []
     stops += list(ego.stop_points_m)
     if wide:
         n = int(cfg.wide_stop_range_m / cfg.wide_stop_step_m + 1e-9)
@@ -140,6 +146,9 @@ def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np
         d, v0, earliest = np.repeat(d1, n_t), np.repeat(v1, n_t), np.repeat(first, n_t)
         prof = arrival_profiles(d, v0, times.ravel(), lim, earliest)
         valid = prof.valid
+        if np.isfinite(cfg.slot_rest_m):
+            stop_d = np.array([_line_stop_m(egos[i], cfg) - egos[i].s_m for i in idx])
+            valid = valid & ~_rests_short(prof, np.repeat(stop_d, n_t), cfg)
         if not valid.any():
             continue
         # Only the valid profiles are evaluated (rows are independent).
@@ -150,6 +159,20 @@ def _slot_arrivals(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np
         count[idx] = per.sum(1)
         parts.append(_Part(owner, (per.cumsum(1) - 1)[per], s, v, a))
     return parts, count
+
+
+def _rests_short(prof: Profiles, stop_d_m: np.ndarray, cfg: LatticeConfig) -> np.ndarray:
+    """(K,) slot profiles that wait — stand or crawl, slower than ``cfg.slot_crawl_mps`` — from a
+    point more than ``cfg.slot_rest_m`` short of the stop point ``stop_d_m`` ahead. A car that
+    must wait does so at its line: the HV norm (:mod:`ncl_sumo.models.hv_rules`) counts a car as
+    waiting, hence as a claimant the HVs yield to, only within its ``waiting_zone_m`` (3 m) of
+    the junction entry. Waiting where the brake ended (5 m short, for a run-up to cross at
+    speed) hid the CAV from the norm, and it waited 30 s for HV after HV (nets sweep, 15 s
+    plans, CL ROP 0.6: skewed seed 3, four-arm two-lane seed 1)."""
+    v0, vm, acc = prof.v_mps[:, 0], prof.v_mps[:, 1], np.abs(prof.acc_mps2[:, 0])
+    wait = (prof.dur_s[:, 1] > 0.0) & (vm < cfg.slot_crawl_mps)
+    start_d = np.where(wait & (acc > 0.0), np.abs(v0**2 - vm**2) / (2.0 * np.maximum(acc, _TOL)), 0.0)
+    return wait & (stop_d_m - start_d > cfg.slot_rest_m)
 
 
 def _slot_times(earliest_s: np.ndarray, clock_s: np.ndarray, n_t: int, step_s: float) -> np.ndarray:
@@ -188,11 +211,25 @@ def _extra_rows(egos: list[Ego], cfg: LatticeConfig) -> tuple[list[_Part], np.nd
 
 def _delayed_starts(ego: Ego, cfg: LatticeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """(K, N) s, v, a of a standing ego's wait-then-go candidates: at rest until each start
-    delay, then a quartic from rest to v* (None unless the ego stands)."""
-    if ego.v_mps >= cfg.stop_speed_mps or not cfg.start_delays_s or not cfg.start_horizons_s:
+    delay, then a quartic from rest to v* (None unless the ego stands where it may wait: see
+    :func:`_may_wait_here`)."""
+    if ego.v_mps >= cfg.stop_speed_mps or not cfg.start_delays_s or not cfg.start_horizons_s \
+            or not _may_wait_here(ego, cfg):
         return None
     s, v, a = _start_profiles(cfg, float(ego.vstar_mps))
     return ego.s_m + s, v, a
+
+
+def _may_wait_here(ego: Ego, cfg: LatticeConfig) -> bool:
+    """Whether a standing ego may plan to wait where it stands (wait-then-go): within
+    ``cfg.slot_rest_m`` of its stop point before the junction or of a stop behind its leader, or
+    anywhere without a junction ahead. Elsewhere waiting with a run-up beats creeping up to the
+    line (no single candidate creeps, waits and goes), so the car stayed short of the line,
+    out of the HV norm's sight (:func:`_rests_short`)."""
+    if not np.isfinite(cfg.slot_rest_m) or not ego.zones or not np.isfinite(ego.junction_out_s_m):
+        return True
+    stops = [_line_stop_m(ego, cfg), *ego.stop_points_m]
+    return any(x - ego.s_m <= cfg.slot_rest_m for x in stops)
 
 
 @functools.lru_cache(maxsize=64)

@@ -50,6 +50,8 @@ class LatticeConfig:
     # regaining v* from its end speed ((v* − v)² / (2 a_max)): valued at 5 s by position alone,
     # a car that must wait hurries to the stop line and stands there, then needs 5–6 s of free
     # time to cross from rest (measured on the bundled net); the game's d̄ uses the same horizon.
+    # 15 s plans (lookahead, cost horizon and slot span) stop fewer cars but hold a follower 4.6 m
+    # behind a slower leader (docs/results/README.md, "15 s plans"); not the default.
     cost_horizon_s: float = 10.0
     progress_weight: float = 0.1  # weight of the time-mean remaining distance beside the end state's
     lookahead_s: float = 10.0  # grid on which plans are checked and kept (stops may take longer)
@@ -69,6 +71,11 @@ class LatticeConfig:
     slot_step_s: float = 0.5
     slot_span_s: float = 10.0
     slot_decel_mps2: float = DECEL_MPS2  # Table 2's "decelerate": how hard a slot profile may slow down
+    # A car may plan to wait (stand, or crawl slower than slot_crawl_mps, the HV norm's waiting
+    # speed) only this close to its stop point (lattice._rests_short, _may_wait_here; inf: anywhere,
+    # the default). With 15 s plans 1 m removed the nets' CL deadlocks (docs/results/README.md).
+    slot_rest_m: float = float("inf")
+    slot_crawl_mps: float = 0.5
     # A standing vehicle also samples "wait, then go to v*" (not in the paper): without it a
     # waiting vehicle's only plans are to stay put or go now, so it can never claim a later
     # slot in a conflicting stream's flow and the game could starve it.
@@ -148,8 +155,10 @@ class LatticeConfig:
     def _check_horizons(self) -> None:
         if not self.horizon_s <= self.cost_horizon_s <= self.lookahead_s + 1e-9 or self.cost_index is None:
             raise UserError("lattice: cost_horizon_s must be a grid time in [horizon_s, lookahead_s]")
-        if self.slot_step_s <= 0 or self.slot_span_s < 0 or not 0 < self.slot_decel_mps2 <= -self.accel_min_mps2:
-            raise UserError("lattice: need slot_step_s > 0, slot_span_s >= 0, 0 < slot_decel_mps2 <= |accel_min|")
+        if self.slot_step_s <= 0 or self.slot_span_s < 0 or not 0 < self.slot_decel_mps2 <= -self.accel_min_mps2 \
+                or not self.slot_rest_m >= 0 or not self.slot_crawl_mps >= 0:
+            raise UserError("lattice: need slot_step_s > 0, slot_span_s >= 0, 0 < slot_decel_mps2 <= |accel_min|, "
+                            "slot_rest_m, slot_crawl_mps >= 0")
         if not 0 < self.safety_horizon_s <= self.horizon_s:
             raise UserError("lattice: safety_horizon_s must lie in (0, horizon_s]")
         if not self.ttc_horizon_s > 0:
