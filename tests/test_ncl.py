@@ -766,3 +766,29 @@ def test_a_committed_car_standing_past_its_line_waits_the_full_separation_for_a_
     assert first_time(b0, area.s_in_b_m) < 15.0  # it does go
     assert sim.pets().pet_s.min() >= sep - DT
     assert sim.events.get("separation_relaxed", 0) == 0
+
+
+@pytest.mark.parametrize("blocks", [False, True])
+def test_an_hv_standing_at_its_line_inside_an_area_blocks_a_committed_cav_only_when_set(
+        blocks: bool) -> None:
+    """Found with 15 s plans on the skewed net (CL, ROP 0.6, seed 2): a conflict area begins
+    before one path's junction entry, and a committed CAV set off across the nose of an HV
+    standing at its line, inside that area (it could still stop at its entry, so the CAV left it
+    to wait there). ``hv_at_area_blocks``: an HV whose window has begun is planned around."""
+    b_near = make_stream("b", line(0, -40, 0, 40), 39.5, 43.2)  # its entry 0.5 m past the area's start
+    scen = scenario([A, b_near], [(0, 1)])
+    ctrl = NCLController(scen, config=GameConfig(hv_at_area_blocks=blocks))
+    zone_a = [r for r in ctrl.zones[A.stream_id] if r[3] == b_near.stream_id][0]
+    zone_b = [r for r in ctrl.zones[b_near.stream_id] if r[3] == A.stream_id][0]
+    sim = Sim(scen, ctrl)
+    sim.add("hv", b_near, b_near.junction_in_s_m - 0.3, 0.0, cav=False)  # standing at its line, in the area
+    sim.add("cav", A, zone_a[1] - 1.0, 2.0)  # committed: cannot stop before the area
+    sim.step(0.0)
+    w = sim.worlds[-1]
+    vehs = [ctrl.vehicle(w, i) for i in range(w.n)]
+    assert zone_b[1] <= float(w.s_m[0]) < b_near.junction_in_s_m  # in the area, yet it can stop at its entry
+    rows = ctrl.static_rows(w, vehs, np.array([False, True]), np.zeros(2, dtype=bool), ctrl.memory.exits)
+    res = ctrl.static_for("cav", float(w.s_m[1]), vehs[1], rows, {"hv": False, "cav": True}, committed=True)
+    assert res.size == (1 if blocks else 0)
+    if blocks:
+        assert res.t_enter_s[0] == -np.inf and res.t_exit_s[0] == np.inf  # standing there: for good

@@ -57,10 +57,10 @@ class GameConfig:
     plan_slack_s: float = 0.2
     lattice: LatticeConfig = field(default_factory=LatticeConfig)
 
-    # An HV that can still stop at its junction entry but is within hv_margin_m of a conflict area
-    # already (standing at its line) is planned around even by committed CAVs and by those the
-    # norm holds it for. On the skewed net two lanes' paths cross 0.5 m past the stop line, and a
-    # committed CAV that set off across the nose of an HV standing at its line touched it (CL,
+    # An HV that can still stop at its junction entry but whose window at a conflict area has begun
+    # (moving: within hv_margin_m of it; standing: inside it, where an area begins before the entry)
+    # is planned around even by committed CAVs and by those the norm holds it for. On the skewed net
+    # a committed CAV that set off across the nose of an HV standing at its line touched it (CL,
     # ROP 0.6, seed 2, 15 s plans; docs/results/README.md). Off by default: not yet swept at the defaults.
     hv_at_area_blocks: bool = False
 
