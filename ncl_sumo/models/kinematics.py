@@ -326,3 +326,23 @@ def find_leaders(table: PathTable, path_idx: np.ndarray, x_m: np.ndarray, y_m: n
     leader[f[first]] = ld[first]
     s_on[f[first]] = s_l[first]
     return leader, s_on
+
+
+def offtracking_m(path: Path, s_from_m: float, s_to_m: float, params: TrackingParams = TrackingParams(),
+                  speeds_mps: tuple[float, ...] = (1.0, 2.0, 4.0)) -> float:
+    """The largest lateral offset [m] of a vehicle tracking ``path`` [D3] from ``s_from_m`` (on
+    the path, aligned with it) to ``s_to_m`` at each constant speed of ``speeds_mps``, no turn
+    action: where the path is tighter than ``params.max_curvature_1pm`` the yaw-rate cap makes
+    the car run wide (on the bundled skewed net's 70° corners, κ up to 0.36 1/m: 0.6–0.7 m)."""
+    table = PathTable([path])
+    worst = 0.0
+    for v in speeds_mps:
+        xy, h = path.to_cartesian(np.array([s_from_m]), np.array([0.0]))
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        x, y, yaw = xy[:, 0].copy(), xy[:, 1].copy(), np.atleast_1d(np.asarray(h, dtype=float)).copy()
+        s, d, vv = np.array([s_from_m]), np.array([0.0]), np.array([v])
+        idx, zero = np.zeros(1, dtype=int), np.zeros(1)
+        for _ in range(int(np.ceil((s_to_m - s_from_m) / (v * params.dt_s))) + 1):
+            x, y, vv, yaw, s, d, _ = tracked_step(table, idx, x, y, vv, yaw, s, d, zero, zero, vv, params)
+            worst = max(worst, float(abs(d[0])))
+    return worst

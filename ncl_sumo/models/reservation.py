@@ -23,6 +23,7 @@ import shapely
 from ncl_sumo.config import BRAKE_MPS2, SEPARATION_S
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, arrival_profiles, earliest_arrival_s
+from ncl_sumo.models.kinematics import TrackingParams, offtracking_m
 from ncl_sumo.world import Junction
 
 HV_RANK = -1  # rank of predicted HV windows: they belong to no service group
@@ -269,6 +270,20 @@ def _footprints(path: Path, fronts_m: np.ndarray, length_m: float, width_m: floa
     return shapely.polygons(ring)
 
 
+OFFTRACK_TOL_M = 0.1  # an HV's off-tracking up to this is within the bodies' margins (ncl 0.1 m)
+
+
+def offtrack_excess_m(stream, params: TrackingParams = TrackingParams()) -> float:
+    """How far [m] an HV on ``stream`` runs wide of its path beyond ``OFFTRACK_TOL_M``
+    (:func:`~ncl_sumo.models.kinematics.offtracking_m`; 0 where the path is nowhere tighter than
+    the HV's turning circle). Footprints on the path missed an HV running 0.6 m wide on the
+    skewed net's 70° corners: it touched a CAV turning out of the lane beside (CL, ROP 0.6, seed 2)."""
+    if float(np.abs(stream.path.curvature_1pm).max(initial=0.0)) <= params.max_curvature_1pm:
+        return 0.0
+    off = offtracking_m(stream.path, max(stream.junction_in_s_m - 10.0, 0.0), stream.junction_out_s_m + 5.0, params)
+    return max(off - OFFTRACK_TOL_M, 0.0)
+
+
 def footprint_zones(junction: Junction, length_m: float, width_m: float, margin_m: float = 0.3,
                     step_m: float = 0.2) -> list[Zone]:
     """Conflict zones of every pair of streams with different entry lanes, from footprints.
@@ -278,16 +293,18 @@ def footprint_zones(junction: Junction, length_m: float, width_m: float, margin_
     ``margin_m``) touches b's sweep, and the other way round. Two vehicles of the pair can only
     touch while both are in their zones, so disjoint time windows there keep them apart; it
     covers the scenario's conflict areas (front edge in the overlap → rear clear of it) and the
-    pairs those miss.
+    pairs those miss. A stream on which an HV runs wide of its path (:func:`offtrack_excess_m`)
+    has its footprints grown by that much more.
     """
     streams = junction.streams
     spans, sweeps, boxes = [], [], []
     for st in streams:
+        grow = margin_m + offtrack_excess_m(st)
         own = np.arange(st.junction_in_s_m, st.junction_out_s_m + 1.0 + step_m / 2, step_m)
-        sweeps.append(shapely.union_all(shapely.buffer(_footprints(st.path, own, length_m, width_m), margin_m)))
+        sweeps.append(shapely.union_all(shapely.buffer(_footprints(st.path, own, length_m, width_m), grow)))
         scan = np.arange(st.junction_in_s_m - 1.0, st.junction_out_s_m + length_m + 1.0 + step_m / 2, step_m)
         spans.append(scan)
-        boxes.append(shapely.buffer(_footprints(st.path, scan, length_m, width_m), margin_m))
+        boxes.append(shapely.buffer(_footprints(st.path, scan, length_m, width_m), grow))
     by_pair = {frozenset((c.stream_a, c.stream_b)): c.area_id for c in junction.conflicts}
     zones: list[Zone] = []
     for i in range(len(streams)):
