@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scenes import JUNCTION_ID, make_stream
 
+from ncl_sumo.geometry import Path
 from ncl_sumo.models.arrival import SpeedLimits, arrival_profiles, earliest_arrival_s, free_profile, stop_profile
 from ncl_sumo.models.reservation import (
     BatchBook,
@@ -23,6 +25,7 @@ from ncl_sumo.models.reservation import (
     group_batches,
 )
 from ncl_sumo.scenario import load_scenario
+from ncl_sumo.world import Junction
 
 LIM = SpeedLimits(4.42)
 RULE = GrantRule()
@@ -219,3 +222,45 @@ def test_footprint_zones_cover_every_conflict_area_and_opposing_lefts(xxjh_net):
     assert all(not j.diverging(z.stream_a, z.stream_b) for z in zones)
     for z in zones:
         assert z.front_a_m[0] < z.front_a_m[1] and z.front_b_m[0] < z.front_b_m[1]
+
+
+def _corner(radius_m: float) -> Path:
+    """A 90° right turn of ``radius_m`` between two 30 m straights (polyline, 0.25 m steps)."""
+    th = np.linspace(0.0, np.pi / 2, max(int(radius_m * np.pi / 2 / 0.25), 8))
+    arc = np.column_stack([radius_m * np.sin(th), -radius_m * (1.0 - np.cos(th))])
+    before = np.column_stack([np.linspace(-30.0, 0.0, 121)[:-1], np.zeros(120)])
+    after = np.column_stack([np.full(120, radius_m), -radius_m - np.linspace(0.0, 30.0, 121)[1:]])
+    return Path.from_polyline(np.vstack([before, arc, after]))
+
+
+def test_an_hv_runs_wide_only_where_its_path_is_tighter_than_its_turning_circle() -> None:
+    """The HV's yaw rate is capped at v / 4 m [D3]: on a 2.5 m corner it runs wide (the skewed net's 70°
+    corners, κ up to 0.36 1/m: 0.71 m), on a 6 m one it stays within the 0.1 m the footprints' margin
+    absorbs; only the excess grows a stream's footprints."""
+    from ncl_sumo.models.kinematics import TrackingParams, offtracking_m
+    from ncl_sumo.models.reservation import OFFTRACK_TOL_M, offtrack_excess_m
+
+    assert 1.0 / 2.5 > TrackingParams().max_curvature_1pm > 1.0 / 6.0
+    tight, wide = (offtracking_m(_corner(r), 20.0, 45.0) for r in (2.5, 6.0))
+    assert tight > 0.3 and wide < OFFTRACK_TOL_M
+    assert offtrack_excess_m(make_stream("t", _corner(2.5), 30.0, 34.0)) == pytest.approx(tight - OFFTRACK_TOL_M)
+    assert offtrack_excess_m(make_stream("w", _corner(6.0), 30.0, 40.0)) == 0.0
+
+
+def test_a_stream_that_runs_wide_has_a_zone_with_the_lane_beside_its_exit() -> None:
+    """Found on the skewed net (CL, ROP 0.6, seed 2): an HV running 0.6 m wide out of a tight right
+    turn touched a CAV in the lane beside its exit, and the footprints on the path had no zone for
+    the pair. A lane 2.3 m beside the turn's exit, the other way: a zone only because of the corner."""
+    from ncl_sumo.models.reservation import offtrack_excess_m
+
+    def pair(radius_m: float) -> list:
+        turn = make_stream("t", _corner(radius_m), 30.0, 30.0 + radius_m * np.pi / 2 + 4.0)
+        x = radius_m + 2.3  # the other lane's centre line, parallel to the exit, driven the other way
+        other = make_stream("o", Path.from_polyline(np.column_stack([np.full(241, x), np.linspace(-60.0, 0.0, 241)])),
+                            60.0 - radius_m - 6.0, 60.0 - radius_m + 2.0)
+        j = Junction(JUNCTION_ID, (turn, other), ())
+        return footprint_zones(j, 4.5, 1.8, 0.1), offtrack_excess_m(turn)
+
+    (tight, grow), (gentle, none) = pair(2.5), pair(6.0)
+    assert grow > 0.2 and none == 0.0
+    assert len(tight) == 1 and gentle == []
