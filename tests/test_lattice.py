@@ -563,3 +563,21 @@ def test_a_car_standing_short_of_its_line_moves_up_to_it_while_it_waits(rest: bo
     waiting = (v < REST.slot_crawl_mps) & (t > 3.0) & (s < ZONE.s_in_m)
     assert waiting.any() and (s[waiting].min() >= stop - REST.slot_rest_m - 0.05) == rest
     assert first_time(t, s, ZONE.s_in_m) >= 8.0 + CFG.cav_gap_s - 0.05 and s[-1] > ZONE.s_out_m
+
+
+@pytest.mark.parametrize("extra, closes", [((), False), ((6.5, 8.0, 10.0), True)])
+def test_with_15_s_plans_a_follower_closes_up_only_with_long_following_quintics(extra: tuple, closes: bool) -> None:
+    """With 15 s plans (lookahead, cost horizon, slot span) a follower stayed 4.6 m behind a leader
+    at a constant 2 m/s: continued for 15 s, a quartic a little faster than the leader breaks the
+    gap, and the 1–5 s following quintics close 2.6 m too fast for the dynamic gap mid-way.
+    ``follow_extra_s`` adds slower following quintics; the default plans (10 s) close up without."""
+    cfg = dataclasses.replace(CFG, lookahead_s=15.0, cost_horizon_s=15.0, slot_span_s=15.0,
+                              stop_horizons_s=CFG.stop_horizons_s + (12.5, 15.0), follow_extra_s=extra)
+
+    def leader(k: int) -> LeaderTrack:
+        return LeaderTrack(30.0 + 2.0 * (k * DT + cfg.t_s), np.full(cfg.t_s.size, 2.0))
+
+    t, s, v, a, d, plans = drive(Ego(ROAD, 20.0, VSTAR, follow_speeds_mps=(2.0,)), 200, leader=leader, cfg=cfg)
+    gap = 30.0 + 2.0 * t - s
+    assert (gap - np.maximum(v**2 - 4.0, 0.0) / 8.0).min() >= CFG.min_gap_m - 1e-3 and not any(p.fallback for p in plans)
+    assert (abs(gap[-1] - CFG.min_gap_m) < 0.5) == closes

@@ -280,8 +280,9 @@ def _targets(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> tuple[list, lis
     stops = [_stop_points(e, cfg, wide).tolist() for e in egos]
     # Following quintics (Werling et al.'s following mode): end at the leader's speed at the
     # required gap behind where its rear will be (constant-speed leader), over the quartics' durations.
+    Tf = Ts + tuple(float(x) for x in cfg.follow_extra_s)
     follow = [[(r + vl * T - cfg.min_gap_m - cfg.headway_s * vl - cfg.follow_margin_m, vl) for r, vl in
-               zip(e.follow_rear_m, e.follow_speeds_mps) for T in Ts] for e in egos]
+               zip(e.follow_rear_m, e.follow_speeds_mps) for T in Tf] for e in egos]
     return speeds, stops, follow
 
 
@@ -304,6 +305,7 @@ def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     # polynomial below zero speed): the initial deceleration may stop it in no less than 0.5 s.
     a0 = np.clip([max(e.a_mps2, -2.0 * max(e.v_mps, 0.0)) for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
     speeds, stops, follow = _targets(egos, cfg, wide)
+    Tf = Ts + tuple(float(x) for x in cfg.follow_extra_s)
     brakes = np.asarray(cfg.brake_decels_mps2)
     T_brake = np.maximum(np.ceil(np.maximum(v0, 0.0)[:, None] / brakes[None, :] / cfg.step_s - 1e-9), 1.0) * cfg.step_s
     nb = brakes.size
@@ -319,7 +321,7 @@ def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     target: list[float] = []
     zeros = [0.0] * nb
     for v, x, tb, fo in zip(speeds, stops, T_brake.tolist(), follow):
-        T_col += _durations(Ts, Tstop, len(v), len(x)) + tb + _durations((), Ts, 0, len(fo) // len(Ts))
+        T_col += _durations(Ts, Tstop, len(v), len(x)) + tb + _durations((), Tf, 0, len(fo) // len(Tf))
         target += v * len(Ts) + [p for p in x for _ in Tstop] + zeros + [p[0] for p in fo]
     return _Rows(s0, v0, a0, vstar, n_rows, np.repeat(np.arange(E), n_rows), kind, np.array(T_col), np.array(target),
                  v_end)

@@ -65,6 +65,9 @@ class LatticeConfig:
     wide_stop_step_m: float = 2.0  # widened lattice: extra stop points every 2 m ahead ...
     wide_stop_range_m: float = 24.0  # ... up to this far
     lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
+    # Following quintics also over these durations (beyond horizons_s). With 15 s plans a follower
+    # otherwise stayed 4.6 m behind a slower leader (docs/results/README.md, "15 s plans").
+    follow_extra_s: tuple[float, ...] = ()
     # [D14] Slot-reaching candidates: reach the first conflict area's entry at chosen times
     # (the earliest reachable one, then every slot_step_s on the simulation clock, over slot_span_s)
     # with the speed to cross it — models/arrival.py's closed-form profiles, the ones FCFS and Batch drive.
@@ -135,6 +138,8 @@ class LatticeConfig:
                    self.wide_stop_horizons_s):
             if not hs or min(hs) <= 0 or max(hs) > self.lookahead_s + 1e-9:
                 raise UserError(f"lattice: sampled durations {hs} must lie in (0, lookahead={self.lookahead_s}] s")
+        if self.follow_extra_s and (min(self.follow_extra_s) <= 0 or max(self.follow_extra_s) > self.lookahead_s + 1e-9):
+            raise UserError(f"lattice: follow_extra_s {self.follow_extra_s} must lie in (0, lookahead={self.lookahead_s}] s")
         if any(not 0 < d < self.lookahead_s for d in self.start_delays_s) or min(self.start_horizons_s, default=1) <= 0:
             raise UserError("lattice: start delays must lie in (0, lookahead_s) and start horizons be > 0")
         if self.n_speeds < 2 or self.wide_n_speeds < 2:
