@@ -246,6 +246,7 @@ class NCLController:
         starving HVs (see :meth:`static_rows`)."""
         lat = self.cfg.lattice
         slack = 0.0 if committed else self.cfg.plan_slack_s
+        blocks = self.cfg.hv_at_area_blocks
         z_idx, te, tx, gap = [], [], [], []
         for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
             if s_m >= z.s_in_m:
@@ -253,7 +254,7 @@ class NCLController:
             for owner, a, b, g, yields, claim, held_for in rows.get((z.key, other), ()):
                 # An HV that may still stop at its entry is left to stop there (with
                 # hv_at_area_blocks: unless it is at the area already, its window begun)
-                ahead = a > -np.inf or not self.cfg.hv_at_area_blocks
+                ahead = a > -np.inf or not blocks
                 if owner == vid or (yields and ahead and (committed or vid in held_for)) or claim_s >= claim:
                     continue
                 z_idx.append(k)

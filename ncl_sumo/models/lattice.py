@@ -271,6 +271,11 @@ def _grid_lists(cfg: LatticeConfig, wide: bool) -> tuple[tuple[float, ...], tupl
     return tuple(float(x) for x in Ts), tuple(float(x) for x in Tstop), tuple(unit.tolist())
 
 
+def _follow_durations(Ts: tuple[float, ...], cfg: LatticeConfig) -> tuple[float, ...]:
+    """Durations of the following quintics: the quartics' ``Ts`` and ``cfg.follow_extra_s``."""
+    return Ts + tuple(float(x) for x in cfg.follow_extra_s)
+
+
 def _targets(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> tuple[list, list, list]:
     """Per ego: target speeds, stop points and following end conditions (position, speed), as
     lists of floats."""
@@ -280,7 +285,7 @@ def _targets(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> tuple[list, lis
     stops = [_stop_points(e, cfg, wide).tolist() for e in egos]
     # Following quintics (Werling et al.'s following mode): end at the leader's speed at the
     # required gap behind where its rear will be (constant-speed leader), over the quartics' durations.
-    Tf = Ts + tuple(float(x) for x in cfg.follow_extra_s)
+    Tf = _follow_durations(Ts, cfg)
     follow = [[(r + vl * T - cfg.min_gap_m - cfg.headway_s * vl - cfg.follow_margin_m, vl) for r, vl in
                zip(e.follow_rear_m, e.follow_speeds_mps) for T in Tf] for e in egos]
     return speeds, stops, follow
@@ -305,7 +310,7 @@ def _sample_rows(egos: list[Ego], cfg: LatticeConfig, wide: bool) -> _Rows:
     # polynomial below zero speed): the initial deceleration may stop it in no less than 0.5 s.
     a0 = np.clip([max(e.a_mps2, -2.0 * max(e.v_mps, 0.0)) for e in egos], cfg.accel_min_mps2, cfg.accel_max_mps2)
     speeds, stops, follow = _targets(egos, cfg, wide)
-    Tf = Ts + tuple(float(x) for x in cfg.follow_extra_s)
+    Tf = _follow_durations(Ts, cfg)
     brakes = np.asarray(cfg.brake_decels_mps2)
     T_brake = np.maximum(np.ceil(np.maximum(v0, 0.0)[:, None] / brakes[None, :] / cfg.step_s - 1e-9), 1.0) * cfg.step_s
     nb = brakes.size

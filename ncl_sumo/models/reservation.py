@@ -24,7 +24,7 @@ from ncl_sumo.config import BRAKE_MPS2, SEPARATION_S
 from ncl_sumo.geometry import Path
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, arrival_profiles, earliest_arrival_s
 from ncl_sumo.models.kinematics import TrackingParams, offtracking_m
-from ncl_sumo.world import Junction
+from ncl_sumo.world import Junction, Stream
 
 HV_RANK = -1  # rank of predicted HV windows: they belong to no service group
 
@@ -270,10 +270,10 @@ def _footprints(path: Path, fronts_m: np.ndarray, length_m: float, width_m: floa
     return shapely.polygons(ring)
 
 
-OFFTRACK_TOL_M = 0.1  # an HV's off-tracking up to this is within the bodies' margins (ncl 0.1 m)
+OFFTRACK_TOL_M = 0.1  # an HV's off-tracking up to this lies within NCL's 0.1 m footprint margin
 
 
-def offtrack_excess_m(stream, params: TrackingParams = TrackingParams()) -> float:
+def offtrack_excess_m(stream: Stream, params: TrackingParams = TrackingParams()) -> float:
     """How far [m] an HV on ``stream`` runs wide of its path beyond ``OFFTRACK_TOL_M``
     (:func:`~ncl_sumo.models.kinematics.offtracking_m`; 0 where the path is nowhere tighter than
     the HV's turning circle). Footprints on the path missed an HV running 0.6 m wide on the
