@@ -768,6 +768,30 @@ def test_a_committed_car_standing_past_its_line_waits_the_full_separation_for_a_
     assert sim.events.get("separation_relaxed", 0) == 0
 
 
+@pytest.mark.parametrize("wait", [False, True])
+def test_a_committed_car_short_of_its_first_area_waits_there_for_a_late_cav_only_when_set(wait: bool) -> None:
+    """A car that has just set off past its junction entry is committed [D12], yet it can still
+    stop short of its first area, where it blocks none. ``wait_before_area``: it does, keeping the
+    full separation to the CAV ahead of it in the committed order, which a slow HV holds up;
+    without it, it relaxes the separation or brakes as on a fallback (Case 3b, 15 s plans, seed 1:
+    1.06 s)."""
+    area = CROSS.junctions[0].conflicts[0]
+    sep = GameConfig().lattice.cav_gap_s
+    sim = Sim(CROSS, NCLController(CROSS, config=GameConfig(wait_before_area=wait)))
+    sim.add("hv", A, area.s_out_a_m + L + 0.5, 1.0, cav=False)  # just past the area, at 1 m/s
+    sim.add("a0", A, area.s_in_a_m - 0.3, 1.0)  # behind it: crosses at about 1 m/s
+    sim.add("b0", B, B.junction_in_s_m + 0.2, 1.5)  # moving, past its entry, short of the area
+    sim.run(15.0)
+    assert not any(any_overlap(w) for w in sim.worlds)
+    assert first_time(sim.trajectory("b0"), area.s_in_b_m) < 15.0  # it does go
+    relaxed_or_braked = sim.events.get("separation_relaxed", 0) + sim.events.get("fallback_frames", 0)
+    if wait:  # a planned wait: no emergency braking, nothing relaxed, the full separation
+        assert sim.events.get("waited_before_area", 0) > 0 and relaxed_or_braked == 0
+        assert sim.pets().pet_s.min() >= sep - DT
+    else:  # no plan both stops inside the junction and keeps the separation
+        assert relaxed_or_braked > 0 and "waited_before_area" not in sim.events
+
+
 @pytest.mark.parametrize("blocks", [False, True])
 def test_an_hv_standing_at_its_line_inside_an_area_blocks_a_committed_cav_only_when_set(
         blocks: bool) -> None:

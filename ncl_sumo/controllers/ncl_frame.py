@@ -9,6 +9,7 @@ touches nothing else, so one frame can be replayed and tested on its own.
 from __future__ import annotations
 
 from collections.abc import Hashable, Mapping
+import dataclasses
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -78,6 +79,7 @@ class Frame:
         self.leader = self._leaders()
         own = self._make_planners()
         self.relaxed: set[int] = set()  # committed vehicles that kept less than the separation this frame
+        self.waited: set[int] = set()  # committed vehicles planned to wait short of their first area instead
         self.final: dict[int, Plan] = {}
         self.level: dict[int, int] = {}
         self.memo: dict[tuple, Plan] = {}
@@ -311,27 +313,42 @@ class Frame:
     def _relaxed(self, i: int, res: Reservations, lead: LeaderTrack | None, p: Plan) -> Plan:
         """A committed vehicle [D12] with no plan that keeps every separation: the plan that
         keeps half of it, else none (entering only after the other has left). Braking hard
-        instead would stop it inside the junction, where it blocks every stream it crosses
+        instead would stop it inside an area, where it blocks every stream it crosses
         (on a skewed net a late exit of the car ahead left 0.1 s too little, and such stops
         became gridlocks). Counted as ``separation_relaxed``; a real overlap still falls back.
 
-        A vehicle already standing (below ``stop_speed_mps``) stops nothing by waiting: it
-        keeps the full separation to other CAVs' plans, which are ahead of it in the committed
-        order and so never wait for it (module docstring, Liveness), and relaxes only the
-        static windows (predicted HVs, past exits), where an HV may be waiting for it; with no
-        such plan it stands (its fallback) until one exists. Relaxed against a CAV, a car that
-        a fallback had stopped past its line merged 0.80 s behind the CAV ahead, which was late
-        behind a conservative HV (Case 3a, half conservative HVs, seed 3)."""
+        With ``wait_before_area``, a vehicle not in a conflict area yet (committed only by being
+        past the junction entry) first tries a plan that may stop short of its first area, where
+        a stop blocks no area, keeping every separation (event ``waited_before_area``). Then
+        relaxed are first only the static windows (predicted HVs, past exits), where an HV may
+        be waiting for it, keeping the full separation to other CAVs' plans, which are ahead of
+        it in the committed order and so never wait for it (module docstring, Liveness); only a
+        moving vehicle relaxes the CAV separation too; one standing (below ``stop_speed_mps``)
+        stands (its fallback) until such a plan exists. Relaxed against a CAV, a car that a
+        fallback had stopped past its line merged 0.80 s behind the CAV ahead, which was late
+        behind a conservative HV (Case 3a, half conservative HVs, seed 3); and a car that had
+        just set off from its line, 7.5 m short of its first area, crossed 1.06 s behind a CAV
+        slowed by a conservative HV ahead of it
+        (Case 3b's CAV point, 15 s plans, seed 1)."""
+        ego, st = self.planners[i].ego, self.statics[i]
         standing = self.w.speed_mps[i] < self.lat.stop_speed_mps
-        for scale in (0.5, 0.0):
-            st = self.statics[i]
-            relaxed_static = Reservations(st.zone, st.t_enter_s, st.t_exit_s, st.gap_s * scale)
-            q = EgoPlanner(self.planners[i].ego, relaxed_static, self.lat).plan(
-                Occupancy(res if standing else Reservations(res.zone, res.t_enter_s, res.t_exit_s, res.gap_s * scale),
-                          lead))
-            if not q.fallback:
-                self.relaxed.add(i)
+        early = None
+        if self.c.cfg.wait_before_area and ego.s_m < ego.commit_s_m - self.lat.stop_margin_m:
+            early = dataclasses.replace(ego, junction_in_s_m=np.inf)  # its hold line at the first area
+            q = EgoPlanner(early, st, self.lat).plan(Occupancy(res, lead))
+            if not q.fallback:  # nothing relaxed: it waits short of the area
+                self.waited.add(i)
                 return q
+        for scale in (0.5, 0.0):
+            relaxed_static = Reservations(st.zone, st.t_enter_s, st.t_exit_s, st.gap_s * scale)
+            tries = [(ego, res)] + ([(early, res)] if early is not None else [])
+            if not standing:
+                tries.append((ego, Reservations(res.zone, res.t_enter_s, res.t_exit_s, res.gap_s * scale)))
+            for e, windows in tries:
+                q = EgoPlanner(e, relaxed_static, self.lat).plan(Occupancy(windows, lead))
+                if not q.fallback:
+                    self.relaxed.add(i)
+                    return q
         return p
 
     def run(self) -> tuple[Commands, Memory]:
@@ -349,6 +366,8 @@ class Frame:
         events = {"fallback": len(now - self.mem.falling_back)}
         if self.relaxed:
             events["separation_relaxed"] = len(self.relaxed)
+        if self.waited:
+            events["waited_before_area"] = len(self.waited)
         events["fallback_frames"] = len(now)
         if now:
             events.update(self._rejections([i for i in self.planned if self.final[i].fallback]))

@@ -64,6 +64,12 @@ class GameConfig:
     # ROP 0.6, seed 2, 15 s plans; docs/results/README.md). Off by default: not yet swept at the defaults.
     hv_at_area_blocks: bool = False
 
+    # A committed CAV not yet in a conflict area (past the junction entry only) whose plans cannot
+    # keep the separation to an earlier committed CAV may stop short of its first area instead of
+    # relaxing the separation (Frame._relaxed). Off, a car that had just set off from its line
+    # crossed 1.06 s behind a CAV slowed by a conservative HV (Case 3b, 15 s plans, seed 1).
+    wait_before_area: bool = True
+
     def __post_init__(self) -> None:
         if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0 \
                 or not self.plan_slack_s >= 0 or not self.hv_claim_s >= 0:
