@@ -361,7 +361,7 @@ def test_config_checks() -> None:
     with pytest.raises(UserError):
         LatticeConfig(horizon_s=5.05)
     with pytest.raises(UserError):
-        LatticeConfig(horizons_s=(12.0,))
+        LatticeConfig(horizons_s=(16.0,))
     with pytest.raises(UserError):
         LatticeConfig(accel_min_mps2=1.0)
 
@@ -529,7 +529,8 @@ def test_the_last_plan_continued_is_a_candidate() -> None:
 
 
 # --- where a waiting car stands (lattice.slot_rest_m, off by default) -------------------------
-REST = dataclasses.replace(CFG, slot_rest_m=1.0)
+REST = dataclasses.replace(CFG, slot_rest_m=1.0)  # the default
+ANYWHERE = dataclasses.replace(CFG, slot_rest_m=np.inf)  # the default before the 15 s plans
 
 
 def test_a_slot_profile_that_waits_is_flagged_only_when_it_waits_short_of_the_stop_point() -> None:
@@ -545,16 +546,16 @@ def test_a_slot_profile_that_waits_is_flagged_only_when_it_waits_short_of_the_st
     far = _rests_short(prof, np.full(3, 9.5), REST)  # the stop point 9.5 m ahead: they wait 5.5 / 1.5 m short
     near = _rests_short(prof, brake_d + 0.5 * REST.slot_rest_m, REST)
     assert far.tolist() == [True, True, False] and near.tolist() == [False, False, False]
-    assert not _rests_short(prof, np.full(3, 9.5), CFG).any()  # the default: anywhere
+    assert not _rests_short(prof, np.full(3, 9.5), ANYWHERE).any()  # inf: anywhere
 
 
 @pytest.mark.parametrize("rest", [True, False])
 def test_a_car_standing_short_of_its_line_moves_up_to_it_while_it_waits(rest: bool) -> None:
     """Standing 6 m short of its stop point with the area taken for 8 s: with ``slot_rest_m``
     the car waits (stands or crawls below the HV norm's 0.5 m/s) only within it of its stop
-    point, where the HV norm sees it waiting (within 3 m of the entry), then crosses; by default
+    point, where the HV norm sees it waiting (within 3 m of the entry), then crosses; with inf
     it waits where it stands, for a run-up."""
-    cfg = REST if rest else CFG
+    cfg = REST if rest else ANYWHERE
     stop = ZONE.s_in_m - CFG.zone_margin_m - CFG.stop_margin_m
     ego = Ego(ROAD, stop - 6.0, 0.0, zones=(ZONE,), junction_out_s_m=ZONE.s_out_m + 5.0, junction_in_s_m=ZONE.s_in_m)
     t, s, v, a, d, plans = drive(ego, 120, windows=lambda k: Reservations.of([0], [-np.inf], [8.0 - k * DT], [CFG.cav_gap_s]),
@@ -570,9 +571,9 @@ def test_with_15_s_plans_a_follower_closes_up_only_with_long_following_quintics(
     """With 15 s plans (lookahead, cost horizon, slot span) a follower stayed 4.6 m behind a leader
     at a constant 2 m/s: continued for 15 s, a quartic a little faster than the leader breaks the
     gap, and the 1–5 s following quintics close 2.6 m too fast for the dynamic gap mid-way.
-    ``follow_extra_s`` adds slower following quintics; the default plans (10 s) close up without."""
+    ``follow_extra_s`` adds slower following quintics (the default); 10 s plans close up without."""
     cfg = dataclasses.replace(CFG, lookahead_s=15.0, cost_horizon_s=15.0, slot_span_s=15.0,
-                              stop_horizons_s=CFG.stop_horizons_s + (12.5, 15.0), follow_extra_s=extra)
+                              stop_horizons_s=(1.0, 2.0, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0, 12.5, 15.0), follow_extra_s=extra)
 
     def leader(k: int) -> LeaderTrack:
         return LeaderTrack(30.0 + 2.0 * (k * DT + cfg.t_s), np.full(cfg.t_s.size, 2.0))

@@ -25,8 +25,8 @@ class GameConfig:
     # a stream whose front CAV waited (below waiting_speed_mps) this long goes first (inf: off); below the 10 s after
     # which a vehicle standing inside a junction counts as blocked (SPEC §7 deadlocks). Every firing re-orders
     # streams whose cars then brake: with 15 s plans (300 veh/h, 10 seeds) 4 s stopped 14.2 % of NCL's CAVs,
-    # 8 s 8.4 %, 12 s 7.6 % (docs/results/README.md, "15 s plans")
-    starvation_s: float = 8.0
+    # 8 s 8.4 %, 12 s 7.6 % (docs/results/README.md, "15 s plans"); 8 s until the 15 s plans became the default
+    starvation_s: float = 12.0
     waiting_speed_mps: float = 0.5  # slower than this counts as waiting, for starvation_s
     per_vehicle_objective: bool = False  # O = Σ over vehicles of 1/d̄_i instead of over streams
     # Ablation, not the paper's objective: O = −Σ over every vehicle of its time-mean remaining
@@ -61,8 +61,8 @@ class GameConfig:
     # (moving: within hv_margin_m of it; standing: inside it, where an area begins before the entry)
     # is planned around even by committed CAVs and by those the norm holds it for. On the skewed net
     # a committed CAV that set off across the nose of an HV standing at its line touched it (CL,
-    # ROP 0.6, seed 2, 15 s plans; docs/results/README.md). Off by default: not yet swept at the defaults.
-    hv_at_area_blocks: bool = False
+    # ROP 0.6, seed 2, 15 s plans; docs/results/README.md). On since the 15 s plans became the default.
+    hv_at_area_blocks: bool = True
 
     # A committed CAV not yet in a conflict area (past the junction entry only) whose plans cannot
     # keep the separation to an earlier committed CAV may stop short of its first area instead of

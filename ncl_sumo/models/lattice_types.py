@@ -50,14 +50,14 @@ class LatticeConfig:
     # regaining v* from its end speed ((v* − v)² / (2 a_max)): valued at 5 s by position alone,
     # a car that must wait hurries to the stop line and stands there, then needs 5–6 s of free
     # time to cross from rest (measured on the bundled net); the game's d̄ uses the same horizon.
-    # 15 s plans (lookahead, cost horizon and slot span) stop fewer cars but hold a follower 4.6 m
-    # behind a slower leader (docs/results/README.md, "15 s plans"); not the default.
-    cost_horizon_s: float = 10.0
+    # 15 s plans (lookahead, cost horizon and slot span; 10 s before) stop fewer cars: at 300 veh/h
+    # 9.5 % of NCL's CAVs against 11.5 % (docs/results/README.md, "15 s plans"); with follow_extra_s.
+    cost_horizon_s: float = 15.0
     progress_weight: float = 0.1  # weight of the time-mean remaining distance beside the end state's
-    lookahead_s: float = 10.0  # grid on which plans are checked and kept (stops may take longer)
+    lookahead_s: float = 15.0  # grid on which plans are checked and kept (stops may take longer)
     tail_step_s: float = 0.5  # grid spacing between horizon_s and lookahead_s
     horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
-    stop_horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0)
+    stop_horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0, 12.5, 15.0)
     n_speeds: int = 7
     wide_horizons_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0)
     wide_stop_horizons_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0)
@@ -67,17 +67,18 @@ class LatticeConfig:
     lateral_horizons_s: tuple[float, ...] = (1.5, 3.0)
     # Following quintics also over these durations (beyond horizons_s). With 15 s plans a follower
     # otherwise stayed 4.6 m behind a slower leader (docs/results/README.md, "15 s plans").
-    follow_extra_s: tuple[float, ...] = ()
+    follow_extra_s: tuple[float, ...] = (6.5, 8.0, 10.0)
     # [D14] Slot-reaching candidates: reach the first conflict area's entry at chosen times
     # (the earliest reachable one, then every slot_step_s on the simulation clock, over slot_span_s)
     # with the speed to cross it — models/arrival.py's closed-form profiles, the ones FCFS and Batch drive.
     slot_step_s: float = 0.5
-    slot_span_s: float = 10.0
+    slot_span_s: float = 15.0
     slot_decel_mps2: float = DECEL_MPS2  # Table 2's "decelerate": how hard a slot profile may slow down
     # A car may plan to wait (stand, or crawl slower than slot_crawl_mps, the HV norm's waiting
     # speed) only this close to its stop point (lattice._rests_short, _may_wait_here; inf: anywhere,
-    # the default). With 15 s plans 1 m removed the nets' CL deadlocks (docs/results/README.md).
-    slot_rest_m: float = float("inf")
+    # the default before). With 15 s plans 1 m removed the nets' CL deadlocks (docs/results/README.md):
+    # a car waiting 3.5-5.3 m short of its entry is invisible to the HVs' norm, which then never yields to it.
+    slot_rest_m: float = 1.0
     slot_crawl_mps: float = 0.5
     # A standing vehicle also samples "wait, then go to v*" (not in the paper): without it a
     # waiting vehicle's only plans are to stay put or go now, so it can never claim a later
