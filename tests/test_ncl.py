@@ -13,6 +13,7 @@ from scenes import JUNCTION_ID, any_overlap, conflict_area, make_stream
 
 from ncl_sumo.config import CAV, NORMAL
 from ncl_sumo.controllers.ncl import GameConfig, NCLController, allocations, objective, straight_equivalent_m
+from ncl_sumo.controllers.ncl_game import same_order
 from ncl_sumo.controllers.ncl_frame import Frame, Memory
 from ncl_sumo.geometry import Path
 from ncl_sumo.metrics.pet import pet_pairs
@@ -816,3 +817,34 @@ def test_an_hv_standing_at_its_line_inside_an_area_blocks_a_committed_cav_only_w
     assert res.size == (1 if blocks else 0)
     if blocks:
         assert res.t_enter_s[0] == -np.inf and res.t_exit_s[0] == np.inf  # standing there: for good
+
+
+def test_same_order_compares_only_the_streams_of_both_frames() -> None:
+    last_ids = frozenset({"a", "b", "c"})
+    last = frozenset({("b", "a"), ("c", "a")})  # b and c plan around a
+    assert same_order(frozenset({("b", "a")}), frozenset({"a", "b"}), last, last_ids)  # c has left
+    assert not same_order(frozenset({("a", "b")}), frozenset({"a", "b"}), last, last_ids)  # flipped
+    assert same_order(frozenset({("b", "a"), ("d", "b")}), frozenset({"a", "b", "d"}), last, last_ids)  # d is new
+    assert not same_order(frozenset(), frozenset({"a", "b"}), last, last_ids)  # b no longer yields
+
+
+@pytest.mark.parametrize("h", [0.0, 10.0])
+def test_with_a_large_hysteresis_the_order_between_two_streams_does_not_flip(h: float) -> None:
+    """Two cars abreast and a third arriving behind one of them: the paper's game (h = 0) flips
+    the order between the two streams frame after frame (near-ties of the objective); with
+    allocation_hysteresis = 10 the first order holds while both streams are in the game."""
+    ctrl = NCLController(CROSS, config=GameConfig(allocation_hysteresis=h))
+    sim = Sim(CROSS, ctrl)
+    sim.add("a0", A, 14.0, CAV.vstar_mps)
+    sim.add("b0", B, 14.0, CAV.vstar_mps)
+    orders = []
+    for k in range(100):
+        if k == 10:
+            sim.add("a1", A, 0.0, CAV.vstar_mps)
+        sim.step(DT)
+        ids, order = ctrl.memory.last_order.get(JUNCTION_ID, (frozenset(), frozenset()))
+        if len(ids) == 2:
+            orders.append(order)
+    assert not any(any_overlap(w) for w in sim.worlds)
+    flips = sum(a != b for a, b in zip(orders, orders[1:]))
+    assert len(orders) > 20 and (flips == 0) == (h > 0)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ncl_sumo.config import STEP_S
-from ncl_sumo.controllers.ncl_game import allocations, objective
+from ncl_sumo.controllers.ncl_game import allocations, objective, same_order
 from ncl_sumo.geometry import wrap_angle
 from ncl_sumo.models.lattice import CHECKS, Ego, EgoPlanner, LeaderTrack, Occupancy, Plan, Reservations, make_planners
 from ncl_sumo.models.lattice_types import time_mean
@@ -48,6 +48,8 @@ class Memory:
         holds until they commit, however fast they start.
     last_plan: each vehicle's final plan of the last frame that was not a fallback, as (when it
         was made [s], its s, v, a on the lattice grid): continued, it is one more candidate.
+    last_order: per junction, the streams in the game and the chosen allocation's (stream, stream
+        it plans around) pairs, for ``allocation_hysteresis``.
     """
 
     exits: Mapping[tuple[str, Hashable], tuple[float, str]] = field(default_factory=dict)
@@ -61,6 +63,7 @@ class Memory:
     urgent: frozenset[str] = frozenset()
     # arrays: not in ==; compare them with np.array_equal
     last_plan: Mapping[str, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict, compare=False)
+    last_order: Mapping[str, tuple[frozenset[str], frozenset[tuple[str, str]]]] = field(default_factory=dict)
 
 
 class Frame:
@@ -80,6 +83,7 @@ class Frame:
         own = self._make_planners()
         self.relaxed: set[int] = set()  # committed vehicles that kept less than the separation this frame
         self.waited: set[int] = set()  # committed vehicles planned to wait short of their first area instead
+        self.order: dict[str, tuple[frozenset[str], frozenset[tuple[str, str]]]] = {}  # Memory.last_order
         self.final: dict[int, Plan] = {}
         self.level: dict[int, int] = {}
         self.memo: dict[tuple, Plan] = {}
@@ -461,6 +465,8 @@ class Frame:
         is_turn = {s: junction.stream(s).is_turn for s in ids}
         best = None
         seen: set[tuple] = set()
+        h = self.c.cfg.allocation_hysteresis
+        last = self.mem.last_order.get(junction.junction_id)
         for alloc in self._admissible(allocations(ids), self._urgent(streams)):
             avoid = self._avoid(alloc, ids, rank)
             # Allocations that make every stream avoid the same streams give the same plans and
@@ -470,9 +476,15 @@ class Frame:
                 continue
             seen.add(same)
             plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
-            score = (sum(plans[i].fallback for s in ids for i in streams[s]), -self._score(ids, plans, members, is_turn))
+            order = frozenset((s, o) for s in ids for o in avoid[s])
+            # the last frame's order between the streams of both frames (hysteresis; 0: the paper's game)
+            o = self._score(ids, plans, members, is_turn)
+            if h and last is not None and same_order(order, frozenset(ids), last[1], last[0]):
+                o += h * abs(o)
+            score = (sum(plans[i].fallback for s in ids for i in streams[s]), -o)
             if best is None or score < best[0]:
-                best = (score, alloc, plans)
+                best = (score, alloc, plans, order)
+        self.order[junction.junction_id] = (frozenset(ids), best[3])
         return best[1], best[2]
 
     def _arrival_rank(self, ids: list[str], streams: dict[str, list[int]], level0: dict[int, Plan]) -> dict[str, int]:
@@ -624,5 +636,5 @@ class Frame:
                                    for i, p in self.final.items()}
         last_plan = {w.ids[i]: (w.time_s, p.s_m, p.v_mps, p.a_mps2) for i, p in self.final.items() if not p.fallback}
         memory = Memory(self.exits, self.still_since, self.committed_at, self.commit_stream, last_entry,
-                        last_zone_entry, lat_acc, falling_back, frozenset(self.urgent), last_plan)
+                        last_zone_entry, lat_acc, falling_back, frozenset(self.urgent), last_plan, self.order)
         return Commands([w.ids[i] for i in idx], x, y, yaw, v, a, s, d, level, events), memory

@@ -69,6 +69,10 @@ class GameConfig:
     # relaxing the separation (Frame._relaxed). Off, a car that had just set off from its line
     # crossed 1.06 s behind a CAV slowed by a conservative HV (Case 3b, 15 s plans, seed 1).
     wait_before_area: bool = True
+    # An allocation that keeps the last frame's order between the streams present in both frames
+    # scores its objective this much (relative) higher: the receding-horizon game otherwise flips a
+    # yielding stream's level frame after frame (cars delayed 10-20 s: 14.7 level changes each). 0: off.
+    allocation_hysteresis: float = 0.0
 
     def __post_init__(self) -> None:
         if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0 \
@@ -83,6 +87,15 @@ def allocations(stream_ids: Sequence[str]) -> list[dict[str, int]]:
     if len(ids) <= 1:
         return [{s: 0 for s in ids}] if ids else []
     return [{s: 0 if s == a else 1 if s == b else 2 for s in ids} for a, b in itertools.permutations(ids, 2)]
+
+
+def same_order(order: frozenset[tuple[str, str]], ids: frozenset[str],
+               last_order: frozenset[tuple[str, str]], last_ids: frozenset[str]) -> bool:
+    """Whether an allocation's order (pairs (stream, stream it plans around)) agrees with the last
+    frame's on every pair of streams present in both frames (``allocation_hysteresis``)."""
+    common = ids & last_ids
+    return {p for p in order if p[0] in common and p[1] in common} == \
+        {p for p in last_order if p[0] in common and p[1] in common}
 
 
 def straight_equivalent_m(d_mean_m: float, is_turn: bool, cfg: GameConfig) -> float:
