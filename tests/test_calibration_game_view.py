@@ -72,6 +72,17 @@ def test_players_go_both_ways_between_leader_and_follower() -> None:
     assert len(players.of(2, 1.0)) == 0
 
 
+def test_players_go_both_ways_between_vehicles_that_come_close() -> None:
+    """Two crossing cars (no leader): each is the other's player. interacting_pairs lists a pair
+    once (i < j); one way only, a vehicle missed every player listed before it (68 % of seed 1's
+    kept points had the game's set, 98.6 % both ways; docs/calibration_recovery.md)."""
+    ew = Path.from_polyline(np.array([[-50.0, 0.0], [50.0, 0.0]]))
+    sn = Path.from_polyline(np.array([[0.0, -50.0], [0.0, 50.0]]))
+    tracks = [_straight(-8.0, 0.0, 0.0, 2.0, "east"), _straight(0.0, -8.0, np.pi / 2, 2.0, "north")]
+    players = Players(TrackBank(tracks), [ew, sn], np.full(2, 10.0))
+    assert list(players.of(0, 1.0)) == [1] and list(players.of(1, 1.0)) == [0]
+
+
 def test_a_guessed_path_finds_no_leader_past_where_it_is_known() -> None:
     """Seed 2's follower: queued on its approach at the end of the recording, movement unknown, given
     the straight path; the car ahead stands in the junction where the turns have already left it."""

@@ -180,7 +180,8 @@ class Players:
             found[lead_s > self.known_s[who]] = -1  # a leader past where a guessed path is known is a guess
             leader[on] = found[on]
         f = np.flatnonzero(leader >= 0)
-        ei, ej = np.r_[pi, f, leader[f]], np.r_[pj, leader[f], f]
+        # interacting_pairs lists each pair once (i < j); the game's edges go both ways
+        ei, ej = np.r_[pi, pj, f, leader[f]], np.r_[pj, pi, leader[f], f]
         return {int(who[k]): who[np.unique(ej[ei == k])] for k in range(len(who))}
 
 
@@ -400,11 +401,15 @@ class GameView:
                   for j, t in pairs]
         both = _pairs([(m, t) for m, (_, t) in zip(mates2, pairs)] + [(np.array([j]), t) for j, t in pairs])
         self.acts = action_rollouts(bank, paths_of, both, vmax_mps, match, settings, radius_of, centre_xy_m)
+        self.rows = both  # (R, 2) [track index, time] of each row of acts
         row = {(int(j), _key(t)): k for k, (j, t) in enumerate(both)}
         self.q = np.array([row[(int(j), _key(t))] for j, t in pairs], int)  # the ego's players' rows
         self.track = pairs[:, 0].astype(int) if len(pairs) else np.zeros(0, int)
         self.time_s = pairs[:, 1] if len(pairs) else np.zeros(0)
-        self.f, self.valid = self._players_features(mates2, pairs, row, settings.features)
+        self._edge_tables(mates2, pairs, row, settings.features)
+        self.f, self.valid = self.players_features(self.acts.matched)
+        # each decision point's own row among the actions (-1: the ego has no player)
+        self.ego_row = np.array([row.get((int(e), _key(t)), -1) for e, t in zip(ego_idx, t0)], int)
         ego_radius = np.array([radius_of.get(id(paths_of[int(e)]), max(radius_of.values(), default=0.0))
                                for e in ego_idx])
         now_ego = states(bank, ego_idx, t0)
@@ -424,26 +429,36 @@ class GameView:
                                               settings.features)
         self.n_points = len(ego_idx)
 
-    def _players_features(self, mates2: list[np.ndarray], pairs: np.ndarray, row: Mapping, features: FeatureParams
-                          ) -> tuple[np.ndarray, np.ndarray]:
+    def _edge_tables(self, mates2: list[np.ndarray], pairs: np.ndarray, row: Mapping, features: FeatureParams) -> None:
+        """The (E, 6, 6) risk and contact tables of every ego's player (``edge_owner``, a row of
+        :attr:`q`) against each of its own players (``edge_other``, a row of :attr:`acts`), for
+        every pair of actions: so the players' features can be rebuilt for any actions of theirs."""
+        a = self.acts
+        self.edge_owner = np.repeat(np.arange(len(pairs)), [len(m) for m in mates2]).astype(int)
+        self.edge_other = np.array([row[(int(k), _key(t))] for m, (_, t) in zip(mates2, pairs) for k in m], int)
+        if len(self.edge_owner) == 0:
+            self.edge_risk = np.zeros((0, N_ACTIONS, N_ACTIONS))
+            self.edge_worse = np.zeros((0, N_ACTIONS, N_ACTIONS), bool)
+            return
+        mine, other = self.q[self.edge_owner], self.edge_other
+        self.edge_risk, self.edge_worse = pair_tables(a.xy[mine], a.yaw[mine], a.speed[mine], a.size[mine], a.now[mine],
+                                                      a.xy[other], a.yaw[other], a.speed[other], a.size[other],
+                                                      a.now[other], features)
+
+    def players_features(self, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Q1, 6, 3) features and (Q1, 6) valid actions of the ego's players, each against its own
-        players holding their observed actions."""
+        players holding the actions ``held`` (one per row of :attr:`acts`)."""
         a = self.acts
         f = np.concatenate([a.own[self.q], np.zeros((len(self.q), N_ACTIONS, 1))], axis=2)
         valid = a.lane_ok[self.q] & a.has_path[self.q, None]
-        owner = np.repeat(np.arange(len(pairs)), [len(m) for m in mates2])
-        if len(owner) == 0:
+        if len(self.edge_owner) == 0:
             return f, valid
-        other = np.array([row[(int(k), _key(t))] for m, (_, t) in zip(mates2, pairs) for k in m], int)
-        mine = self.q[owner]
-        held = a.matched[other]
-        pick = lambda arr: arr[other, held][:, None]  # noqa: E731  (E, 1, T[, 2]): the held action
-        risk, worse = pair_tables(a.xy[mine], a.yaw[mine], a.speed[mine], a.size[mine], a.now[mine],
-                                  pick(a.xy), pick(a.yaw), pick(a.speed), a.size[other], a.now[other], features)
-        worst = np.zeros((len(pairs), N_ACTIONS))
-        np.maximum.at(worst, owner, risk[:, :, 0])
-        hit = np.zeros((len(pairs), N_ACTIONS), bool)
-        np.logical_or.at(hit, owner, worse[:, :, 0])
+        e = np.arange(len(self.edge_owner))
+        b = np.asarray(held, int)[self.edge_other]
+        worst = np.zeros((len(self.q), N_ACTIONS))
+        np.maximum.at(worst, self.edge_owner, self.edge_risk[e, :, b])
+        hit = np.zeros((len(self.q), N_ACTIONS), bool)
+        np.logical_or.at(hit, self.edge_owner, self.edge_worse[e, :, b])
         f[:, :, 2] = -worst
         return f, valid & ~hit
 
