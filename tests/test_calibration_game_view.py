@@ -118,6 +118,29 @@ def test_game_demonstrations_predict_players_by_theta() -> None:
     np.testing.assert_allclose(fast.features[:, :, :2], held.features[:, :, :2])
 
 
+def test_the_players_answer_the_egos_equilibrium_action_not_its_draw() -> None:
+    """The ego's game has its players answer the ego's equilibrium action; the ego's own logit draw
+    must not enter its features. Before, the follower answered the action the ego was seen to take:
+    seen braking, the follower braked too and the ego's "brake" carried no risk (it looked safer
+    than in the ego's game: the upward θ_safety bias, docs/calibration_recovery.md)."""
+    path = Path.from_polyline(np.array([[-60.0, 0.0], [60.0, 0.0]]))
+    t = np.round(np.arange(0.0, 4.0 + 1e-9, 0.1), 1)
+    settings = DemoSettings(decision_every_s=0.5, match_s=0.1, lane_keeping=True, others="game")
+    theta = {"1": np.array([83.0, 16.0, 37.0]), "2": np.array([83.0, 16.0, 37.0])}
+    f_safe = {}
+    for name, brake_at in (("steady", 10.0), ("braking", 1.0)):  # the same up to t = 1 s, then "brake"
+        v = np.where(t <= brake_at, 3.0, np.maximum(3.0 - 4.0 * (t - brake_at), 0.0))
+        x = -10.0 + np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * 0.1)]
+        ego = Track("1", 0, t, np.column_stack([x, np.zeros_like(x)]), np.zeros_like(x), v, np.gradient(v, t), 4.5, 1.8)
+        game = game_demonstrations([ego, _straight(-18.0, 0.0, 0.0, 3.0, "2", 4.0)], {"1": path, "2": path}, ["1"],
+                                   {"1": 4.0, "2": 4.0}, settings, centre_xy_m=np.array([500.0, 0.0]))
+        at = int(np.flatnonzero(np.isclose(game.prep.t0, 1.0))[0])
+        assert game.view.acts.matched[game.view.ego_row[at]] == (MAINTAIN if name == "steady" else BRAKE)
+        f_safe[name] = game.view.ego_terms({game.prep.bank.index[k]: th for k, th in theta.items()})[0][at]
+    np.testing.assert_allclose(f_safe["braking"], f_safe["steady"])
+    assert f_safe["braking"][BRAKE] < -0.5  # the follower keeps coming: braking is risky
+
+
 def test_a_player_in_the_norm_zone_seen_off_maintain_leaves_the_point_out() -> None:
     """A leader inside the norm zone is held at the action it was seen to take, its own logit draw
     (the ego's game had it at its equilibrium): where that action changes the ego's risk from

@@ -42,26 +42,33 @@ the action it was seen to take, its own logit draw, which the ego's game never s
 where that draw changes the ego's risk from "maintain"'s are left out
 (``game_view.GameView.zone_deviation``: such draws had pulled the conservative θ_safety / T
 to 69.6 where the game's own data at the same points give 88.9, seeds 1, 2, 3, 9; now 88.2).
+The players outside the zone answered the actions their own players were seen to take, the
+ego's own logit draw among them, where the game's answer the ego's equilibrium action: they made
+way for the drawn action, which looked safer than in the ego's game (θ_safety of the aggressive
+and normal types +3.4 / +3.7 over 20 seeds); the egos and their players are now put at a local
+equilibrium (``game_view.GameView.predicted``), and vehicles that come close are each other's
+players both ways (one way only, a vehicle missed every such player listed before it).
 Measured with this model and these settings (``compare``; θ / T truth, estimate [95 %
 interval]; docs/calibration_recovery.md):
 
 - seed 1, 180 s (this test; 5 / 6 / 8 cars per type): ARI 1.00, v* and θ_safety orders
-  recovered, θ_efficiency and θ_safety identified for every type; efficiency 80.6 [60.1, 101.2]
-  / 76.2 [67.4, 84.9] / 88.0 [79.3, 96.6] against 83.3 / 82.0 / 77.9, safety 38.1 [8.7, 67.6] /
-  67.9 [58.2, 78.0] / 90.1 [59.3, 122.3] against 36.9 / 57.0 / 84.4: two misses (conservative
-  θ_efficiency, which is in this run's choices: IRL on the game's own features at the kept points
-  gave 88.8 before this fix; normal θ_safety, the upward bias of the players outside the zone,
-  whose best responses answer the ego's drawn action), each within 1.43 half-widths. The names
-  stay neutral: the intervals do not resolve the θ_safety order (``safety_resolved`` False), and
-  the report says so;
-- 20 seeds at 180 s (``tools/calibration_check.py --seeds $(seq 1 20)``): 108 of 121 identified
-  weights inside their interval (89.3 %), none off by more than 1.43 half-widths, 11 seeds with
-  a miss; ARI ≥ 0.8 and the v* order in all 20; the θ_safety estimates in order in 19, resolved
-  by the intervals in 2. Mean errors of the identified θ_safety: aggressive +3.4, normal +3.7,
-  conservative +2.4 (−9.1 before the zone-deviation fix);
+  recovered, θ_efficiency and θ_safety identified for every type; efficiency 78.3 [59.3, 97.3]
+  / 75.5 [66.8, 84.3] / 88.2 [79.5, 96.8] against 83.3 / 82.0 / 77.9, safety 36.4 [20.6, 52.1] /
+  66.9 [56.7, 77.2] / 76.9 [51.1, 102.7] against 36.9 / 57.0 / 84.4: one miss, the conservative
+  θ_efficiency (in this run's choices: IRL on the game's own features at the kept points gave
+  88.8 before the zone-deviation fix), within 1.2 half-widths (the normal θ_safety, 67.9 [58.2,
+  78.0] before the local equilibrium, is now inside). The names stay neutral: the intervals do
+  not resolve the θ_safety order (``safety_resolved`` False), and the report says so;
+- 20 seeds at 180 s (``tools/calibration_check.py --seeds $(seq 1 20)``): 110 of 121 identified
+  weights inside their interval (90.9 %; 108 before the local equilibrium), none off by more
+  than 1.71 half-widths, 9 seeds with a miss; ARI ≥ 0.8 and the v* order in all 20; the θ_safety
+  estimates in order in 19, resolved by the intervals in none. Mean errors of the identified
+  θ_safety: aggressive −0.3, normal +0.3, conservative −4.6 (+3.4 / +3.7 / +2.4 before); of
+  θ_efficiency −4.0 / −3.8 / +2.6 (−0.9 / −2.8 / +2.6 before: a high θ_safety had carried a high
+  θ_efficiency with it);
 - doubling (seed 1, 180 → 360 s, 19 → 48 cars): every weight identified in both moves by less
-  than its 180 s half-width; at 360 s the conservative θ_safety 85.1 [72.8, 97.4] is inside
-  (71.6 [60.5, 82.7] before the fix), the aggressive 41.3 [37.3, 45.2] misses.
+  than its 180 s half-width (measured before the local equilibrium); at 360 s the conservative
+  θ_safety 85.1 [72.8, 97.4] was inside, the aggressive 41.3 [37.3, 45.2] missed.
 
 So "every true θ inside its interval" on one seed fails about one run in two here (and would in
 one in four to one in three with honest intervals and no bias: six or seven weights at 95 %): it is kept, marked
@@ -158,7 +165,7 @@ def test_efficiency_and_safety_are_identified_for_every_type(recovered) -> None:
 
 @pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 def test_no_true_theta_is_off_by_more_than_twice_its_interval_half_width(recovered) -> None:
-    # for an honest 95 % interval that is a 3.9-sigma miss; the largest on 20 seeds (docstring) was 1.43
+    # for an honest 95 % interval that is a 3.9-sigma miss; the largest on 20 seeds (docstring) was 1.71
     w = recovered[1].weights
     w = w[w["identified"]]
     half = 0.5 * (w["hi"] - w["lo"])
@@ -167,10 +174,10 @@ def test_no_true_theta_is_off_by_more_than_twice_its_interval_half_width(recover
 
 @pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 @pytest.mark.xfail(strict=False, reason=(
-    "seed 1 misses two 95 % intervals: the conservative θ_efficiency 88.0 [79.3, 96.6] (truth 77.9; in this run's "
-    "choices: the game's own features at the points kept before the zone-deviation fix gave 88.8) and the normal "
-    "θ_safety 67.9 [58.2, 78.0] (truth 57.0; the upward θ_safety bias traced to the players outside the norm zone); "
-    "over 20 seeds 108 of 121 identified weights are inside (docstring)"))
+    "seed 1 misses one 95 % interval: the conservative θ_efficiency 88.2 [79.5, 96.8] (truth 77.9; in this run's "
+    "choices: the game's own features at the points kept before the zone-deviation fix gave 88.8); the normal "
+    "θ_safety, 67.9 [58.2, 78.0] before the local equilibrium of the egos and their players, is inside now, "
+    "66.9 [56.7, 77.2] (truth 57.0); over 20 seeds 110 of 121 identified weights are inside (docstring)"))
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok
 

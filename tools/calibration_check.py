@@ -20,11 +20,16 @@ game's per-decision records (``ncl_sumo.controllers.hv.recording``; the trajecto
 byte-identical with the run in --out) and calibrated; at the calibration's decision points of
 its last pass, per true type and pooled over the seeds, it fits θ on calibration's features,
 on the game's own features and choice sets, and on calibration's features with the game's
-equilibrium actions for the ego's players inside the norm zone / outside it; both for the points
-the calibration keeps and with the points ``game_view.GameView.zone_deviation`` leaves out put
-back. And, over the ego-player pairs inside the norm zone where the player's action changes the
+equilibrium actions for the ego's players inside the norm zone / outside it, and with the players
+answering (one best response each) the actions their own players were seen to take (calibration
+before its local equilibrium, ``GameView.predicted``), the egos' recorded equilibrium actions
+(the others as seen), or everyone's recorded equilibrium action (outside the zone); both for the
+points the calibration keeps and with the points ``game_view.GameView.zone_deviation`` leaves out
+put back. And, over the ego-player pairs inside the norm zone where the player's action changes the
 ego's risk: how often the game's equilibrium action, and the action calibration saw, equal
-"maintain" in their effect.
+"maintain" in their effect; and, split by whether the ego drew its equilibrium action, how often
+the chosen action's f_safe is above / below the one with the players outside the zone at the
+game's equilibrium.
 """
 from __future__ import annotations
 
@@ -165,12 +170,23 @@ def _trace_points(d: dict, keep: np.ndarray) -> dict:
                        if r is not None and d["vid"][d["tid"][v.track[j]]] in r.others else pred[j]
                        for r, j in zip((rec[i] for i in v.point), v.player)], int)
     zone = v.acts.zone[q]
+    # every row of the view's actions at its recorded equilibrium action (its own game's), the zone's as seen
+    eq_row = v.acts.matched.copy()
+    for k, (j, t) in enumerate(v.rows):
+        r = d["recs"].get((d["vid"][d["tid"][int(j)]], round(float(t), 1)))
+        eq_row[k] = r.equilibrium if r is not None and not v.acts.zone[k] else eq_row[k]
+    ego_eq = v.acts.matched.copy()
+    ego_eq[v.ego_row[v.ego_row >= 0]] = eq_row[v.ego_row[v.ego_row >= 0]]
     rows = {}
     for name, b in (("zone at game eq", np.where(zone, game_b, pred[v.player])),
-                    ("free at game eq", np.where(zone, pred[v.player], game_b))):
+                    ("free at game eq", np.where(zone, pred[v.player], game_b)),
+                    ("answering the seen actions", v.predicted(d["by_index"], rounds=1)[v.player]),
+                    ("answering the egos' game eq", v.predicted(d["by_index"], rounds=1, start=ego_eq)[v.player]),
+                    ("answering everyone's game eq", v.predicted(d["by_index"], rounds=1, start=eq_row)[v.player])):
         worst = np.zeros((v.n_points, 6))
         np.maximum.at(worst, v.point, risk_at(b))
         rows[name] = -worst
+    drawn = _drawn_action_safety(d, v, rec, keep, game_b, pred, rows["answering the seen actions"])
     matters = zone & ((v.risk.max(axis=2) - v.risk.min(axis=2)).max(axis=1) > 1e-6) & np.isin(v.point, np.flatnonzero(keep))
     same = lambda a, b: (np.abs(risk_at(a) - risk_at(b)).max(axis=1) <= 1e-6)  # noqa: E731
     seen_b, m = v.acts.matched[q], np.full(len(q), MAINTAIN)
@@ -190,8 +206,40 @@ def _trace_points(d: dict, keep: np.ndarray) -> dict:
         cok = ok6[sel] & ~contact[sel]
         out[ty] = dict(cal=(cat(f_safe), cok, expert[sel]), game=(gf, gok, np.array([rec[i].action for i in sel], int)),
                        **{k: (cat(fs), cok, expert[sel]) for k, fs in rows.items()},
-                       who=(np.array([f"s{d['seed']}:{d['vid'][t]}" for t in d["tid"][p.ego_idx[sel]]]), deviation[sel]))
-    return dict(types=out, pairs=pairs)
+                       who=(np.array([f"s{d['seed']}:{d['vid'][t]}" for t in d["tid"][p.ego_idx[sel]]]), deviation[sel]),
+                       when=p.t0[sel])
+    return dict(types=out, pairs=pairs, drawn=drawn)
+
+
+def _drawn_action_safety(d: dict, v, rec: list, keep: np.ndarray, game_b: np.ndarray, pred: np.ndarray,
+                         seen_safe: np.ndarray) -> dict:
+    """At the kept points with a record, split by whether the ego drew its equilibrium action (same
+    rollout) or another: how often calibration's f_safe of the chosen action is above / below the
+    one with the players outside the zone at the game's equilibrium, and the sum of the differences;
+    for the players answering the seen actions (``seen_safe``, (P, 6)) and at the local equilibrium."""
+    from ncl_sumo.calibration.demonstrations import _match_gap
+    g = d["game"]
+    p = g.prep
+    n = np.arange(v.n_points)
+    chosen = np.argmin(_match_gap(p.roll, p.own, g.settings), axis=1)
+    eq = np.array([r.equilibrium if r is not None else 0 for r in rec])
+    drew_eq = np.abs(p.roll.xy_m[n, chosen] - p.roll.xy_m[n, eq]).max(axis=(1, 2)) < 1e-3
+    has = keep & np.array([r is not None for r in rec])
+    free = np.where(v.acts.zone[v.q[v.player]], pred[v.player], np.where(game_b >= 0, game_b, pred[v.player]))
+    game = _per_point(v, free)
+    out = {}
+    for label, fs in (("answering the seen actions", seen_safe), ("local equilibrium", _per_point(v, pred[v.player]))):
+        diff = fs[n, chosen] - game[n, chosen]
+        for drew, m in (("drew its eq", has & drew_eq), ("drew another", has & ~drew_eq)):
+            out[(label, drew)] = np.array([m.sum(), (m & (diff > 1e-6)).sum(), (m & (diff < -1e-6)).sum(), diff[m].sum()])
+    return out
+
+
+def _per_point(v, b: np.ndarray) -> np.ndarray:
+    """(P, 6) the egos' f_safe with their players at ``b`` (one action per ego–player pair)."""
+    worst = np.zeros((v.n_points, 6))
+    np.maximum.at(worst, v.point, v.risk[np.arange(len(v.point)), :, b])
+    return -worst
 
 
 def trace_report(traced: list[dict]) -> str:
@@ -204,18 +252,47 @@ def trace_report(traced: list[dict]) -> str:
         parts = [_trace_points(d, ~d["game"].view.zone_ego if put_back else d["game"].kept) for d in traced]
         pairs = {k: sum(x["pairs"][k] for x in parts) for k in parts[0]["pairs"]}
         lines.append(f"-- {label}; zone pairs where the player's action matters: {pairs}")
+        drawn = {k: sum(x["drawn"][k] for x in parts) for k in parts[0]["drawn"]}
+        lines += [f"  f_safe of the chosen action, players {a}, where the ego {b}: {int(c[0])} points, above the game's "
+                  f"(players outside the zone at its eq) at {int(c[1])}, below at {int(c[2])}, sum of differences {c[3]:+.2f}"
+                  for (a, b), c in drawn.items()]
         for ty in TRUE_ORDER:
             fits = {}
-            for variant in ("cal", "game", "zone at game eq", "free at game eq"):
+            for variant in ("cal", "game", "zone at game eq", "free at game eq", "answering the seen actions",
+                            "answering the egos' game eq", "answering everyone's game eq"):
                 f, ok, e = (np.concatenate(x) for x in zip(*(x["types"][ty][variant] for x in parts if ty in x["types"])))
                 good = ok[np.arange(len(e)), e]
                 fits[variant] = (f, ok, e, good, fit_theta(Demonstrations.make(f[good], e[good], ok[good]), DEFAULT_L2).theta)
             text = "; ".join(f"{k} {np.round(v[4], 1).tolist()}" for k, v in fits.items())
             lines.append(f"  {ty:<12} {len(e)} points: {text}")
             if put_back:
-                who = (np.concatenate(x) for x in zip(*(x["types"][ty]["who"] for x in parts if ty in x["types"])))
+                who = [np.concatenate(x) for x in zip(*(x["types"][ty]["who"] for x in parts if ty in x["types"]))]
                 lines.append("    " + _safety_scores(*fits["cal"][:4], fits["zone at game eq"][4], *who))
+            else:
+                when = np.concatenate([x["types"][ty]["when"] for x in parts if ty in x["types"]])
+                who = np.concatenate([x["types"][ty]["who"][0] for x in parts if ty in x["types"]])
+                lines.append("    " + _score_shift(fits["cal"], fits["answering everyone's game eq"], who, when))
     return "\n".join(lines)
+
+
+def _score_shift(cal: tuple, ref: tuple, who: np.ndarray, when: np.ndarray) -> str:
+    """θ_safety score (summed log-likelihood gradient) of calibration's features ``cal`` against the
+    reference ``ref`` (features, valid, expert, good, θ), both at the reference's θ: where they
+    differ, and the points that pull most."""
+    from ncl_sumo.calibration.irl import Demonstrations, choice_probabilities
+    good = cal[3] & ref[3]
+
+    def score(f: np.ndarray, ok: np.ndarray, e: np.ndarray) -> np.ndarray:
+        d = Demonstrations.make(f[good], e[good], ok[good])
+        prob = choice_probabilities(ref[4], d)
+        return d.features[np.arange(d.n_points), d.expert, 2] - np.einsum("pm,pm->p", prob,
+                                                                          np.where(d.valid, d.features[..., 2], 0.0))
+    shift = score(*cal[:3]) - score(*ref[:3])
+    differ = np.abs(cal[0][good][..., 2] - ref[0][good][..., 2]).max(axis=1) > 1e-9
+    top = np.argsort(shift)[:3]
+    return (f"θ_safety score at θ = {np.round(ref[4], 1).tolist()} (answering everyone's game eq), calibration minus it: "
+            f"{shift.sum():+.3f}, at the {int(differ.sum())} points whose f_safe differs; most negative: "
+            + ", ".join(f"{who[good][k]} t = {when[good][k]:.1f} s {shift[k]:+.3f}" for k in top))
 
 
 def _safety_scores(f: np.ndarray, ok: np.ndarray, e: np.ndarray, good: np.ndarray, theta: np.ndarray,

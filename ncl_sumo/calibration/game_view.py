@@ -16,11 +16,17 @@ observed action is their equilibrium action only 71 % of the time. Here, per dec
   ``HVController._players``: footprints predicted along the expected paths at constant speed
   for ``INTERACTION_TIME_S`` come within ``INTERACTION_DISTANCE_M``, or one is the other's
   leader, both ways). Straight lines along the heading and no followers, as first written, gave
-  the game's set at 48 % of the decision points; this gives it at 70 %;
-- **what they do**: each plays its *best response* to its own players holding the actions they
-  were seen to take (each vehicle's six rollouts on its expected path matched to its recording
-  over ``match_s``, as the expert's own action is), under the θ of its type (``theta_of``;
-  without one, e.g. in the first pass, the action it was seen to take). On the game's records
+  the game's set at 48 % of the decision points; this gave it at 70 %, and 98.6 % since the
+  pairs that come close go both ways too (seed 1's kept points; before, a vehicle missed every
+  such player listed before it);
+- **what they do**: each plays its *best response* to its own players (each vehicle's six
+  rollouts on its expected path; the action it was seen to take matched to its recording over
+  ``match_s``, as the expert's own action is), under the θ of its type (``theta_of``; without
+  one, e.g. in the first pass, the action it was seen to take). Since the players answered the
+  ego's seen action, its own logit draw, while the game's answer its equilibrium action
+  (:meth:`GameView.predicted`), the egos and their players are at a local equilibrium, the
+  players' other players at their seen actions. The figures that follow are from before that:
+  each player answering the actions its players were seen to take. On the game's records
   (its own features, true θ) that best response is the game's equilibrium action at 99.2 % of
   the decisions outside the norm zone below (inside 58 %: the norm is not rebuilt; the observed
   action 84 %). Rebuilt from the tracks (true θ): 96.4 % outside the zone (the observed action
@@ -92,6 +98,7 @@ BRAKE_MPS2 = 4.0  # Table 2's "brake" (HVParams.brake_mps2)
 NORM_MARGIN_M = 8.0  # how far before its first conflict point a path's stop line may lie (measured: norm_zone)
 WAITING_SPEED_MPS = RightOfWayParams().waiting_speed_mps  # "standing" for the clear-the-junction rule
 PAIR_CHUNK = 2000  # risk tables computed this many pairs at a time (memory)
+EQ_ROUNDS = 10  # rounds of the egos' and players' local equilibrium (GameView.predicted)
 
 
 def players_of(bank, ego: int, t0_s: float) -> np.ndarray:
@@ -428,6 +435,7 @@ class GameView:
                                               now_e[self.point], a.xy[qq], a.yaw[qq], a.speed[qq], a.size[qq], a.now[qq],
                                               settings.features)
         self.n_points = len(ego_idx)
+        self.ego_idx = np.asarray(ego_idx, int)
 
     def _edge_tables(self, mates2: list[np.ndarray], pairs: np.ndarray, row: Mapping, features: FeatureParams) -> None:
         """The (E, 6, 6) risk and contact tables of every ego's player (``edge_owner``, a row of
@@ -491,33 +499,74 @@ class GameView:
         np.logical_or.at(out, self.point, a.zone[q] & differs)
         return out
 
-    def predicted(self, theta_of: Mapping[int, np.ndarray] | None) -> np.ndarray:
+    def predicted(self, theta_of: Mapping[int, np.ndarray] | None, rounds: int = EQ_ROUNDS,
+                  start: np.ndarray | None = None) -> np.ndarray:
         """(Q1,) each player's action: its best response under ``theta_of[track]`` where known,
-        outside the norm zone, with a valid action; else the action it was seen to take."""
+        outside the norm zone, with a valid action; else the action it was seen to take.
+
+        Best responses to what: the ego's game has its players answer the ego's *equilibrium*
+        action, never its own logit draw. Held at the action each was seen to take, the ego
+        among them, the players made way for the action the ego drew, which then looked safer
+        than in the ego's game (θ_safety / T of the aggressive / normal types 40.8 / 63.1 where
+        the game's own features at the same points give 37.4 / 59.3; with the ego held at its
+        recorded equilibrium action 37.0 / 58.7; seeds 1, 2, 3, 9, docs/calibration_recovery.md).
+        So the egos and their players are put at a local equilibrium: from the seen actions,
+        ``rounds`` times every player answers the others' current actions and every ego (outside
+        the norm zone, under its own θ) its players' answers; who is outside the table (the
+        players' other players) keeps its seen action, a draw the ego's draw does not depend on.
+        ``start`` (one action per row of :attr:`acts`; diagnosis) replaces the seen actions;
+        ``rounds=1``: the players answer those actions, as before this equilibrium."""
         a = self.acts
         out = a.matched[self.q].copy()
         if not theta_of or len(self.q) == 0:
             return out
-        known = np.array([t in theta_of for t in self.track], bool)
-        use = known & ~a.zone[self.q] & a.has_path[self.q] & self.valid.any(axis=1)
-        if use.any():
-            th = np.array([theta_of[int(t)] for t in self.track[use]], float)
-            out[use] = best_response(self.f[use], self.valid[use], th)
+        known = np.array([t in theta_of for t in self.track], bool) & ~a.zone[self.q] & a.has_path[self.q]
+        th = np.array([theta_of.get(int(t), np.zeros(3)) for t in self.track], float)
+        ego_th = np.array([theta_of.get(int(t), np.zeros(3)) for t in self.ego_idx], float)
+        egos = np.flatnonzero((self.ego_row >= 0) & ~self.zone_ego
+                              & np.array([t in theta_of for t in self.ego_idx], bool))
+        held = (a.matched if start is None else np.asarray(start, int)).copy()
+        for _ in range(max(rounds, 1)):
+            f, valid = self.players_features(held)
+            use = known & valid.any(axis=1)
+            out = held[self.q].copy()
+            out[use] = best_response(f[use], valid[use], th[use])
+            new = held.copy()
+            new[self.q[use]] = out[use]
+            new[self.ego_row[egos]] = self._ego_best(out, egos, ego_th[egos], held[self.ego_row[egos]])
+            if (new == held).all():
+                break
+            held = new
         return out
 
-    def ego_terms(self, theta_of: Mapping[int, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
-        """(P, 6) f_safe of the ego's actions and whether the no-contact rule removes them, its
-        players at their predicted actions."""
+    def _ego_best(self, players: np.ndarray, egos: np.ndarray, theta: np.ndarray, seen: np.ndarray) -> np.ndarray:
+        """(len(egos),) the best response of decision points ``egos`` under ``theta`` to their
+        players at ``players`` (one per row of :attr:`q`); ``seen`` where no action is valid."""
+        a = self.acts
+        f_safe, contact = self._against(players)
+        rows = self.ego_row[egos]
+        f = np.concatenate([a.own[rows], f_safe[egos, :, None]], axis=2)
+        valid = a.lane_ok[rows] & ~contact[egos]
+        best = best_response(f, valid, theta)
+        return np.where(valid.any(axis=1), best, seen)
+
+    def _against(self, players: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(P, 6) the egos' f_safe and no-contact rule with their players at ``players`` (per row of :attr:`q`)."""
         f_safe = np.zeros((self.n_points, N_ACTIONS))
         contact = np.zeros((self.n_points, N_ACTIONS), bool)
         if len(self.point) == 0:
             return f_safe, contact
-        b = self.predicted(theta_of)[self.player]
+        b = players[self.player]
         e = np.arange(len(self.point))
         worst = np.zeros((self.n_points, N_ACTIONS))
         np.maximum.at(worst, self.point, self.risk[e, :, b])
         np.logical_or.at(contact, self.point, self.contact[e, :, b])
         return -worst, contact
+
+    def ego_terms(self, theta_of: Mapping[int, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+        """(P, 6) f_safe of the ego's actions and whether the no-contact rule removes them, its
+        players at their predicted actions."""
+        return self._against(self.predicted(theta_of))
 
 
 def states(bank, track_idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
