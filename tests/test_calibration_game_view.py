@@ -75,7 +75,7 @@ def test_players_go_both_ways_between_leader_and_follower() -> None:
 def test_players_go_both_ways_between_vehicles_that_come_close() -> None:
     """Two crossing cars (no leader): each is the other's player. interacting_pairs lists a pair
     once (i < j); one way only, a vehicle missed every player listed before it (68 % of seed 1's
-    kept points had the game's set, 98.6 % both ways; docs/calibration_recovery.md)."""
+    kept points had the game's set; both ways 99.2 % on seeds 1, 2, 3, 9; docs/calibration_recovery.md)."""
     ew = Path.from_polyline(np.array([[-50.0, 0.0], [50.0, 0.0]]))
     sn = Path.from_polyline(np.array([[0.0, -50.0], [0.0, 50.0]]))
     tracks = [_straight(-8.0, 0.0, 0.0, 2.0, "east"), _straight(0.0, -8.0, np.pi / 2, 2.0, "north")]

@@ -193,6 +193,11 @@ def _trace_points(d: dict, keep: np.ndarray) -> dict:
     pairs = dict(n=int(matters.sum()), eq_maintain=int((matters & same(game_b, m)).sum()),
                  seen_eq=int((matters & same(seen_b, game_b)).sum()), seen_not_maintain=int((matters & ~same(seen_b, m)).sum()),
                  seen_not_maintain_eq=int((matters & ~same(seen_b, m) & same(seen_b, game_b)).sum()))
+    # the ego's players against the game's (its record's neighbours)
+    sets = [({d["vid"][d["tid"][j]] for j in v.mates[i]}, set(rec[i].others)) for i in np.flatnonzero(keep)
+            if rec[i] is not None]
+    pairs.update(points=len(sets), same_players=sum(a == b for a, b in sets),
+                 game_has_more=sum(bool(b - a) for a, b in sets), calibration_has_more=sum(bool(a - b) for a, b in sets))
     out = {}
     deviation = v.zone_deviation()
     cl = d["clusters"]
@@ -251,7 +256,8 @@ def trace_report(traced: list[dict]) -> str:
     for label, put_back in (("kept points", False), ("with the zone-deviation points put back", True)):
         parts = [_trace_points(d, ~d["game"].view.zone_ego if put_back else d["game"].kept) for d in traced]
         pairs = {k: sum(x["pairs"][k] for x in parts) for k in parts[0]["pairs"]}
-        lines.append(f"-- {label}; zone pairs where the player's action matters: {pairs}")
+        lines.append(f"-- {label}; zone pairs where the player's action matters, and the egos' player sets against "
+                     f"the game's: {pairs}")
         drawn = {k: sum(x["drawn"][k] for x in parts) for k in parts[0]["drawn"]}
         lines += [f"  f_safe of the chosen action, players {a}, where the ego {b}: {int(c[0])} points, above the game's "
                   f"(players outside the zone at its eq) at {int(c[1])}, below at {int(c[2])}, sum of differences {c[3]:+.2f}"

@@ -16,9 +16,9 @@ observed action is their equilibrium action only 71 % of the time. Here, per dec
   ``HVController._players``: footprints predicted along the expected paths at constant speed
   for ``INTERACTION_TIME_S`` come within ``INTERACTION_DISTANCE_M``, or one is the other's
   leader, both ways). Straight lines along the heading and no followers, as first written, gave
-  the game's set at 48 % of the decision points; this gave it at 70 %, and 98.6 % since the
-  pairs that come close go both ways too (seed 1's kept points; before, a vehicle missed every
-  such player listed before it);
+  the game's set at 48 % of the decision points; this gave it at 70 %, and 99.2 % since the
+  pairs that come close go both ways too (kept points of seeds 1, 2, 3, 9; before, a vehicle
+  missed every such player listed before it);
 - **what they do**: each plays its *best response* to its own players (each vehicle's six
   rollouts on its expected path; the action it was seen to take matched to its recording over
   ``match_s``, as the expert's own action is), under the θ of its type (``theta_of``; without
@@ -508,8 +508,8 @@ class GameView:
         action, never its own logit draw. Held at the action each was seen to take, the ego
         among them, the players made way for the action the ego drew, which then looked safer
         than in the ego's game (θ_safety / T of the aggressive / normal types 40.8 / 63.1 where
-        the game's own features at the same points give 37.4 / 59.3; with the ego held at its
-        recorded equilibrium action 37.0 / 58.7; seeds 1, 2, 3, 9, docs/calibration_recovery.md).
+        the game's own features at the same points give 37.4 / 59.3; answering the egos'
+        recorded equilibrium actions 36.5 / 58.7; seeds 1, 2, 3, 9, docs/calibration_recovery.md).
         So the egos and their players are put at a local equilibrium: from the seen actions,
         ``rounds`` times every player answers the others' current actions and every ego (outside
         the norm zone, under its own θ) its players' answers; who is outside the table (the
