@@ -16,11 +16,17 @@ observed action is their equilibrium action only 71 % of the time. Here, per dec
   ``HVController._players``: footprints predicted along the expected paths at constant speed
   for ``INTERACTION_TIME_S`` come within ``INTERACTION_DISTANCE_M``, or one is the other's
   leader, both ways). Straight lines along the heading and no followers, as first written, gave
-  the game's set at 48 % of the decision points; this gives it at 70 %;
-- **what they do**: each plays its *best response* to its own players holding the actions they
-  were seen to take (each vehicle's six rollouts on its expected path matched to its recording
-  over ``match_s``, as the expert's own action is), under the θ of its type (``theta_of``;
-  without one, e.g. in the first pass, the action it was seen to take). On the game's records
+  the game's set at 48 % of the decision points; this gave it at 70 %, and 99.2 % since the
+  pairs that come close go both ways too (kept points of seeds 1, 2, 3, 9; before, a vehicle
+  missed every such player listed before it);
+- **what they do**: each plays its *best response* to its own players (each vehicle's six
+  rollouts on its expected path; the action it was seen to take matched to its recording over
+  ``match_s``, as the expert's own action is), under the θ of its type (``theta_of``; without
+  one, e.g. in the first pass, the action it was seen to take). Since the players answered the
+  ego's seen action, its own logit draw, while the game's answer its equilibrium action
+  (:meth:`GameView.predicted`), the egos and their players are at a local equilibrium, the
+  players' other players at their seen actions. The figures that follow are from before that:
+  each player answering the actions its players were seen to take. On the game's records
   (its own features, true θ) that best response is the game's equilibrium action at 99.2 % of
   the decisions outside the norm zone below (inside 58 %: the norm is not rebuilt; the observed
   action 84 %). Rebuilt from the tracks (true θ): 96.4 % outside the zone (the observed action
@@ -92,6 +98,7 @@ BRAKE_MPS2 = 4.0  # Table 2's "brake" (HVParams.brake_mps2)
 NORM_MARGIN_M = 8.0  # how far before its first conflict point a path's stop line may lie (measured: norm_zone)
 WAITING_SPEED_MPS = RightOfWayParams().waiting_speed_mps  # "standing" for the clear-the-junction rule
 PAIR_CHUNK = 2000  # risk tables computed this many pairs at a time (memory)
+EQ_ROUNDS = 10  # rounds of the egos' and players' local equilibrium (GameView.predicted)
 
 
 def players_of(bank, ego: int, t0_s: float) -> np.ndarray:
@@ -180,7 +187,8 @@ class Players:
             found[lead_s > self.known_s[who]] = -1  # a leader past where a guessed path is known is a guess
             leader[on] = found[on]
         f = np.flatnonzero(leader >= 0)
-        ei, ej = np.r_[pi, f, leader[f]], np.r_[pj, leader[f], f]
+        # interacting_pairs lists each pair once (i < j); the game's edges go both ways
+        ei, ej = np.r_[pi, pj, f, leader[f]], np.r_[pj, pi, leader[f], f]
         return {int(who[k]): who[np.unique(ej[ei == k])] for k in range(len(who))}
 
 
@@ -400,11 +408,15 @@ class GameView:
                   for j, t in pairs]
         both = _pairs([(m, t) for m, (_, t) in zip(mates2, pairs)] + [(np.array([j]), t) for j, t in pairs])
         self.acts = action_rollouts(bank, paths_of, both, vmax_mps, match, settings, radius_of, centre_xy_m)
+        self.rows = both  # (R, 2) [track index, time] of each row of acts
         row = {(int(j), _key(t)): k for k, (j, t) in enumerate(both)}
         self.q = np.array([row[(int(j), _key(t))] for j, t in pairs], int)  # the ego's players' rows
         self.track = pairs[:, 0].astype(int) if len(pairs) else np.zeros(0, int)
         self.time_s = pairs[:, 1] if len(pairs) else np.zeros(0)
-        self.f, self.valid = self._players_features(mates2, pairs, row, settings.features)
+        self._edge_tables(mates2, pairs, row, settings.features)
+        self.f, self.valid = self.players_features(self.acts.matched)
+        # each decision point's own row among the actions (-1: the ego has no player)
+        self.ego_row = np.array([row.get((int(e), _key(t)), -1) for e, t in zip(ego_idx, t0)], int)
         ego_radius = np.array([radius_of.get(id(paths_of[int(e)]), max(radius_of.values(), default=0.0))
                                for e in ego_idx])
         now_ego = states(bank, ego_idx, t0)
@@ -423,27 +435,38 @@ class GameView:
                                               now_e[self.point], a.xy[qq], a.yaw[qq], a.speed[qq], a.size[qq], a.now[qq],
                                               settings.features)
         self.n_points = len(ego_idx)
+        self.ego_idx = np.asarray(ego_idx, int)
 
-    def _players_features(self, mates2: list[np.ndarray], pairs: np.ndarray, row: Mapping, features: FeatureParams
-                          ) -> tuple[np.ndarray, np.ndarray]:
+    def _edge_tables(self, mates2: list[np.ndarray], pairs: np.ndarray, row: Mapping, features: FeatureParams) -> None:
+        """The (E, 6, 6) risk and contact tables of every ego's player (``edge_owner``, a row of
+        :attr:`q`) against each of its own players (``edge_other``, a row of :attr:`acts`), for
+        every pair of actions: so the players' features can be rebuilt for any actions of theirs."""
+        a = self.acts
+        self.edge_owner = np.repeat(np.arange(len(pairs)), [len(m) for m in mates2]).astype(int)
+        self.edge_other = np.array([row[(int(k), _key(t))] for m, (_, t) in zip(mates2, pairs) for k in m], int)
+        if len(self.edge_owner) == 0:
+            self.edge_risk = np.zeros((0, N_ACTIONS, N_ACTIONS))
+            self.edge_worse = np.zeros((0, N_ACTIONS, N_ACTIONS), bool)
+            return
+        mine, other = self.q[self.edge_owner], self.edge_other
+        self.edge_risk, self.edge_worse = pair_tables(a.xy[mine], a.yaw[mine], a.speed[mine], a.size[mine], a.now[mine],
+                                                      a.xy[other], a.yaw[other], a.speed[other], a.size[other],
+                                                      a.now[other], features)
+
+    def players_features(self, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Q1, 6, 3) features and (Q1, 6) valid actions of the ego's players, each against its own
-        players holding their observed actions."""
+        players holding the actions ``held`` (one per row of :attr:`acts`)."""
         a = self.acts
         f = np.concatenate([a.own[self.q], np.zeros((len(self.q), N_ACTIONS, 1))], axis=2)
         valid = a.lane_ok[self.q] & a.has_path[self.q, None]
-        owner = np.repeat(np.arange(len(pairs)), [len(m) for m in mates2])
-        if len(owner) == 0:
+        if len(self.edge_owner) == 0:
             return f, valid
-        other = np.array([row[(int(k), _key(t))] for m, (_, t) in zip(mates2, pairs) for k in m], int)
-        mine = self.q[owner]
-        held = a.matched[other]
-        pick = lambda arr: arr[other, held][:, None]  # noqa: E731  (E, 1, T[, 2]): the held action
-        risk, worse = pair_tables(a.xy[mine], a.yaw[mine], a.speed[mine], a.size[mine], a.now[mine],
-                                  pick(a.xy), pick(a.yaw), pick(a.speed), a.size[other], a.now[other], features)
-        worst = np.zeros((len(pairs), N_ACTIONS))
-        np.maximum.at(worst, owner, risk[:, :, 0])
-        hit = np.zeros((len(pairs), N_ACTIONS), bool)
-        np.logical_or.at(hit, owner, worse[:, :, 0])
+        e = np.arange(len(self.edge_owner))
+        b = np.asarray(held, int)[self.edge_other]
+        worst = np.zeros((len(self.q), N_ACTIONS))
+        np.maximum.at(worst, self.edge_owner, self.edge_risk[e, :, b])
+        hit = np.zeros((len(self.q), N_ACTIONS), bool)
+        np.logical_or.at(hit, self.edge_owner, self.edge_worse[e, :, b])
         f[:, :, 2] = -worst
         return f, valid & ~hit
 
@@ -476,33 +499,74 @@ class GameView:
         np.logical_or.at(out, self.point, a.zone[q] & differs)
         return out
 
-    def predicted(self, theta_of: Mapping[int, np.ndarray] | None) -> np.ndarray:
+    def predicted(self, theta_of: Mapping[int, np.ndarray] | None, rounds: int = EQ_ROUNDS,
+                  start: np.ndarray | None = None) -> np.ndarray:
         """(Q1,) each player's action: its best response under ``theta_of[track]`` where known,
-        outside the norm zone, with a valid action; else the action it was seen to take."""
+        outside the norm zone, with a valid action; else the action it was seen to take.
+
+        Best responses to what: the ego's game has its players answer the ego's *equilibrium*
+        action, never its own logit draw. Held at the action each was seen to take, the ego
+        among them, the players made way for the action the ego drew, which then looked safer
+        than in the ego's game (θ_safety / T of the aggressive / normal types 40.8 / 63.1 where
+        the game's own features at the same points give 37.4 / 59.3; answering the egos'
+        recorded equilibrium actions 36.5 / 58.7; seeds 1, 2, 3, 9, docs/calibration_recovery.md).
+        So the egos and their players are put at a local equilibrium: from the seen actions,
+        ``rounds`` times every player answers the others' current actions and every ego (outside
+        the norm zone, under its own θ) its players' answers; who is outside the table (the
+        players' other players) keeps its seen action, a draw the ego's draw does not depend on.
+        ``start`` (one action per row of :attr:`acts`; diagnosis) replaces the seen actions;
+        ``rounds=1``: the players answer those actions, as before this equilibrium."""
         a = self.acts
         out = a.matched[self.q].copy()
         if not theta_of or len(self.q) == 0:
             return out
-        known = np.array([t in theta_of for t in self.track], bool)
-        use = known & ~a.zone[self.q] & a.has_path[self.q] & self.valid.any(axis=1)
-        if use.any():
-            th = np.array([theta_of[int(t)] for t in self.track[use]], float)
-            out[use] = best_response(self.f[use], self.valid[use], th)
+        known = np.array([t in theta_of for t in self.track], bool) & ~a.zone[self.q] & a.has_path[self.q]
+        th = np.array([theta_of.get(int(t), np.zeros(3)) for t in self.track], float)
+        ego_th = np.array([theta_of.get(int(t), np.zeros(3)) for t in self.ego_idx], float)
+        egos = np.flatnonzero((self.ego_row >= 0) & ~self.zone_ego
+                              & np.array([t in theta_of for t in self.ego_idx], bool))
+        held = (a.matched if start is None else np.asarray(start, int)).copy()
+        for _ in range(max(rounds, 1)):
+            f, valid = self.players_features(held)
+            use = known & valid.any(axis=1)
+            out = held[self.q].copy()
+            out[use] = best_response(f[use], valid[use], th[use])
+            new = held.copy()
+            new[self.q[use]] = out[use]
+            new[self.ego_row[egos]] = self._ego_best(out, egos, ego_th[egos], held[self.ego_row[egos]])
+            if (new == held).all():
+                break
+            held = new
         return out
 
-    def ego_terms(self, theta_of: Mapping[int, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
-        """(P, 6) f_safe of the ego's actions and whether the no-contact rule removes them, its
-        players at their predicted actions."""
+    def _ego_best(self, players: np.ndarray, egos: np.ndarray, theta: np.ndarray, seen: np.ndarray) -> np.ndarray:
+        """(len(egos),) the best response of decision points ``egos`` under ``theta`` to their
+        players at ``players`` (one per row of :attr:`q`); ``seen`` where no action is valid."""
+        a = self.acts
+        f_safe, contact = self._against(players)
+        rows = self.ego_row[egos]
+        f = np.concatenate([a.own[rows], f_safe[egos, :, None]], axis=2)
+        valid = a.lane_ok[rows] & ~contact[egos]
+        best = best_response(f, valid, theta)
+        return np.where(valid.any(axis=1), best, seen)
+
+    def _against(self, players: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(P, 6) the egos' f_safe and no-contact rule with their players at ``players`` (per row of :attr:`q`)."""
         f_safe = np.zeros((self.n_points, N_ACTIONS))
         contact = np.zeros((self.n_points, N_ACTIONS), bool)
         if len(self.point) == 0:
             return f_safe, contact
-        b = self.predicted(theta_of)[self.player]
+        b = players[self.player]
         e = np.arange(len(self.point))
         worst = np.zeros((self.n_points, N_ACTIONS))
         np.maximum.at(worst, self.point, self.risk[e, :, b])
         np.logical_or.at(contact, self.point, self.contact[e, :, b])
         return -worst, contact
+
+    def ego_terms(self, theta_of: Mapping[int, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+        """(P, 6) f_safe of the ego's actions and whether the no-contact rule removes them, its
+        players at their predicted actions."""
+        return self._against(self.predicted(theta_of))
 
 
 def states(bank, track_idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
