@@ -21,7 +21,7 @@ Every frame and junction (SPEC §5):
    plans behind its leader's plan. Everybody avoids predicted HVs (constant velocity along their
    path, widened by a margin) and keeps the gap to whoever left a conflict area recently.
 4. Objective (Eqs. 14–17, [D11]): d̄_j = mean remaining distance over stream j's vehicles and
-   the plans' time samples (up to ``lattice.cost_horizon_s``, 10 s); turning streams use d_gs = (d̄ + 25.4) / 1.44
+   the plans' time samples (up to ``lattice.cost_horizon_s``, 15 s); turning streams use d_gs = (d̄ + 25.4) / 1.44
    (NCL; CL skips this); O = Σ_j 1 / max(d̄_j, 1 m), committed vehicles included in d̄. The
    best allocation is the one with the fewest fallback plans, then the largest O.
 5. Every CAV executes the first step of its plan; the game is replayed next frame.
@@ -29,7 +29,7 @@ Every frame and junction (SPEC §5):
 Trajectories realise the allocation [D14]: besides polynomials to target speeds and stop points,
 every uncommitted CAV samples profiles that reach its first conflict area at chosen times with
 the speed to cross it (the earliest, then a grid fixed on the simulation clock, so that the slot
-chosen in one frame is on offer in the next), and the cost values the state at a 10 s horizon (position plus the
+chosen in one frame is on offer in the next), and the cost values the state at a 15 s horizon (position plus the
 distance still to be lost regaining v*), so a car that must yield slows early and meets its
 slot instead of stopping at the line. Each lattice also holds the vehicle's last plan, continued
 from where it is (:class:`~ncl_sumo.controllers.ncl_frame.Memory` ``last_plan``), so a plan that stays

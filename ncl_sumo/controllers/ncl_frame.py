@@ -322,8 +322,9 @@ class Frame:
         became gridlocks). Counted as ``separation_relaxed``; a real overlap still falls back.
 
         With ``wait_before_area``, a vehicle not in a conflict area yet (committed only by being
-        past the junction entry) first tries a plan that may stop short of its first area, where
-        a stop blocks no area, keeping every separation (event ``waited_before_area``). Then
+        past the junction entry) with CAV plans to keep the separation to first tries a plan that
+        may stop short of its first area, where a stop blocks no area, keeping every separation
+        (event ``waited_before_area``). Then
         relaxed are first only the static windows (predicted HVs, past exits), where an HV may
         be waiting for it, keeping the full separation to other CAVs' plans, which are ahead of
         it in the committed order and so never wait for it (module docstring, Liveness); only a
@@ -337,7 +338,11 @@ class Frame:
         ego, st = self.planners[i].ego, self.statics[i]
         standing = self.w.speed_mps[i] < self.lat.stop_speed_mps
         early = None
-        if self.c.cfg.wait_before_area and ego.s_m < ego.commit_s_m - self.lat.stop_margin_m:
+        # Only with CAV plans to keep the separation to (those ahead of it in the committed order):
+        # the first in the order waited inside the junction for an HV (which the norm makes wait for
+        # a committed car), then set off as the HV cleared, across a CAV that had braked hard for its
+        # plan (corridor, CL, ROP 0.6, seed 1: a CAV–CAV PET of 0.20 s).
+        if self.c.cfg.wait_before_area and res.size and ego.s_m < ego.commit_s_m - self.lat.stop_margin_m:
             early = dataclasses.replace(ego, junction_in_s_m=np.inf)  # its hold line at the first area
             q = EgoPlanner(early, st, self.lat).plan(Occupancy(res, lead))
             if not q.fallback:  # nothing relaxed: it waits short of the area

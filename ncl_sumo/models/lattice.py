@@ -6,11 +6,12 @@ pick the lowest cost, widening the sampling when nothing survives, and braking a
 
 - Longitudinal: quartics to target speeds 0..v* (and the leader's speed) over 1–5 s (velocity
   keeping), braking to rest at 1, 2 and 4 m/s², quintics to stop points (before the first
-  conflict area, behind the leader) over 1–10 s (a stop from cruising speed 20 m ahead takes
-  longer than 5 s), following quintics that end at the leader's speed at the required gap, and
+  conflict area, behind the leader) over 1–15 s (a stop from cruising speed 20 m ahead takes
+  longer than 5 s), following quintics that end at the leader's speed at the required gap (over
+  1–5 s and ``follow_extra_s``), and
   [D14] slot profiles (:mod:`ncl_sumo.models.arrival`) that reach the first conflict area at a
   chosen time with the speed to cross it; a standing vehicle also samples wait-then-go. All
-  continue at their end speed on one 10 s grid (Δt = 0.1 s for the first 5 s, then 0.5 s). Lateral:
+  continue at their end speed on one 15 s grid (``lookahead_s``; Δt = 0.1 s for the first 5 s, then 0.5 s). Lateral:
   quintics from the offset back to zero.
 - Feasible: a ∈ [−4, 2] m/s², v ∈ [0, v*], the curvature limit, no stop inside the junction
   after the first conflict area ([D12]), a safe distance to the same-lane leader's track
@@ -18,7 +19,7 @@ pick the lowest cost, widening the sampling when nothing survives, and braking a
   every conflict-area window separated from the others' windows by their gap (``separation_s``
   between CAVs, [D13]).
 - Cost = −R with the vehicle's θ and SPEC §2's features, the efficiency valued at the end of a
-  10 s horizon: −(d + (v_ref − v)⁺² / (2 a_max)) / D, d the remaining path, v_ref = v* (a
+  15 s horizon (``cost_horizon_s``): −(d + (v_ref − v)⁺² / (2 a_max)) / D, d the remaining path, v_ref = v* (a
   follower's leader's end speed if lower), plus 0.1 × the time-mean remaining distance as a
   tie-break; comfort −ō/w over 5 s; safety −min(1/TTC, 1/τ)·τ against the leader over SPEC's
   1 s evaluation horizon (no contact within 10 s: 0, as in the HVs' feature); a tiny
