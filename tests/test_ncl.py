@@ -13,8 +13,8 @@ from scenes import JUNCTION_ID, any_overlap, conflict_area, make_stream
 
 from ncl_sumo.config import CAV, NORMAL
 from ncl_sumo.controllers.ncl import GameConfig, NCLController, allocations, objective, straight_equivalent_m
-from ncl_sumo.controllers.ncl_game import same_order
 from ncl_sumo.controllers.ncl_frame import Frame, Memory
+from ncl_sumo.controllers.ncl_game import same_order
 from ncl_sumo.geometry import Path
 from ncl_sumo.metrics.pet import pet_pairs
 from ncl_sumo.world import Junction, Scenario, Stream, VehicleInfo, World

@@ -8,8 +8,8 @@ touches nothing else, so one frame can be replayed and tested on its own.
 """
 from __future__ import annotations
 
-from collections.abc import Hashable, Mapping
 import dataclasses
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
