@@ -66,6 +66,11 @@ class Memory:
     last_order: Mapping[str, tuple[frozenset[str], frozenset[tuple[str, str]]]] = field(default_factory=dict)
 
 
+def _order(avoid: Mapping[str, list[str]]) -> frozenset[tuple[str, str]]:
+    """An allocation's order: the (stream, stream it plans around) pairs."""
+    return frozenset((s, o) for s, others in avoid.items() for o in others)
+
+
 class Frame:
     """Everything computed for one :meth:`NCLController.decide` call."""
 
@@ -324,17 +329,15 @@ class Frame:
         With ``wait_before_area``, a vehicle not in a conflict area yet (committed only by being
         past the junction entry) with CAV plans to keep the separation to first tries a plan that
         may stop short of its first area, where a stop blocks no area, keeping every separation
-        (event ``waited_before_area``). Then
-        relaxed are first only the static windows (predicted HVs, past exits), where an HV may
-        be waiting for it, keeping the full separation to other CAVs' plans, which are ahead of
-        it in the committed order and so never wait for it (module docstring, Liveness); only a
-        moving vehicle relaxes the CAV separation too; one standing (below ``stop_speed_mps``)
-        stands (its fallback) until such a plan exists. Relaxed against a CAV, a car that a
-        fallback had stopped past its line merged 0.80 s behind the CAV ahead, which was late
-        behind a conservative HV (Case 3a, half conservative HVs, seed 3); and a car that had
-        just set off from its line, 7.5 m short of its first area, crossed 1.06 s behind a CAV
-        slowed by a conservative HV ahead of it
-        (Case 3b's CAV point, 15 s plans, seed 1)."""
+        (event ``waited_before_area``). Then relaxed are first only the static windows (predicted
+        HVs, past exits), where an HV may be waiting for it, keeping the full separation to other
+        CAVs' plans, which are ahead of it in the committed order and so never wait for it (module
+        docstring, Liveness); only a moving vehicle relaxes the CAV separation too; one standing
+        (below ``stop_speed_mps``) stands (its fallback) until such a plan exists. Relaxed against a
+        CAV, a car that a fallback had stopped past its line merged 0.80 s behind the CAV ahead,
+        which was late behind a conservative HV (Case 3a, half conservative HVs, seed 3); and a car
+        that had just set off from its line, 7.5 m short of its first area, crossed 1.06 s behind a
+        CAV slowed by a conservative HV ahead of it (Case 3b's CAV point, 15 s plans, seed 1)."""
         ego, st = self.planners[i].ego, self.statics[i]
         standing = self.w.speed_mps[i] < self.lat.stop_speed_mps
         early = None
@@ -481,15 +484,14 @@ class Frame:
                 continue
             seen.add(same)
             plans = level0 if all(not a for a in avoid.values()) else self._plans_for(alloc, streams, avoid)
-            order = frozenset((s, o) for s in ids for o in avoid[s])
-            # the last frame's order between the streams of both frames (hysteresis; 0: the paper's game)
             o = self._score(ids, plans, members, is_turn)
-            if h and last is not None and same_order(order, frozenset(ids), last[1], last[0]):
+            # the last frame's order between the streams of both frames (hysteresis; 0: the paper's game)
+            if h and last is not None and same_order(_order(avoid), frozenset(ids), last[1], last[0]):
                 o += h * abs(o)
             score = (sum(plans[i].fallback for s in ids for i in streams[s]), -o)
             if best is None or score < best[0]:
-                best = (score, alloc, plans, order)
-        self.order[junction.junction_id] = (frozenset(ids), best[3])
+                best = (score, alloc, plans, avoid)
+        self.order[junction.junction_id] = (frozenset(ids), _order(best[3]))
         return best[1], best[2]
 
     def _arrival_rank(self, ids: list[str], streams: dict[str, list[int]], level0: dict[int, Plan]) -> dict[str, int]:
