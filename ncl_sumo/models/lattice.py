@@ -530,12 +530,17 @@ def _leader_gap_ok(gap_m: np.ndarray, v_mps: np.ndarray, v_lead_mps: np.ndarray,
     and is skipped (the comparison below cannot tell the sum from min_gap). ``v2_mps2``:
     ``v_mps**2`` if the caller keeps it (the same lattice is judged behind many leader tracks)."""
     v2 = v_mps**2 if v2_mps2 is None else v2_mps2
-    stop_gap = np.maximum(v2 - v_lead_mps**2, 0.0) / (-2.0 * cfg.accel_min_mps2)
-    if finite and cfg.headway_s == 0.0:
-        req = cfg.min_gap_m + stop_gap
+    # in place, one (C, N) buffer: the same operations in the same order as
+    # min_gap + headway·v + (v² − v_lead²)⁺ / (2|accel_min|) − 1e-6
+    req = v2 - v_lead_mps**2
+    np.maximum(req, 0.0, out=req)
+    req /= -2.0 * cfg.accel_min_mps2
+    if not (finite and cfg.headway_s == 0.0):
+        req += cfg.min_gap_m + cfg.headway_s * v_mps
     else:
-        req = cfg.min_gap_m + cfg.headway_s * v_mps + stop_gap
-    return ~(gap_m < req - 1e-6).any(1)  # NaN (leader off the ego path) compares False
+        req += cfg.min_gap_m
+    req -= 1e-6
+    return ~(gap_m < req).any(1)  # NaN (leader off the ego path) compares False
 
 
 def leader_risk(gap_m: np.ndarray, closing_mps: np.ndarray, cfg: LatticeConfig) -> np.ndarray:
@@ -671,16 +676,17 @@ class EgoPlanner:
         gap = lead.rear_s_m[None, :] - s
         v_lead = lead.speed_mps[None, :]
         keep = _leader_gap_ok(gap, v, v_lead, cfg, finite=True, v2_mps2=v2)
-        # The leader's terms only for the rows that keep the gap (their gaps are >= min_gap or NaN).
-        rows, cost, v = rows[keep], cost[keep], v[keep]
+        # The leader's terms only for the rows that keep the gap (their gaps are >= min_gap or NaN),
+        # taken from the columns they use (a copy of the rows' whole grid cost as much again).
+        rows, cost = rows[keep], cost[keep]
         n_safe = cfg.n_safety
-        cost = cost + ego.theta[2] * leader_risk(gap[keep, :n_safe], v[:, :n_safe] - v_lead[:, :n_safe], cfg)
+        cost = cost + ego.theta[2] * leader_risk(gap[keep, :n_safe], v[keep, :n_safe] - v_lead[:, :n_safe], cfg)
         # The speed a follower can still use at the cost horizon is capped by its leader's: the
         # distance lost regaining speed counts up to that speed, not up to v* (else a car behind
         # a standing leader would be paid to creep towards it instead of stopping).
         k, v_lead_end = cfg.cost_index, float(lead.speed_mps[cfg.cost_index])
         if np.isfinite(lead.rear_s_m[k]) and v_lead_end < ego.vstar_mps:
-            v_end = v[:, k]
+            v_end = v[keep, k]
             lag = lambda ref: np.maximum(ref - v_end, 0.0) ** 2 / (2.0 * cfg.accel_max_mps2)  # noqa: E731
             cost = cost + ego.theta[0] * (lag(v_lead_end) - lag(ego.vstar_mps)) / max(ego.path.length_m, 1.0)
         return rows, cost
