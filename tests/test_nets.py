@@ -33,6 +33,9 @@ EXPECTED = {
     "skewed": {"C": ("priority", 14)},
     "fourarm2lane": {"C": ("right_before_left", 16)},
     "corridor": {"A": ("priority", 12), "B": ("allway_stop", 12)},
+    # held out: built after the controllers were tuned (docs/results/README.md, "Held-out nets")
+    "yjunction": {"C": ("right_before_left", 6)},
+    "fivearm": {"C": ("right_before_left", 20)},
 }
 NETS = sorted(p.name.split(".")[0] for p in NETWORKS.glob("*.net.xml"))
 

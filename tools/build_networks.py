@@ -33,7 +33,7 @@ import sumolib
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "networks" / "src"
-NETS = ("xxjh", "tjunction", "skewed", "fourarm2lane", "corridor")
+NETS = ("xxjh", "tjunction", "skewed", "fourarm2lane", "corridor", "yjunction", "fivearm")
 TOLERANCE_M = 0.05
 
 
