@@ -104,7 +104,7 @@ class Frame:
         self.own = own  # committed by their own state (the others joined through _yielded_to)
         sticky = {i for i in self.planned
                   if self.vehs[i].stream is not None and memory.commit_stream.get(world.ids[i]) == self.vehs[i].stream}
-        self.committed = self._yielded_to(own | sticky)  # committed stays committed on its stream
+        self.committed = self._yielded_to(own | sticky | self.ordered)  # committed stays committed on its stream
         since = memory.committed_at
         self.committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
         self.commit_stream = {world.ids[i]: str(self.vehs[i].stream) for i in self.committed}
@@ -127,6 +127,8 @@ class Frame:
                    for i, c in zip(self.planned, committed)]
         self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
         self.statics = dict(zip(self.planned, statics))
+        decel = ctrl.cfg.cav_order_decel_mps2  # committed among CAVs only (GameConfig.cav_order_decel_mps2)
+        self.ordered = {i for i, e in zip(self.planned, egos) if decel > 0 and self._committed_ego(e, decel)}
         return {i for i, c in zip(self.planned, committed) if c}
 
     def _starving_hvs(self, queued: np.ndarray) -> dict[int, float]:
@@ -155,7 +157,7 @@ class Frame:
                 queued[i] = gap < self.c.cfg.queue_gap_m
         return queued
 
-    def _committed_ego(self, ego: Ego) -> bool:
+    def _committed_ego(self, ego: Ego, decel_mps2: float | None = None) -> bool:
         """[D12] A vehicle is committed once it can no longer stop before its hold line
         (:meth:`~ncl_sumo.models.lattice_types.Ego.hold_s_m`: the junction entry or the first
         conflict area, whichever comes first) braking at ``hv_commit_decel_mps2`` — the HVs'
@@ -168,7 +170,7 @@ class Frame:
         if not np.isfinite(ego.junction_out_s_m) or not ego.zones:
             return False
         line = ego.hold_s_m(self.lat.zone_margin_m)
-        stop_m = max(ego.v_mps, 0.0) ** 2 / (2.0 * self.c.cfg.hv_commit_decel_mps2)
+        stop_m = max(ego.v_mps, 0.0) ** 2 / (2.0 * (decel_mps2 or self.c.cfg.hv_commit_decel_mps2))
         return ego.s_m + stop_m > line + _TOL_M
 
     def _yielded_to(self, committed: set[int]) -> set[int]:

@@ -73,12 +73,18 @@ class GameConfig:
     # scores its objective this much (relative) higher: the receding-horizon game otherwise flips a
     # yielding stream's level frame after frame (cars delayed 10-20 s: 14.7 level changes each). 0: off.
     allocation_hysteresis: float = 0.0
+    # A CAV that can no longer stop before its hold line braking at this joins the committed order
+    # among CAVs (0: off), as if committed [D12] (it still plans around every HV as an uncommitted
+    # car: the HVs' commitment stays hv_commit_decel_mps2). Committed only at 2 m/s², a car that
+    # crawled to its line and set off for its slot was re-ordered 1-6 m before the line at 1.3-4.4
+    # m/s, braked to a stop there and stood 8-14 s until starvation_s (most of NCL's stops at 300 veh/h).
+    cav_order_decel_mps2: float = 0.0
 
     def __post_init__(self) -> None:
         if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0 \
-                or not self.plan_slack_s >= 0 or not self.hv_claim_s >= 0:
+                or not self.plan_slack_s >= 0 or not self.hv_claim_s >= 0 or not self.cav_order_decel_mps2 >= 0:
             raise UserError("NCL game: turn_slope, min_distance_m, starvation_s must be > 0, "
-                            "exit_memory_s, plan_slack_s, hv_claim_s >= 0")
+                            "exit_memory_s, plan_slack_s, hv_claim_s, cav_order_decel_mps2 >= 0")
 
 
 def allocations(stream_ids: Sequence[str]) -> list[dict[str, int]]:
