@@ -402,6 +402,32 @@ def test_a_vehicle_that_can_no_longer_stop_before_the_area_is_committed() -> Non
         assert (A.stream_id not in ctrl.allocation_log[-1][2]) is committed
 
 
+@pytest.mark.parametrize("order_decel", [0.0, 1.0])
+def test_a_car_that_cannot_stop_comfortably_joins_the_committed_order(order_decel: float) -> None:
+    """Found at 300 veh/h: a car that crawled to its line and set off for its slot was re-ordered
+    1-6 m before the line, braked to a stop there and stood until the starvation guard. With
+    ``cav_order_decel_mps2`` a car that can no longer stop before its hold line at that braking
+    joins the committed order (the game plans only the other stream, around it), while its
+    commitment towards HVs stays the HV norm's (``Frame.own``)."""
+    area = CROSS.junctions[0].conflicts[0]
+    cfg = GameConfig(cav_order_decel_mps2=order_decel)
+    zone_in = min(r[1] for r in NCLController(CROSS).zones[A.stream_id])
+    hold = min(zone_in - cfg.lattice.zone_margin_m, A.junction_in_s_m)
+    v = 3.0  # stops in 2.25 m at 2 m/s², in 4.5 m at 1 m/s²
+    ctrl = NCLController(CROSS, config=cfg)
+    sim = Sim(CROSS, ctrl)
+    sim.add("a0", A, hold - 3.5, v)
+    sim.add("b0", B, area.s_in_b_m - 8.0, CAV.vstar_mps)
+    sim.add("b1", B, area.s_in_b_m - 16.0, CAV.vstar_mps)
+    sim.step(0.0)
+    world = sim.worlds[-1]
+    frame = Frame(ctrl, world, np.ones(world.n, dtype=bool), Memory())
+    a0 = world.ids.index("a0")
+    assert a0 not in frame.own
+    assert (a0 in frame.committed) is (order_decel > 0)
+    assert (A.stream_id not in ctrl.allocation_log[-1][2]) is (order_decel > 0)
+
+
 def test_a_standing_vehicle_claims_a_later_slot_in_a_crossing_platoon() -> None:
     """Found at 300 veh/h: a vehicle standing at the crossing whose only plans were "stay" or
     "go now" could never fit between the committed members of a dense crossing flow, so every
