@@ -78,6 +78,8 @@ class GameConfig:
     # car: the HVs' commitment stays hv_commit_decel_mps2). Committed only at 2 m/s², a car that
     # crawled to its line and set off for its slot was re-ordered 1-6 m before the line at 1.3-4.4
     # m/s, braked to a stop there and stood 8-14 s until starvation_s (most of NCL's stops at 300 veh/h).
+    # 1.0 at 300 veh/h: seeds 0-9 36 -> 20 of 380 CAVs stopped, seeds 10-19 21 -> 24 of 422 (20 seeds:
+    # 7.1 % -> 5.5 %, Wilcoxon p = 0.09; mean speed +0.02 m/s, p = 0.14); 500 veh/h unchanged.
     cav_order_decel_mps2: float = 0.0
 
     def __post_init__(self) -> None:
