@@ -1,6 +1,6 @@
 """The CAV methods on every bundled net: net × method × ROP × seed, one process per run, resumable.
 
-    python tools/net_sweep.py --workers 2                       # 5 nets × 4 methods × 2 ROPs × 5 seeds, 120 s
+    python tools/net_sweep.py --workers 2                       # every bundled net × 4 methods × 2 ROPs × 5 seeds, 120 s
     python tools/net_sweep.py --nets skewed corridor --methods ncl batch --seeds 0 1 --duration 60
     python tools/net_sweep.py --methods ncl cl --set ncl.hv_claim_s=inf --set cl.hv_claim_s=inf --runs runs/claim_off
 
