@@ -15,9 +15,10 @@ from ncl_sumo.config import CAV, NORMAL
 from ncl_sumo.controllers.ncl import GameConfig, NCLController, allocations, objective, straight_equivalent_m
 from ncl_sumo.controllers.ncl_frame import Frame, Memory
 from ncl_sumo.controllers.ncl_game import same_order
+from ncl_sumo.controllers.ncl_paths import near_only_zones
 from ncl_sumo.geometry import Path
 from ncl_sumo.metrics.pet import pet_pairs
-from ncl_sumo.world import Junction, Scenario, Stream, VehicleInfo, World
+from ncl_sumo.world import ConflictArea, Junction, Scenario, Stream, VehicleInfo, World
 
 DT = 0.1
 L = 4.5
@@ -874,3 +875,27 @@ def test_with_a_large_hysteresis_the_order_between_two_streams_does_not_flip(h: 
     assert not any(any_overlap(w) for w in sim.worlds)
     flips = sum(a != b for a, b in zip(orders, orders[1:]))
     assert len(orders) > 20 and (flips == 0) == (h > 0)
+
+
+@pytest.mark.parametrize("separate", [False, True])
+def test_cavs_pass_a_pair_whose_bodies_never_touch_side_by_side_unless_set(separate: bool) -> None:
+    """Held-out Y-junction: half its stream pairs have an area only because the bodies come
+    within the HVs' contact margin (``touching`` False), and NCL kept the 1.4 s CAV–CAV gap there
+    while FCFS and Batch, whose CAV zones are where footprints meet, let two CAVs pass at once
+    (NCL 0.108 m/s below FCFS at ROP 1). Two parallel streams 0.2 m apart body to body, one such
+    area: side by side at v*, neither slows by default; with ``near_areas_separate_cavs`` one yields."""
+    a = make_stream("a", line(-40, 0, 40, 0), 36.8, 43.2)
+    p = make_stream("p", line(-40, 2.0, 40, 2.0), 36.8, 43.2)
+    near = ConflictArea(0, a.stream_id, p.stream_id, "crossing", 36.8, 43.2, 36.8, 43.2, touching=False)
+    scen = Scenario("hand-built", (Junction(JUNCTION_ID, (a, p), (near,)),))
+    ctrl = NCLController(scen, config=GameConfig(near_areas_separate_cavs=separate))
+    assert bool(ctrl.cav_free) is not separate
+    assert near_only_zones(scen) == {(JUNCTION_ID, a.stream_id, p.stream_id)}
+    sim = Sim(scen, ctrl)
+    sim.add("a0", a, 20.0, CAV.vstar_mps)
+    sim.add("p0", p, 20.0, CAV.vstar_mps)
+    for k in range(60):
+        sim.step(k * DT)
+    slowest = min(v for *_, v in sim.rows)
+    assert (slowest > CAV.vstar_mps - 0.05) is not separate, slowest
+    assert not any(any_overlap(w) for w in sim.worlds)

@@ -86,7 +86,7 @@ import numpy as np
 from ncl_sumo.config import ACCEL_MPS2, STEP_S
 from ncl_sumo.controllers.ncl_frame import Frame, Memory
 from ncl_sumo.controllers.ncl_game import GameConfig, GameVehicle, allocations, objective, straight_equivalent_m
-from ncl_sumo.controllers.ncl_paths import PathMaps, earliest_s, stream_zones
+from ncl_sumo.controllers.ncl_paths import PathMaps, earliest_s, near_only_zones, stream_zones
 from ncl_sumo.models.lattice import LeaderTrack, Reservations, Zone
 from ncl_sumo.world import Commands, Scenario, World
 
@@ -124,6 +124,8 @@ class NCLController:
         self.memory = Memory()
         self.zones = {sid: sorted(rows, key=lambda r: r[1]) for sid, rows in stream_zones(scenario).items()}
         self.conflicting = {sid: {r[3] for r in rows} for sid, rows in self.zones.items()}  # stream → foes
+        # zones where CAVs keep no separation from each other (GameConfig.near_areas_separate_cavs)
+        self.cav_free = frozenset() if self.cfg.near_areas_separate_cavs else near_only_zones(scenario)
         self.path_map = PathMaps()  # path_map, cached
         self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}  # cache: zones on each vehicle's path
 
@@ -251,7 +253,10 @@ class NCLController:
         for k, (z, other) in enumerate(zip(vh.zones, vh.others)):
             if s_m >= z.s_in_m:
                 continue
+            free = z.key in self.cav_free  # no separation from CAVs here: skip their exits
             for owner, a, b, g, yields, claim, held_for in rows.get((z.key, other), ()):
+                if free and g is None and mask_cav.get(owner, False):
+                    continue
                 # An HV that may still stop at its entry is left to stop there (with
                 # hv_at_area_blocks: unless it is at the area already, its window begun)
                 ahead = a > -np.inf or not blocks

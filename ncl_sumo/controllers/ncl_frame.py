@@ -279,10 +279,13 @@ class Frame:
         z_idx, te, tx, gap = [], [], [], []
         used = []
         slack = 0.0 if i in self.committed else self.c.cfg.plan_slack_s
+        free = self.c.cav_free
         for j, p in avoid:
             win_of = p.window_of
             g = self.lat.cav_gap_s + (0.0 if j in self.committed else slack)
             for k, key in self._shared(i, self.vehs[j].stream):
+                if key in free:  # bodies never touch there: no separation between CAVs
+                    continue
                 win = win_of.get(key)
                 if win is not None and win[0] < np.inf and win[1] > -np.inf:
                     z_idx.append(k)
