@@ -40,6 +40,12 @@ def fourarm2lane_net() -> Path:
 
 
 @pytest.fixture(scope="session")
+def yjunction_net() -> Path:
+    """Held-out Y-junction: three one-lane arms 120 degrees apart, right_before_left."""
+    return ROOT / "networks" / "yjunction.net.xml"
+
+
+@pytest.fixture(scope="session")
 def corridor_net() -> Path:
     """Two junctions 100 m apart: A priority, B allway_stop."""
     return ROOT / "networks" / "corridor.net.xml"

@@ -9,14 +9,16 @@ from scenes import (
     crossing_paths,
     crossing_scenario,
     events_of,
+    footprint_distance,
     make_world,
     simulate,
     stream_offsets,
     vehicle,
 )
 
-from ncl_sumo.config import CAV, NORMAL, Method, RunConfig
+from ncl_sumo.config import CAV, CONTACT_MARGIN_M, NORMAL, VEHICLE_LENGTH_M, Method, RunConfig
 from ncl_sumo.controllers.fcfs import FCFSController, ReservationParams
+from ncl_sumo.scenario import load_scenario
 from ncl_sumo.world import World
 
 APPROACH_M = 50.0  # crossing_scenario puts the junction box at the middle of the path
@@ -151,3 +153,27 @@ def test_fcfs_in_sumo_has_no_collision_and_no_deadlock(tmp_path, xxjh_net):
     # 100 % CAV: the minimum-delay bound of the run's own demand (issue 13) is recorded, and FCFS is
     # not below it (tolerance: 0.1 s frames per completed trip)
     assert 0.0 < m["optimal_delay_s"] <= m["total_delay_s"] + 0.1 * m["vehicles_arrived"]
+
+
+def test_cav_keeps_clear_of_an_hv_where_their_bodies_only_come_within_the_contact_margin(yjunction_net):
+    """Y-junction (held-out net), two right turns whose bodies on their paths pass 0.09 m apart:
+    the scenario has a (non-touching) conflict area for them but footprints at the reservation's
+    zero margin never meet, so the CAV had no zone against that HV and drove through beside it;
+    the HV, off its path by a few cm, touched it (Batch, ROP 0.6, seed 3, t = 110.3 s). Against
+    HVs every conflict area of the scenario is a zone: the CAV waits until the HV has cleared."""
+    scenario, _ = load_scenario(yjunction_net)
+    j = scenario.junctions[0]
+    hv_sid, cav_sid = "C:SE2C_0->C2N_0", "C:SW2C_0->C2SE_0"
+    area = next(c for c in j.conflicts if {c.stream_a, c.stream_b} == {hv_sid, cav_sid})
+    assert not area.touching
+    _, hv_out = area.interval(hv_sid)
+    cav_in, _ = area.interval(cav_sid)
+    infos = [vehicle("c0", j.stream(cav_sid).path, CAV, streams=((cav_sid, 0.0),), is_cav=True),
+             vehicle("h0", j.stream(hv_sid).path, NORMAL, streams=((hv_sid, 0.0),))]
+    world = make_world(infos, [37.7, 33.0], [2.81, 4.42])  # as at t = 108.2 s in that run
+    ctrl = FCFSController(scenario)
+    worlds = simulate(world, lambda w: ctrl.decide(w, cav_mask(w)), 60)
+    hv_clear = next(w.time_s for w in worlds if w.s_m[1] - VEHICLE_LENGTH_M >= hv_out)
+    cav_enters = next((w.time_s for w in worlds if w.s_m[0] >= cav_in), np.inf)
+    assert cav_enters >= hv_clear
+    assert min(footprint_distance(w, 0, 1) for w in worlds) > CONTACT_MARGIN_M

@@ -33,7 +33,11 @@ of front positions where the two streams' 4.5 × 1.8 m footprints can touch
 (:func:`~ncl_sumo.models.reservation.footprint_zones`), never shorter than the scenario's
 conflict area (front at ``s_in`` → rear past ``s_out``). The scenario's centre-line bands miss
 pairs whose bodies still touch: on the default net the two opposing left turns collided
-(footprint overlap) in a first 60 s FCFS run until they got a zone of their own.
+(footprint overlap) in a first 60 s FCFS run until they got a zone of their own. The other way
+round, a conflict area that no footprint zone covers (bodies on their paths only within the HVs'
+contact margin: right turns beside each other on the T-junction, the Y-junction, the two-lane
+four-arm net and the corridor) is a zone against HVs only (:func:`hv_only_zones`): CAVs track
+their paths exactly and are not separated there, HVs run a few cm off theirs.
 
 Tuning (quick sweep, 120 s runs, ROP 1, default net; mean average travel speed over seeds 0–2,
 zero footprint collisions in every run):
@@ -70,7 +74,7 @@ from ncl_sumo.models.reservation import (
     earliest_grant,
     footprint_zones,
 )
-from ncl_sumo.world import Commands, Scenario, VehicleInfo, World
+from ncl_sumo.world import Commands, ConflictArea, Scenario, VehicleInfo, World
 
 
 @dataclass(frozen=True)
@@ -156,11 +160,16 @@ class ReservationController:
                     s_in, s_out = next(c for c in j.conflicts if c.area_id == z.area_id).interval(sid)
                     lo, hi = min(lo, s_in), max(hi, s_out + params.vehicle_length_m)
                 rows[sid].append((code, lo, hi))
-        self._areas = {}
-        for sid, rs in rows.items():
-            rs.sort(key=lambda r: r[1])
-            self._areas[sid] = (np.array([r[0] for r in rs], dtype=int), np.array([r[1] for r in rs]),
-                                np.array([r[2] for r in rs]))
+        # per stream: the zones under which an HV on it is predicted: the same, plus the HV-only zones
+        hv_rows = {sid: list(rs) for sid, rs in rows.items()}
+        self.hv_zones = hv_only_zones(scenario, {(j.junction_id, z.area_id) for j, z in self.zones})
+        for code, (c, sid) in enumerate(self.hv_zones, start=len(self.zones)):
+            other = c.other(sid)
+            for rs, st in ((rows, sid), (hv_rows, other)):
+                s_in, s_out = c.interval(st)
+                rs[st].append((code, s_in, s_out + params.vehicle_length_m))
+        self._areas = _by_stream(rows)
+        self._hv_areas = _by_stream(hv_rows)
         self._rec: dict[str, _Rec] = {}
         self._lane_seq: dict[str, list[str]] = {}
         self._path_map = PathMaps()  # path_map, cached
@@ -206,7 +215,7 @@ class ReservationController:
             if cur[i] is None:
                 continue
             sid, off, _ = cur[i]
-            area, s_in, s_out = self._areas[sid]
+            area, s_in, s_out = self._hv_areas[sid]
             if not area.size:
                 continue
             t_in, t_out = constant_speed_windows(world.s_m[i] - off, world.speed_mps[i], s_in, s_out,
@@ -418,6 +427,37 @@ class ReservationController:
             xs[ks], ys[ks], yaws[ks] = xy[:, 0], xy[:, 1], yaw
         return Commands([world.ids[i] for i in idx], xs, ys, yaws, out_v, out_a, out_s, np.zeros(idx.size),
                         np.full(idx.size, -1, dtype=int), {"fallback": fallbacks} if fallbacks else {})
+
+
+def hv_only_zones(scenario: Scenario, covered: set[tuple[str, int]]) -> list[tuple[ConflictArea, str]]:
+    """Conflict areas of the scenario that no footprint zone covers (``covered``: (junction id,
+    area id) of the zones), each twice: (area, stream of the CAV it binds) for either stream.
+
+    They are the pairs whose bodies on their paths only come within the HVs' contact margin
+    (:func:`ncl_sumo.scenario.conflict_areas`, ``touching`` False; at the reservation's zero zone
+    margin their footprints never meet). Two CAVs, which track their paths exactly, cannot touch
+    there and are not separated; an HV can: it runs a few cm off its path and its heading lags
+    the path's on a turn. Each gets one zone code per side, so that the zone of a CAV on one
+    stream holds only the predicted windows of HVs on the other, never another CAV's grant.
+    Without them the CAV had no zone against that HV: on the Y-junction two right turns pass
+    0.09 m apart, and an HV 0.04 m off its path and 0.03 rad behind its heading touched the CAV
+    that drove through beside it (Batch, ROP 0.6, seed 3, t = 110.3 s).
+    """
+    out = []
+    for j in scenario.junctions:
+        for c in j.conflicts:
+            if (j.junction_id, c.area_id) not in covered:
+                out += [(c, c.stream_a), (c, c.stream_b)]
+    return out
+
+
+def _by_stream(rows: dict[str, list[tuple[int, float, float]]]) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per stream: zone codes (Z,), entering / leaving front positions (Z,), sorted by entry."""
+    out = {}
+    for sid, rs in rows.items():
+        rs = sorted(rs, key=lambda r: r[1])
+        out[sid] = (np.array([r[0] for r in rs], dtype=int), np.array([r[1] for r in rs]), np.array([r[2] for r in rs]))
+    return out
 
 
 def _clash(rec: _Rec, hv: WindowTable, buffer_s: float) -> bool:
