@@ -35,9 +35,12 @@ conflict area (front at ``s_in`` → rear past ``s_out``). The scenario's centre
 pairs whose bodies still touch: on the default net the two opposing left turns collided
 (footprint overlap) in a first 60 s FCFS run until they got a zone of their own. The other way
 round, a conflict area that no footprint zone covers (bodies on their paths only within the HVs'
-contact margin: right turns beside each other on the T-junction, the Y-junction, the two-lane
-four-arm net and the corridor) is a zone against HVs only (:func:`hv_only_zones`): CAVs track
-their paths exactly and are not separated there, HVs run a few cm off theirs.
+contact margin; each is a right turn's corner brushing another stream's path: the Y-junction's
+three pairs of right turns, right turn beside a straight or a right turn on the T-junction and
+both corridor junctions, the right lane's right turn beside the left lane's through movement on
+the two-lane four-arm net; none on the default, skewed and five-arm nets) is a zone against HVs
+only (:func:`hv_only_zones`): CAVs track their paths exactly and are not separated there, HVs
+run a few cm off theirs.
 
 Tuning (quick sweep, 120 s runs, ROP 1, default net; mean average travel speed over seeds 0–2,
 zero footprint collisions in every run):
