@@ -60,7 +60,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, DECEL_MPS2, STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, CONTACT_MARGIN_M, DECEL_MPS2, STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.controllers.ncl_paths import PathMaps
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, free_profile, stop_profile
 from ncl_sumo.models.leaders import path_leaders
@@ -72,12 +72,13 @@ from ncl_sumo.models.reservation import (
     Request,
     Sequencer,
     WindowTable,
+    Zone,
     conflicts,
     constant_speed_windows,
     earliest_grant,
     footprint_zones,
 )
-from ncl_sumo.world import Commands, ConflictArea, Scenario, VehicleInfo, World
+from ncl_sumo.world import Commands, Scenario, VehicleInfo, World
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,8 @@ class ReservationParams:
         deviation_m: a vehicle off its profile by more than this is re-planned.
         vehicle_length_m / vehicle_width_m / zone_margin_m: footprints that define the zones
             (:func:`~ncl_sumo.models.reservation.footprint_zones`), each grown by the margin.
+        hv_zone_margin_m: footprints of the zones against HVs only (:func:`hv_only_zones`) are
+            grown by this: half the HVs' contact margin on either body.
     """
 
     grant: GrantRule = field(default_factory=GrantRule)
@@ -113,13 +116,14 @@ class ReservationParams:
     vehicle_length_m: float = VEHICLE_LENGTH_M
     vehicle_width_m: float = VEHICLE_WIDTH_M
     zone_margin_m: float = 0.0
+    hv_zone_margin_m: float = CONTACT_MARGIN_M / 2
 
     def __post_init__(self) -> None:
         if not (0 < self.decel_mps2 <= self.brake_mps2 and self.accel_mps2 > 0):
             raise ValueError("need accel > 0 and 0 < decel <= brake")
         if self.grant.min_gap_m < self.min_gap_m:
             raise ValueError("the planning gap (grant.min_gap_m) must not be below the safety filter's min_gap_m")
-        if min(self.hv_margin_m, self.hv_check_buffer_s, self.stop_margin_m, self.deviation_m) < 0:
+        if min(self.hv_margin_m, self.hv_zone_margin_m, self.hv_check_buffer_s, self.stop_margin_m, self.deviation_m) < 0:
             raise ValueError("margins must be >= 0")
         if not (self.leader_track_s > 0 and self.leader_step_s > 0):
             raise ValueError("leader track span and step must be > 0")
@@ -165,12 +169,12 @@ class ReservationController:
                 rows[sid].append((code, lo, hi))
         # per stream: the zones under which an HV on it is predicted: the same, plus the HV-only zones
         hv_rows = {sid: list(rs) for sid, rs in rows.items()}
-        self.hv_zones = hv_only_zones(scenario, {(j.junction_id, z.area_id) for j, z in self.zones})
-        for code, (c, sid) in enumerate(self.hv_zones, start=len(self.zones)):
-            other = c.other(sid)
+        self.hv_zones = hv_only_zones(scenario, {(j.junction_id, z.area_id) for j, z in self.zones},
+                                      params.vehicle_length_m, params.vehicle_width_m, params.hv_zone_margin_m)
+        for code, (z, sid) in enumerate(self.hv_zones, start=len(self.zones)):
+            other = z.stream_b if sid == z.stream_a else z.stream_a
             for rs, st in ((rows, sid), (hv_rows, other)):
-                s_in, s_out = c.interval(st)
-                rs[st].append((code, s_in, s_out + params.vehicle_length_m))
+                rs[st].append((code, *(z.front_a_m if st == z.stream_a else z.front_b_m)))
         self._areas = _by_stream(rows)
         self._hv_areas = _by_stream(hv_rows)
         self._rec: dict[str, _Rec] = {}
@@ -432,25 +436,35 @@ class ReservationController:
                         np.full(idx.size, -1, dtype=int), {"fallback": fallbacks} if fallbacks else {})
 
 
-def hv_only_zones(scenario: Scenario, covered: set[tuple[str, int]]) -> list[tuple[ConflictArea, str]]:
-    """Conflict areas of the scenario that no footprint zone covers (``covered``: (junction id,
-    area id) of the zones), each twice: (area, stream of the CAV it binds) for either stream.
+def hv_only_zones(scenario: Scenario, covered: set[tuple[str, int]], length_m: float, width_m: float,
+                  margin_m: float) -> list[tuple[Zone, str]]:
+    """Zones of the scenario's conflict areas that no reservation zone covers (``covered``:
+    (junction id, area id) of those), each twice: (zone, stream of the CAV it binds), one per side.
 
     They are the pairs whose bodies on their paths only come within the HVs' contact margin
     (:func:`ncl_sumo.scenario.conflict_areas`, ``touching`` False; at the reservation's zero zone
     margin their footprints never meet). Two CAVs, which track their paths exactly, cannot touch
     there and are not separated; an HV can: it runs a few cm off its path and its heading lags
-    the path's on a turn. Each gets one zone code per side, so that the zone of a CAV on one
-    stream holds only the predicted windows of HVs on the other, never another CAV's grant.
-    Without them the CAV had no zone against that HV: on the Y-junction two right turns pass
-    0.09 m apart, and an HV 0.04 m off its path and 0.03 rad behind its heading touched the CAV
-    that drove through beside it (Batch, ROP 0.6, seed 3, t = 110.3 s).
+    the path's on a turn. The front ranges are where footprints grown by ``margin_m`` meet
+    (:func:`~ncl_sumo.models.reservation.footprint_zones`; the area's own interval where they do
+    not): on the side that only brushes the area the interval (front at ``s_in`` → rear past
+    ``s_out``, a whole body length) is ~3 m longer. Without these zones the CAV had no zone
+    against that HV: on the Y-junction two right turns pass 0.09 m apart, and an HV 0.04 m off
+    its path and 0.03 rad behind its heading touched the CAV that drove through beside it
+    (Batch, ROP 0.6, seed 3, t = 110.3 s).
     """
-    out = []
+    out: list[tuple[Zone, str]] = []
     for j in scenario.junctions:
-        for c in j.conflicts:
-            if (j.junction_id, c.area_id) not in covered:
-                out += [(c, c.stream_a), (c, c.stream_b)]
+        todo = [c for c in j.conflicts if (j.junction_id, c.area_id) not in covered]
+        if not todo:
+            continue
+        grown = {z.area_id: z for z in footprint_zones(j, length_m, width_m, margin_m) if z.area_id is not None}
+        for c in todo:
+            z = grown.get(c.area_id)
+            if z is None:
+                a, b = c.interval(c.stream_a), c.interval(c.stream_b)
+                z = Zone(c.stream_a, c.stream_b, (a[0], a[1] + length_m), (b[0], b[1] + length_m), c.area_id)
+            out += [(z, z.stream_a), (z, z.stream_b)]
     return out
 
 
