@@ -177,3 +177,19 @@ def test_cav_keeps_clear_of_an_hv_where_their_bodies_only_come_within_the_contac
     cav_enters = next((w.time_s for w in worlds if w.s_m[0] >= cav_in), np.inf)
     assert cav_enters >= hv_clear
     assert min(footprint_distance(w, 0, 1) for w in worlds) > CONTACT_MARGIN_M
+
+
+def test_two_cavs_are_not_separated_where_their_bodies_only_come_within_the_contact_margin(yjunction_net):
+    """The zones of such areas hold only predicted HV windows: a CAV in the HV's place leaves
+    the other CAV's plan as if it were alone (CAVs track their paths exactly, 0.09 m apart)."""
+    scenario, _ = load_scenario(yjunction_net)
+    j = scenario.junctions[0]
+    other_sid, cav_sid = "C:SE2C_0->C2N_0", "C:SW2C_0->C2SE_0"
+    c0 = vehicle("c0", j.stream(cav_sid).path, CAV, streams=((cav_sid, 0.0),), is_cav=True)
+    c1 = vehicle("c1", j.stream(other_sid).path, CAV, streams=((other_sid, 0.0),), is_cav=True)
+    alone = FCFSController(scenario)
+    solo = simulate(make_world([c0], [37.7], [2.81]), lambda w: alone.decide(w, cav_mask(w)), 60)
+    ctrl = FCFSController(scenario)
+    both = simulate(make_world([c0, c1], [37.7, 33.0], [2.81, 4.42]), lambda w: ctrl.decide(w, cav_mask(w)), 60)
+    assert np.allclose([w.s_m[0] for w in both], [w.s_m[0] for w in solo])
+    assert not any(any_overlap(w) for w in both)
