@@ -193,3 +193,22 @@ def test_two_cavs_are_not_separated_where_their_bodies_only_come_within_the_cont
     both = simulate(make_world([c0, c1], [37.7, 33.0], [2.81, 4.42]), lambda w: ctrl.decide(w, cav_mask(w)), 60)
     assert np.allclose([w.s_m[0] for w in both], [w.s_m[0] for w in solo])
     assert not any(any_overlap(w) for w in both)
+
+
+def test_an_hv_waiting_at_its_line_beside_such_an_area_does_not_block_the_cav(fourarm2lane_net):
+    """Two-lane four-arm net: the right turn from the right lane comes within the contact margin
+    of the left lane's through movement from before its stop line. An HV of the through lane
+    waiting at its line must not stand in its HV-only zone (window now → +inf: the CAV turning
+    beside it never got a grant, and the HV waited for it: 9 deadlocks in FCFS, ROP 0.6, seed 1)."""
+    scenario, _ = load_scenario(fourarm2lane_net)
+    j = scenario.junctions[0]
+    cav_sid, hv_sid = "C:W2C_0->C2S_0", "C:W2C_1->C2E_1"
+    assert any(c.interval(hv_sid)[0] <= j.stream(hv_sid).junction_in_s_m + 1e-6 and not c.touching
+               for c in j.conflicts if {c.stream_a, c.stream_b} == {cav_sid, hv_sid})
+    cav, hv = j.stream(cav_sid), j.stream(hv_sid)
+    infos = [vehicle("c0", cav.path, CAV, streams=((cav_sid, 0.0),), is_cav=True),
+             vehicle("h0", hv.path, NORMAL, streams=((hv_sid, 0.0),))]
+    world = make_world(infos, [30.0, hv.junction_in_s_m - 0.5], [4.0, 0.0])
+    ctrl = FCFSController(scenario)
+    worlds = simulate(world, lambda w: ctrl.decide(w, cav_mask(w)), 100)
+    assert worlds[-1].s_m[0] > cav.junction_out_s_m

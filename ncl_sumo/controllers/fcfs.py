@@ -173,8 +173,13 @@ class ReservationController:
                                       params.vehicle_length_m, params.vehicle_width_m, params.hv_zone_margin_m)
         for code, (z, sid) in enumerate(self.hv_zones, start=len(self.zones)):
             other = z.stream_b if sid == z.stream_a else z.stream_a
-            for rs, st in ((rows, sid), (hv_rows, other)):
-                rs[st].append((code, *(z.front_a_m if st == z.stream_a else z.front_b_m)))
+            rows[sid].append((code, *(z.front_a_m if sid == z.stream_a else z.front_b_m)))
+            # the HV's side starts inside the junction, its HV margin included: an HV waiting at
+            # its line beside the zone stood "in" it for good (window now → +inf) and waited for
+            # the CAV it blocked (two-lane four-arm net, FCFS, ROP 0.6, seed 1: 9 deadlocks)
+            lo, hi = z.front_a_m if other == z.stream_a else z.front_b_m
+            lo = max(lo, scenario.stream(other).junction_in_s_m + params.hv_margin_m)
+            hv_rows[other].append((code, lo, max(lo, hi)))
         self._areas = _by_stream(rows)
         self._hv_areas = _by_stream(hv_rows)
         self._rec: dict[str, _Rec] = {}
