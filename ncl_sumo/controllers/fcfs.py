@@ -444,7 +444,8 @@ class ReservationController:
 def hv_only_zones(scenario: Scenario, covered: set[tuple[str, int]], length_m: float, width_m: float,
                   margin_m: float) -> list[tuple[Zone, str]]:
     """Zones of the scenario's conflict areas that no reservation zone covers (``covered``:
-    (junction id, area id) of those), each twice: (zone, stream of the CAV it binds), one per side.
+    (junction id, area id) of those), as (zone, stream of the CAV it binds), one per side whose
+    other stream turns in the junction (:func:`_turns`: HVs run off their paths only there).
 
     They are the pairs whose bodies on their paths only come within the HVs' contact margin
     (:func:`ncl_sumo.scenario.conflict_areas`, ``touching`` False; at the reservation's zero zone
@@ -469,8 +470,23 @@ def hv_only_zones(scenario: Scenario, covered: set[tuple[str, int]], length_m: f
             if z is None:
                 a, b = c.interval(c.stream_a), c.interval(c.stream_b)
                 z = Zone(c.stream_a, c.stream_b, (a[0], a[1] + length_m), (b[0], b[1] + length_m), c.area_id)
-            out += [(z, z.stream_a), (z, z.stream_b)]
+            # a CAV's zone against HVs of the other stream, where those can run off their path
+            out += [(z, sid) for sid in (z.stream_a, z.stream_b) if _turns(j.stream(z.stream_b if sid == z.stream_a
+                                                                                    else z.stream_a))]
     return out
+
+
+TURN_CURVATURE_1PM = 1e-3  # a path through the junction curved more than this somewhere is a turn
+
+
+def _turns(stream) -> bool:
+    """Whether the stream's path curves inside the junction. HVs run off their paths only on turns
+    (|d| at the 99.9th percentile inside the junction, two-lane four-arm net, ROP 0.6: ≤ 0.004 m
+    on the straights, 0.04–0.09 m on the turns); an HV-only zone against an HV on a straight only
+    held CAVs back: its side starts at the line, where HVs creep up to wait, each predicted slow
+    one occupying it for tens of seconds (FCFS, ROP 0.6, seed 1: a CAV's grant pushed back for 40 s)."""
+    s = np.arange(stream.junction_in_s_m, stream.junction_out_s_m, 0.1)
+    return bool(s.size) and float(np.abs(stream.path.curvature(s)).max()) > TURN_CURVATURE_1PM
 
 
 def _by_stream(rows: dict[str, list[tuple[int, float, float]]]) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
