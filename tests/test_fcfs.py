@@ -9,14 +9,16 @@ from scenes import (
     crossing_paths,
     crossing_scenario,
     events_of,
+    footprint_distance,
     make_world,
     simulate,
     stream_offsets,
     vehicle,
 )
 
-from ncl_sumo.config import CAV, NORMAL, Method, RunConfig
+from ncl_sumo.config import CAV, CONTACT_MARGIN_M, NORMAL, VEHICLE_LENGTH_M, Method, RunConfig
 from ncl_sumo.controllers.fcfs import FCFSController, ReservationParams
+from ncl_sumo.scenario import load_scenario
 from ncl_sumo.world import World
 
 APPROACH_M = 50.0  # crossing_scenario puts the junction box at the middle of the path
@@ -151,3 +153,62 @@ def test_fcfs_in_sumo_has_no_collision_and_no_deadlock(tmp_path, xxjh_net):
     # 100 % CAV: the minimum-delay bound of the run's own demand (issue 13) is recorded, and FCFS is
     # not below it (tolerance: 0.1 s frames per completed trip)
     assert 0.0 < m["optimal_delay_s"] <= m["total_delay_s"] + 0.1 * m["vehicles_arrived"]
+
+
+def test_cav_keeps_clear_of_an_hv_where_their_bodies_only_come_within_the_contact_margin(yjunction_net):
+    """Y-junction (held-out net), two right turns whose bodies on their paths pass 0.09 m apart:
+    the scenario has a (non-touching) conflict area for them but footprints at the reservation's
+    zero margin never meet, so the CAV had no zone against that HV and drove through beside it;
+    the HV, off its path by a few cm, touched it (Batch, ROP 0.6, seed 3, t = 110.3 s). Against
+    HVs every conflict area of the scenario is a zone: the CAV waits until the HV has cleared."""
+    scenario, _ = load_scenario(yjunction_net)
+    j = scenario.junctions[0]
+    hv_sid, cav_sid = "C:SE2C_0->C2N_0", "C:SW2C_0->C2SE_0"
+    area = next(c for c in j.conflicts if {c.stream_a, c.stream_b} == {hv_sid, cav_sid})
+    assert not area.touching
+    _, hv_out = area.interval(hv_sid)
+    cav_in, _ = area.interval(cav_sid)
+    infos = [vehicle("c0", j.stream(cav_sid).path, CAV, streams=((cav_sid, 0.0),), is_cav=True),
+             vehicle("h0", j.stream(hv_sid).path, NORMAL, streams=((hv_sid, 0.0),))]
+    world = make_world(infos, [37.7, 33.0], [2.81, 4.42])  # as at t = 108.2 s in that run
+    ctrl = FCFSController(scenario)
+    worlds = simulate(world, lambda w: ctrl.decide(w, cav_mask(w)), 60)
+    hv_clear = next(w.time_s for w in worlds if w.s_m[1] - VEHICLE_LENGTH_M >= hv_out)
+    cav_enters = next((w.time_s for w in worlds if w.s_m[0] >= cav_in), np.inf)
+    assert cav_enters >= hv_clear
+    assert min(footprint_distance(w, 0, 1) for w in worlds) > CONTACT_MARGIN_M
+
+
+def test_two_cavs_are_not_separated_where_their_bodies_only_come_within_the_contact_margin(yjunction_net):
+    """The zones of such areas hold only predicted HV windows: a CAV in the HV's place leaves
+    the other CAV's plan as if it were alone (CAVs track their paths exactly, 0.09 m apart)."""
+    scenario, _ = load_scenario(yjunction_net)
+    j = scenario.junctions[0]
+    other_sid, cav_sid = "C:SE2C_0->C2N_0", "C:SW2C_0->C2SE_0"
+    c0 = vehicle("c0", j.stream(cav_sid).path, CAV, streams=((cav_sid, 0.0),), is_cav=True)
+    c1 = vehicle("c1", j.stream(other_sid).path, CAV, streams=((other_sid, 0.0),), is_cav=True)
+    alone = FCFSController(scenario)
+    solo = simulate(make_world([c0], [37.7], [2.81]), lambda w: alone.decide(w, cav_mask(w)), 60)
+    ctrl = FCFSController(scenario)
+    both = simulate(make_world([c0, c1], [37.7, 33.0], [2.81, 4.42]), lambda w: ctrl.decide(w, cav_mask(w)), 60)
+    assert np.allclose([w.s_m[0] for w in both], [w.s_m[0] for w in solo])
+    assert not any(any_overlap(w) for w in both)
+
+
+def test_an_hv_waiting_at_its_line_beside_such_an_area_does_not_block_the_cav(fourarm2lane_net):
+    """Two-lane four-arm net: the right turn from the right lane comes within the contact margin
+    of the left lane's through movement from before its stop line. An HV of the through lane
+    waiting at its line must not stand in its HV-only zone (window now → +inf: the CAV turning
+    beside it never got a grant, and the HV waited for it: 9 deadlocks in FCFS, ROP 0.6, seed 1)."""
+    scenario, _ = load_scenario(fourarm2lane_net)
+    j = scenario.junctions[0]
+    cav_sid, hv_sid = "C:W2C_0->C2S_0", "C:W2C_1->C2E_1"
+    assert any(c.interval(hv_sid)[0] <= j.stream(hv_sid).junction_in_s_m + 1e-6 and not c.touching
+               for c in j.conflicts if {c.stream_a, c.stream_b} == {cav_sid, hv_sid})
+    cav, hv = j.stream(cav_sid), j.stream(hv_sid)
+    infos = [vehicle("c0", cav.path, CAV, streams=((cav_sid, 0.0),), is_cav=True),
+             vehicle("h0", hv.path, NORMAL, streams=((hv_sid, 0.0),))]
+    world = make_world(infos, [30.0, hv.junction_in_s_m - 0.5], [4.0, 0.0])
+    ctrl = FCFSController(scenario)
+    worlds = simulate(world, lambda w: ctrl.decide(w, cav_mask(w)), 100)
+    assert worlds[-1].s_m[0] > cav.junction_out_s_m

@@ -33,7 +33,14 @@ of front positions where the two streams' 4.5 × 1.8 m footprints can touch
 (:func:`~ncl_sumo.models.reservation.footprint_zones`), never shorter than the scenario's
 conflict area (front at ``s_in`` → rear past ``s_out``). The scenario's centre-line bands miss
 pairs whose bodies still touch: on the default net the two opposing left turns collided
-(footprint overlap) in a first 60 s FCFS run until they got a zone of their own.
+(footprint overlap) in a first 60 s FCFS run until they got a zone of their own. The other way
+round, a conflict area that no footprint zone covers (bodies on their paths only within the HVs'
+contact margin; each is a right turn's corner brushing another stream's path: the Y-junction's
+three pairs of right turns, right turn beside a straight or a right turn on the T-junction and
+both corridor junctions, the right lane's right turn beside the left lane's through movement on
+the two-lane four-arm net; none on the default, skewed and five-arm nets) is a zone against HVs
+only (:func:`hv_only_zones`): CAVs track their paths exactly and are not separated there, HVs
+run a few cm off theirs.
 
 Tuning (quick sweep, 120 s runs, ROP 1, default net; mean average travel speed over seeds 0–2,
 zero footprint collisions in every run):
@@ -53,7 +60,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, DECEL_MPS2, STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
+from ncl_sumo.config import ACCEL_MPS2, BRAKE_MPS2, CONTACT_MARGIN_M, DECEL_MPS2, STEP_S, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 from ncl_sumo.controllers.ncl_paths import PathMaps
 from ncl_sumo.models.arrival import Profiles, SpeedLimits, free_profile, stop_profile
 from ncl_sumo.models.leaders import path_leaders
@@ -65,6 +72,7 @@ from ncl_sumo.models.reservation import (
     Request,
     Sequencer,
     WindowTable,
+    Zone,
     conflicts,
     constant_speed_windows,
     earliest_grant,
@@ -90,6 +98,8 @@ class ReservationParams:
         deviation_m: a vehicle off its profile by more than this is re-planned.
         vehicle_length_m / vehicle_width_m / zone_margin_m: footprints that define the zones
             (:func:`~ncl_sumo.models.reservation.footprint_zones`), each grown by the margin.
+        hv_zone_margin_m: footprints of the zones against HVs only (:func:`hv_only_zones`) are
+            grown by this: half the HVs' contact margin on either body.
     """
 
     grant: GrantRule = field(default_factory=GrantRule)
@@ -106,13 +116,14 @@ class ReservationParams:
     vehicle_length_m: float = VEHICLE_LENGTH_M
     vehicle_width_m: float = VEHICLE_WIDTH_M
     zone_margin_m: float = 0.0
+    hv_zone_margin_m: float = CONTACT_MARGIN_M / 2
 
     def __post_init__(self) -> None:
         if not (0 < self.decel_mps2 <= self.brake_mps2 and self.accel_mps2 > 0):
             raise ValueError("need accel > 0 and 0 < decel <= brake")
         if self.grant.min_gap_m < self.min_gap_m:
             raise ValueError("the planning gap (grant.min_gap_m) must not be below the safety filter's min_gap_m")
-        if min(self.hv_margin_m, self.hv_check_buffer_s, self.stop_margin_m, self.deviation_m) < 0:
+        if min(self.hv_margin_m, self.hv_zone_margin_m, self.hv_check_buffer_s, self.stop_margin_m, self.deviation_m) < 0:
             raise ValueError("margins must be >= 0")
         if not (self.leader_track_s > 0 and self.leader_step_s > 0):
             raise ValueError("leader track span and step must be > 0")
@@ -156,11 +167,21 @@ class ReservationController:
                     s_in, s_out = next(c for c in j.conflicts if c.area_id == z.area_id).interval(sid)
                     lo, hi = min(lo, s_in), max(hi, s_out + params.vehicle_length_m)
                 rows[sid].append((code, lo, hi))
-        self._areas = {}
-        for sid, rs in rows.items():
-            rs.sort(key=lambda r: r[1])
-            self._areas[sid] = (np.array([r[0] for r in rs], dtype=int), np.array([r[1] for r in rs]),
-                                np.array([r[2] for r in rs]))
+        # per stream: the zones under which an HV on it is predicted: the same, plus the HV-only zones
+        hv_rows = {sid: list(rs) for sid, rs in rows.items()}
+        self.hv_zones = hv_only_zones(scenario, {(j.junction_id, z.area_id) for j, z in self.zones},
+                                      params.vehicle_length_m, params.vehicle_width_m, params.hv_zone_margin_m)
+        for code, (z, sid) in enumerate(self.hv_zones, start=len(self.zones)):
+            other = z.stream_b if sid == z.stream_a else z.stream_a
+            rows[sid].append((code, *(z.front_a_m if sid == z.stream_a else z.front_b_m)))
+            # the HV's side starts inside the junction, its HV margin included: an HV waiting at
+            # its line beside the zone stood "in" it for good (window now → +inf) and waited for
+            # the CAV it blocked (two-lane four-arm net, FCFS, ROP 0.6, seed 1: 9 deadlocks)
+            lo, hi = z.front_a_m if other == z.stream_a else z.front_b_m
+            lo = max(lo, scenario.stream(other).junction_in_s_m + params.hv_margin_m)
+            hv_rows[other].append((code, lo, max(lo, hi)))
+        self._areas = _by_stream(rows)
+        self._hv_areas = _by_stream(hv_rows)
         self._rec: dict[str, _Rec] = {}
         self._lane_seq: dict[str, list[str]] = {}
         self._path_map = PathMaps()  # path_map, cached
@@ -206,7 +227,7 @@ class ReservationController:
             if cur[i] is None:
                 continue
             sid, off, _ = cur[i]
-            area, s_in, s_out = self._areas[sid]
+            area, s_in, s_out = self._hv_areas[sid]
             if not area.size:
                 continue
             t_in, t_out = constant_speed_windows(world.s_m[i] - off, world.speed_mps[i], s_in, s_out,
@@ -418,6 +439,63 @@ class ReservationController:
             xs[ks], ys[ks], yaws[ks] = xy[:, 0], xy[:, 1], yaw
         return Commands([world.ids[i] for i in idx], xs, ys, yaws, out_v, out_a, out_s, np.zeros(idx.size),
                         np.full(idx.size, -1, dtype=int), {"fallback": fallbacks} if fallbacks else {})
+
+
+def hv_only_zones(scenario: Scenario, covered: set[tuple[str, int]], length_m: float, width_m: float,
+                  margin_m: float) -> list[tuple[Zone, str]]:
+    """Zones of the scenario's conflict areas that no reservation zone covers (``covered``:
+    (junction id, area id) of those), as (zone, stream of the CAV it binds), one per side whose
+    other stream turns in the junction (:func:`_turns`: HVs run off their paths only there).
+
+    They are the pairs whose bodies on their paths only come within the HVs' contact margin
+    (:func:`ncl_sumo.scenario.conflict_areas`, ``touching`` False; at the reservation's zero zone
+    margin their footprints never meet). Two CAVs, which track their paths exactly, cannot touch
+    there and are not separated; an HV can: it runs a few cm off its path and its heading lags
+    the path's on a turn. The front ranges are where footprints grown by ``margin_m`` meet
+    (:func:`~ncl_sumo.models.reservation.footprint_zones`; the area's own interval where they do
+    not): on the side that only brushes the area the interval (front at ``s_in`` → rear past
+    ``s_out``, a whole body length) is ~3 m longer. Without these zones the CAV had no zone
+    against that HV: on the Y-junction two right turns pass 0.09 m apart, and an HV 0.04 m off
+    its path and 0.03 rad behind its heading touched the CAV that drove through beside it
+    (Batch, ROP 0.6, seed 3, t = 110.3 s).
+    """
+    out: list[tuple[Zone, str]] = []
+    for j in scenario.junctions:
+        todo = [c for c in j.conflicts if (j.junction_id, c.area_id) not in covered]
+        if not todo:
+            continue
+        grown = {z.area_id: z for z in footprint_zones(j, length_m, width_m, margin_m) if z.area_id is not None}
+        for c in todo:
+            z = grown.get(c.area_id)
+            if z is None:
+                a, b = c.interval(c.stream_a), c.interval(c.stream_b)
+                z = Zone(c.stream_a, c.stream_b, (a[0], a[1] + length_m), (b[0], b[1] + length_m), c.area_id)
+            # a CAV's zone against HVs of the other stream, where those can run off their path
+            out += [(z, sid) for sid in (z.stream_a, z.stream_b) if _turns(j.stream(z.stream_b if sid == z.stream_a
+                                                                                    else z.stream_a))]
+    return out
+
+
+TURN_CURVATURE_1PM = 1e-3  # a path through the junction curved more than this somewhere is a turn
+
+
+def _turns(stream) -> bool:
+    """Whether the stream's path curves inside the junction. HVs run off their paths only on turns
+    (|d| at the 99.9th percentile inside the junction, two-lane four-arm net, ROP 0.6: ≤ 0.004 m
+    on the straights, 0.04–0.09 m on the turns); an HV-only zone against an HV on a straight only
+    held CAVs back: its side starts at the line, where HVs creep up to wait, each predicted slow
+    one occupying it for tens of seconds (FCFS, ROP 0.6, seed 1: a CAV's grant pushed back for 40 s)."""
+    s = np.arange(stream.junction_in_s_m, stream.junction_out_s_m, 0.1)
+    return bool(s.size) and float(np.abs(stream.path.curvature(s)).max()) > TURN_CURVATURE_1PM
+
+
+def _by_stream(rows: dict[str, list[tuple[int, float, float]]]) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per stream: zone codes (Z,), entering / leaving front positions (Z,), sorted by entry."""
+    out = {}
+    for sid, rs in rows.items():
+        rs = sorted(rs, key=lambda r: r[1])
+        out[sid] = (np.array([r[0] for r in rs], dtype=int), np.array([r[1] for r in rs]), np.array([r[2] for r in rs]))
+    return out
 
 
 def _clash(rec: _Rec, hv: WindowTable, buffer_s: float) -> bool:
