@@ -81,12 +81,15 @@ class GameConfig:
     # 1.0 at 300 veh/h: seeds 0-9 36 -> 20 of 380 CAVs stopped, seeds 10-19 21 -> 24 of 422 (20 seeds:
     # 7.1 % -> 5.5 %, Wilcoxon p = 0.09; mean speed +0.02 m/s, p = 0.14); 500 veh/h unchanged.
     cav_order_decel_mps2: float = 0.0
-    # Also keep the CAV–CAV separation at stream pairs whose bodies never touch (only within the HVs'
-    # contact margin: ncl_paths.near_only_zones), as NCL did before; off, two CAVs may pass such a pair
-    # at once, as under FCFS and Batch, and where PET is not measured. On the Y-junction (half its
-    # pairs are such) NCL was 0.108 m/s below FCFS at ROP 1 with it (docs/results/README.md,
-    # "Held-out nets"); the default net has no such pair.
-    near_areas_separate_cavs: bool = False
+    # Keep the CAV–CAV separation also at stream pairs whose bodies never touch (they only come within
+    # the HVs' contact margin and NCL's 0.1 m footprint margin: ncl_paths.near_only_zones), where FCFS and
+    # Batch let two CAVs pass at once and PET is not measured. Off, the Y-junction's NCL at ROP 1 went from
+    # 0.108 m/s below FCFS to level with it (4.082 -> 4.194 m/s, seeds 0-4, 0 collisions), but on the
+    # two-lane four-arm net (ROP 0.6, seed 3) the changed traffic ran into a waiting cycle through the HV
+    # norm (a committed CAV behind an HV at its area, held by the norm for a CAV that yields to the first):
+    # 1 deadlock where Batch has none (docs/results/README.md, "Held-out nets"). On until that cycle is
+    # broken; the default, skewed and five-arm nets have no such pair.
+    near_areas_separate_cavs: bool = True
 
     def __post_init__(self) -> None:
         if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0 \
