@@ -78,7 +78,7 @@ from ncl_sumo.models.reservation import (
     earliest_grant,
     footprint_zones,
 )
-from ncl_sumo.world import Commands, Scenario, VehicleInfo, World
+from ncl_sumo.world import Commands, Scenario, Stream, VehicleInfo, World
 
 
 @dataclass(frozen=True)
@@ -471,15 +471,15 @@ def hv_only_zones(scenario: Scenario, covered: set[tuple[str, int]], length_m: f
                 a, b = c.interval(c.stream_a), c.interval(c.stream_b)
                 z = Zone(c.stream_a, c.stream_b, (a[0], a[1] + length_m), (b[0], b[1] + length_m), c.area_id)
             # a CAV's zone against HVs of the other stream, where those can run off their path
-            out += [(z, sid) for sid in (z.stream_a, z.stream_b) if _turns(j.stream(z.stream_b if sid == z.stream_a
-                                                                                    else z.stream_a))]
+            other = {z.stream_a: z.stream_b, z.stream_b: z.stream_a}
+            out += [(z, sid) for sid in (z.stream_a, z.stream_b) if _turns(j.stream(other[sid]))]
     return out
 
 
 TURN_CURVATURE_1PM = 1e-3  # a path through the junction curved more than this somewhere is a turn
 
 
-def _turns(stream) -> bool:
+def _turns(stream: Stream) -> bool:
     """Whether the stream's path curves inside the junction. HVs run off their paths only on turns
     (|d| at the 99.9th percentile inside the junction, two-lane four-arm net, ROP 0.6: ≤ 0.004 m
     on the straights, 0.04–0.09 m on the turns); an HV-only zone against an HV on a straight only

@@ -125,7 +125,8 @@ class NCLController:
         self.zones = {sid: sorted(rows, key=lambda r: r[1]) for sid, rows in stream_zones(scenario).items()}
         self.conflicting = {sid: {r[3] for r in rows} for sid, rows in self.zones.items()}  # stream → foes
         # zones where CAVs keep no separation from each other (GameConfig.near_areas_separate_cavs)
-        self.cav_free = frozenset() if self.cfg.near_areas_separate_cavs else near_only_zones(scenario)
+        keys = {r[0] for rows in self.zones.values() for r in rows}
+        self.cav_free = frozenset() if self.cfg.near_areas_separate_cavs else near_only_zones(scenario, keys)
         self.path_map = PathMaps()  # path_map, cached
         self._path_zones: dict[str, list[tuple[Hashable, float, str]]] = {}  # cache: zones on each vehicle's path
 

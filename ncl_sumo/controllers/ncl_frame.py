@@ -85,7 +85,7 @@ class Frame:
                             if world.speed_mps[i] < ctrl.cfg.waiting_speed_mps}  # creeping up a few cm is still waiting
         self.urgent: set[str] = set()  # fronts the guard puts first this frame (Memory.urgent)
         self.leader = self._leaders()
-        own = self._make_planners()
+        own, self.ordered = self._make_planners()
         self.relaxed: set[int] = set()  # committed vehicles that kept less than the separation this frame
         self.waited: set[int] = set()  # committed vehicles planned to wait short of their first area instead
         self.order: dict[str, tuple[frozenset[str], frozenset[tuple[str, str]]]] = {}  # Memory.last_order
@@ -109,9 +109,10 @@ class Frame:
         self.committed_at = {world.ids[i]: since.get(world.ids[i], world.time_s) for i in self.committed}
         self.commit_stream = {world.ids[i]: str(self.vehs[i].stream) for i in self.committed}
 
-    def _make_planners(self) -> set[int]:
+    def _make_planners(self) -> tuple[set[int], set[int]]:
         """Every planned vehicle's lattice (``self.planners``) with its static reservations
-        (``self.statics``); returns those committed by their own state [D12]."""
+        (``self.statics``); returns those committed by their own state [D12], and those that join
+        the CAVs' committed order only (``GameConfig.cav_order_decel_mps2``)."""
         w, ctrl = self.w, self.c
         queued = self._queued()
         on = ctrl.hv_claims is not None and np.isfinite(ctrl.cfg.hv_claim_s)  # hv_claim_s = inf: off
@@ -127,9 +128,9 @@ class Frame:
                    for i, c in zip(self.planned, committed)]
         self.planners: dict[int, EgoPlanner] = dict(zip(self.planned, make_planners(egos, statics, self.lat)))
         self.statics = dict(zip(self.planned, statics))
-        decel = ctrl.cfg.cav_order_decel_mps2  # committed among CAVs only (GameConfig.cav_order_decel_mps2)
-        self.ordered = {i for i, e in zip(self.planned, egos) if decel > 0 and self._committed_ego(e, decel)}
-        return {i for i, c in zip(self.planned, committed) if c}
+        decel = ctrl.cfg.cav_order_decel_mps2
+        ordered = {i for i, e in zip(self.planned, egos) if decel > 0 and self._committed_ego(e, decel)}
+        return {i for i, c in zip(self.planned, committed) if c}, ordered
 
     def _starving_hvs(self, queued: np.ndarray) -> dict[int, float]:
         """HVs before their junction entry, not queued, whose claim under the HV norm is at least

@@ -81,29 +81,28 @@ class PathMaps:
         return self._maps[key]
 
 
-# The footprint margin of the CAV–CAV zones (stream_zones, near_only_zones).
+# The footprint margin of NCL's CAV–CAV zones (stream_zones).
 _FOOTPRINT_MARGIN_M = 0.1
 
 
-def near_only_zones(scenario: Scenario) -> frozenset[Hashable]:
-    """Keys (as :func:`stream_zones`'s) of the stream pairs whose bodies never touch: no conflict
-    area of the pair is ``touching`` (the bodies only come within the HVs' contact margin,
-    :func:`ncl_sumo.scenario.conflict_areas`) and their footprints do not meet (a footprint zone
-    without margin, FCFS's and Batch's CAV zones), though they come within the 0.1 m margin of
-    NCL's zones. Two CAVs, which drive their paths exactly, can pass such a pair at once: FCFS and
-    Batch give them no zone against each other there, and PET is not measured there (SPEC [D13]'s
-    separation is kept where it is measured). None on the default net, the skewed and the five-arm
-    nets; 2, 4, 16 and 3 pairs on the T-junction, the two-lane four-arm net, the corridor and the
-    Y-junction."""
-    out: set[Hashable] = set()
+def near_only_zones(scenario: Scenario, zone_keys: set[Hashable] | None = None) -> frozenset[Hashable]:
+    """Those of the zone keys (:func:`stream_zones`'s; computed if not given) whose stream pairs'
+    bodies never touch: no conflict area of the pair is ``touching`` (the bodies only come within
+    the HVs' contact margin, :func:`ncl_sumo.scenario.conflict_areas`) and their footprints do not
+    meet (a footprint zone without margin, FCFS's and Batch's CAV zones), though they come within
+    the margin of NCL's zones. Two CAVs, which drive their paths exactly, can pass such a pair at
+    once: FCFS and Batch give them no zone against each other there, and PET is not measured there
+    (SPEC [D13]'s separation is kept where it is measured). None on the default net, the skewed and
+    the five-arm nets; 2, 4, 16 and 3 pairs on the T-junction, the two-lane four-arm net, the
+    corridor and the Y-junction."""
+    if zone_keys is None:
+        zone_keys = {r[0] for rows in stream_zones(scenario).values() for r in rows}
+    touch: set[Hashable] = set()
     for j in scenario.junctions:
-        touch = {tuple(sorted((c.stream_a, c.stream_b))) for c in j.conflicts if c.touching}
-        touch |= {tuple(sorted((z.stream_a, z.stream_b))) for z in footprint_zones(j, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, 0.0)}
-        pairs = {tuple(sorted((c.stream_a, c.stream_b))) for c in j.conflicts}
-        pairs |= {tuple(sorted((z.stream_a, z.stream_b)))
-                  for z in footprint_zones(j, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, margin_m=_FOOTPRINT_MARGIN_M)}
-        out |= {(j.junction_id, *pair) for pair in pairs - touch}
-    return frozenset(out)
+        touch |= {(j.junction_id, *sorted((c.stream_a, c.stream_b))) for c in j.conflicts if c.touching}
+        touch |= {(j.junction_id, *sorted((z.stream_a, z.stream_b)))
+                  for z in footprint_zones(j, VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, 0.0)}
+    return frozenset(set(zone_keys) - touch)
 
 
 def stream_zones(scenario: Scenario) -> dict[str, list[tuple[Hashable, float, float, str]]]:
