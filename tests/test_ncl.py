@@ -846,6 +846,33 @@ def test_an_hv_standing_at_its_line_inside_an_area_blocks_a_committed_cav_only_w
         assert res.t_enter_s[0] == -np.inf and res.t_exit_s[0] == np.inf  # standing there: for good
 
 
+def test_a_starving_hv_just_short_of_an_area_does_not_hold_the_committed_cav_it_waits_for() -> None:
+    """Found on the four-arm two-lane net (NCL, ROP 0.6, seed 3, ``near_areas_separate_cavs`` off):
+    an HV waiting at its line with an old claim, its front within ``hv_margin_m`` short of an
+    area that begins before its entry, reserved the area from −∞ (as if already in it), so with
+    ``hv_at_area_blocks`` a committed CAV beside it planned around it, while the HV norm held the
+    HV for that committed CAV: both stood 29 s. Standing before the area, its window begins now at
+    the earliest: a committed CAV goes (the HV waits for it), an uncommitted one still yields."""
+    b_near = make_stream("b", line(0, -40, 0, 40), 39.5, 43.2)  # its entry 0.5 m past the area's start
+    scen = scenario([A, b_near], [(0, 1)])
+    ctrl = NCLController(scen, config=GameConfig(hv_claim_s=4.0), hv_claims=lambda: {"hv": 6.0})
+    zone_a = [r for r in ctrl.zones[A.stream_id] if r[3] == b_near.stream_id][0]
+    zone_b = [r for r in ctrl.zones[b_near.stream_id] if r[3] == A.stream_id][0]
+    sim = Sim(scen, ctrl)
+    sim.add("hv", b_near, zone_b[1] - 0.5, 0.0, cav=False)  # waiting 0.5 m short of the area
+    sim.add("cav", A, zone_a[1] - 1.0, 2.0)
+    sim.step(0.0)
+    w = sim.worlds[-1]
+    vehs = [ctrl.vehicle(w, i) for i in range(w.n)]
+    assert zone_b[1] - ctrl.cfg.lattice.hv_margin_m < float(w.s_m[0]) < zone_b[1]
+    rows = ctrl.static_rows(w, vehs, np.array([False, True]), np.zeros(2, dtype=bool), ctrl.memory.exits,
+                            starving={0: 6.0})
+    mask_cav = {"hv": False, "cav": True}
+    assert ctrl.static_for("cav", float(w.s_m[1]), vehs[1], rows, mask_cav, committed=True).size == 0
+    res = ctrl.static_for("cav", float(w.s_m[1]), vehs[1], rows, mask_cav, committed=False)
+    assert res.size == 1 and res.t_enter_s[0] == 0.0 and np.isfinite(res.t_exit_s[0])
+
+
 def test_same_order_compares_only_the_streams_of_both_frames() -> None:
     last_ids = frozenset({"a", "b", "c"})
     last = frozenset({("b", "a"), ("c", "a")})  # b and c plan around a

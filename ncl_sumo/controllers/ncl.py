@@ -223,7 +223,9 @@ class NCLController:
                 if s < z.s_in_m and v < self.cfg.hv_crawl_mps:
                     if vh.i not in starving:
                         continue  # standing or crawling before it: waiting, its position is known
-                    te = earliest_s(max(lo - s, 0.0), v, vmax, ACCEL_MPS2) if s < lo else -np.inf
+                    # its window begins now at the earliest, not already: it stands before the area
+                    # (hv_at_area_blocks must not make a committed CAV wait for an HV held for it)
+                    te = earliest_s(max(lo - s, 0.0), v, vmax, ACCEL_MPS2)
                     tx = earliest_s(hi - s, v, vmax, 0.5 * ACCEL_MPS2)
                 elif v <= 1e-3:  # standing in the zone: there for good
                     te, tx = -np.inf, np.inf
