@@ -910,7 +910,7 @@ def test_cavs_pass_a_pair_whose_bodies_never_touch_side_by_side_unless_set(separ
     within the HVs' contact margin (``touching`` False), and NCL kept the 1.4 s CAV–CAV gap there
     while FCFS and Batch, whose CAV zones are where footprints meet, let two CAVs pass at once
     (NCL 0.108 m/s below FCFS at ROP 1). Two parallel streams 0.2 m apart body to body, one such
-    area: side by side at v*, neither slows with ``near_areas_separate_cavs`` off; on (the default) one yields."""
+    area: side by side at v*, neither slows with ``near_areas_separate_cavs`` off (the default); on, one yields."""
     a = make_stream("a", line(-40, 0, 40, 0), 36.8, 43.2)
     p = make_stream("p", line(-40, 2.0, 40, 2.0), 36.8, 43.2)
     near = ConflictArea(0, a.stream_id, p.stream_id, "crossing", 36.8, 43.2, 36.8, 43.2, touching=False)

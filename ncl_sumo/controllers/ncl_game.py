@@ -83,13 +83,12 @@ class GameConfig:
     cav_order_decel_mps2: float = 0.0
     # Keep the CAV–CAV separation also at stream pairs whose bodies never touch (they only come within
     # the HVs' contact margin and NCL's 0.1 m footprint margin: ncl_paths.near_only_zones), where FCFS and
-    # Batch let two CAVs pass at once and PET is not measured. Off, the Y-junction's NCL at ROP 1 went from
-    # 0.108 m/s below FCFS to level with it (4.082 -> 4.194 m/s, seeds 0-4, 0 collisions), but on the
-    # two-lane four-arm net (ROP 0.6, seed 3) the changed traffic ran into a waiting cycle through the HV
-    # norm (a committed CAV behind an HV at its area, held by the norm for a CAV that yields to the first):
-    # 1 deadlock where Batch has none (docs/results/README.md, "Held-out nets"). On until that cycle is
-    # broken; the default, skewed and five-arm nets have no such pair.
-    near_areas_separate_cavs: bool = True
+    # Batch let two CAVs pass at once and PET is not measured. On, the Y-junction's NCL at ROP 1 was
+    # 0.108 m/s below FCFS (an unequal zone margin); off, level with it (4.082 -> 4.194 m/s, seeds 0-4).
+    # Off is the default since the waiting cycle it first ran into (four-arm two-lane, ROP 0.6, seed 3:
+    # a starving HV short of an area reserved it from -inf) was removed (docs/results/README.md).
+    # None on the default, skewed and five-arm nets.
+    near_areas_separate_cavs: bool = False
 
     def __post_init__(self) -> None:
         if self.turn_slope <= 0 or self.min_distance_m <= 0 or self.exit_memory_s < 0 or self.starvation_s <= 0 \
