@@ -2,6 +2,7 @@
 
     python tools/compare_best.py docs/results/case1                       # NCL vs the best of FCFS and Batch
     python tools/compare_best.py /tmp/exp/case1 --method cl --baselines fcfs batch --metric total_delay_s
+    python tools/compare_best.py docs/results/nets_current --by net rop   # a net_sweep.py table
 
 Reads the case directory's ``results.csv`` (``python -m ncl_sumo experiment``). Per point: every
 method's mean of ``--metric`` with its 95 % interval over seeds, the best baseline (highest mean
@@ -28,12 +29,15 @@ def main() -> int:
     ap.add_argument("--method", default="ncl")
     ap.add_argument("--baselines", nargs="+", default=["fcfs", "batch"])
     ap.add_argument("--metric", default="avg_travel_speed_mps")
+    ap.add_argument("--by", nargs="+", default=["point"], help="the columns that name a point (default: point)")
     args = ap.parse_args()
     path = args.case_dir / "results.csv"
     try:
         table = pd.read_csv(path)
-        if args.metric not in table.columns:
-            raise KeyError(args.metric)
+        missing = [c for c in (args.metric, *args.by) if c not in table.columns]
+        if missing:
+            raise KeyError(", ".join(missing))
+        table["point"] = table[args.by].astype(str).agg(" ".join, axis=1)
     except (OSError, ValueError, KeyError) as e:
         print(f"error: {path} is not an experiment table with {args.metric} ({type(e).__name__}: {e})", file=sys.stderr)
         return 2
