@@ -10,7 +10,10 @@ from ncl_sumo.calibration.irl import (
     Demonstrations,
     bootstrap_interval,
     choice_probabilities,
+    cluster_robust_se,
+    feature_scale,
     fit_theta,
+    information,
     objective,
     sample_experts,
 )
@@ -135,3 +138,28 @@ def test_the_interval_is_at_least_the_observed_informations() -> None:
     assert hi[2] - theta[2] > 1.959964 * se[2]  # where the refits spread more, theirs (t(1)·sd) holds
     lo0, hi0 = bootstrap_interval(theta, boots, 2)
     assert (hi0 <= hi).all() and (lo0 >= lo).all()
+
+
+def _copied(demos: Demonstrations, vehicle_of: np.ndarray, copies: int) -> tuple[Demonstrations, np.ndarray]:
+    """Every decision point repeated ``copies`` times, the copies the same vehicle's."""
+    rows = np.repeat(np.arange(demos.n_points), copies)
+    return demos.subset(rows), vehicle_of[rows]
+
+
+def test_the_cluster_robust_se_sees_that_copies_carry_no_information() -> None:
+    """A vehicle whose points are copies of each other (the extreme of one decision every 0.1 s):
+    the observed information counts every copy and its se shrinks as 1/√copies; the sandwich over
+    vehicles does not move, and with one point per vehicle it agrees with the observed information."""
+    theta = np.array([3.0, 1.0, 2.0])
+    demos = _sampled(theta, 3000, 7)
+    vehicle_of = np.arange(demos.n_points) // 100  # 30 vehicles
+    scale = feature_scale(demos)
+    fit = fit_theta(demos, 1e-5, scale=scale)
+    naive = lambda d: np.sqrt(np.diag(np.linalg.inv(information(fit.theta, d, 1e-5, scale))))  # noqa: E731
+    one = cluster_robust_se(fit.theta, demos, np.arange(demos.n_points), 1e-5, scale)
+    np.testing.assert_allclose(one, naive(demos), rtol=0.15)  # independent points: the same, up to noise
+    base = cluster_robust_se(fit.theta, demos, vehicle_of, 1e-5, scale)
+    for copies in (2, 5, 10):
+        d, v = _copied(demos, vehicle_of, copies)
+        np.testing.assert_allclose(cluster_robust_se(fit.theta, d, v, 1e-5, scale), base, rtol=1e-9)
+        np.testing.assert_allclose(naive(d), naive(demos) / np.sqrt(copies), rtol=1e-9)

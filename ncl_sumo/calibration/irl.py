@@ -349,6 +349,58 @@ def bootstrap_interval(theta: np.ndarray, boots: np.ndarray, n_vehicles: int,
     return np.minimum(lo, np.maximum(theta - half, 0.0)), np.maximum(hi, theta + half)
 
 
+def point_scores(theta: np.ndarray, demos: Demonstrations) -> np.ndarray:
+    """(P, 3) ∇ log P(ζ_{e_p} | θ) at every decision point: f[p, e_p] − E_{P(·|θ)}[f[p, ·]]."""
+    prob = choice_probabilities(theta, demos)
+    f = np.where(demos.valid[..., None], demos.features, 0.0)
+    return demos.features[np.arange(demos.n_points), demos.expert] - np.einsum("pm,pmk->pk", prob, f)
+
+
+def information(theta: np.ndarray, demos: Demonstrations, l2: float, scale: np.ndarray) -> np.ndarray:
+    """(3, 3) −∇² of the summed penalised log-likelihood P·L(θ): Σ_p Cov_p[f] + 2Pλ diag(s²)."""
+    n = demos.n_points
+    return -mean_log_likelihood_hessian(theta, demos) * n + 2.0 * l2 * n * np.diag(np.asarray(scale, float) ** 2)
+
+
+def cluster_robust_se(theta: np.ndarray, demos: Demonstrations, vehicle_of: np.ndarray, l2: float = DEFAULT_L2,
+                      scale: np.ndarray | None = None) -> np.ndarray:
+    """(3,) standard error of θ from the sandwich H⁻¹ (G/(G − 1) Σ_g u_g u_gᵀ) H⁻¹ clustered by vehicle.
+
+    u_g is vehicle g's share of the gradient of P·L: its points' scores (:func:`point_scores`) minus
+    its share of the penalty's, 2 P_g λ s² θ; H is :func:`information`. The points of one vehicle
+    (one every 0.1 s) are far from independent, so the observed information's H⁻¹ alone
+    understates the variance; the sandwich asks only that vehicles be independent. inf where H is
+    singular or there are fewer than 2 vehicles."""
+    theta = np.asarray(theta, float)
+    scale = feature_scale(demos) if scale is None else np.asarray(scale, float)
+    vehicles, inverse = np.unique(np.asarray(vehicle_of), return_inverse=True)
+    g = len(vehicles)
+    h = information(theta, demos, l2, scale)
+    if g < 2 or np.linalg.cond(h) > 1e12:
+        return np.full(N_FEATURES, np.inf)
+    per_point = point_scores(theta, demos) - 2.0 * l2 * scale ** 2 * theta
+    u = np.zeros((g, N_FEATURES))
+    np.add.at(u, inverse, per_point)
+    h_inv = np.linalg.inv(h)
+    v = h_inv @ (u.T @ u) @ h_inv * g / (g - 1)
+    return np.sqrt(np.clip(np.diag(v), 0.0, None))
+
+
+def jackknife_se(theta: np.ndarray, demos: Demonstrations, vehicle_of: np.ndarray, l2: float = DEFAULT_L2,
+                 scale: np.ndarray | None = None) -> np.ndarray:
+    """(3,) leave-one-vehicle-out jackknife standard error: √((G − 1)/G Σ_g (θ₋g − θ̄)²), each θ₋g
+    refitted from θ with the full data's penalty scale; inf with fewer than 2 vehicles."""
+    scale = feature_scale(demos) if scale is None else np.asarray(scale, float)
+    vehicle_of = np.asarray(vehicle_of)
+    vehicles = np.unique(vehicle_of)
+    g = len(vehicles)
+    if g < 2:
+        return np.full(N_FEATURES, np.inf)
+    loo = np.array([fit_theta(demos.subset(vehicle_of != v), l2, "lbfgs", theta0=theta, scale=scale).theta
+                    for v in vehicles])
+    return np.sqrt((g - 1) / g * ((loo - loo.mean(axis=0)) ** 2).sum(axis=0))
+
+
 def _uniform(demos: Demonstrations) -> np.ndarray:
     """(P,) log-likelihood of a uniform choice among the driver's actions (θ = 0)."""
     return point_log_likelihood(np.zeros(N_FEATURES), demos)
