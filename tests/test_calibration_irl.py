@@ -163,3 +163,16 @@ def test_the_cluster_robust_se_sees_that_copies_carry_no_information() -> None:
         d, v = _copied(demos, vehicle_of, copies)
         np.testing.assert_allclose(cluster_robust_se(fit.theta, d, v, 1e-5, scale), base, rtol=1e-9)
         np.testing.assert_allclose(naive(d), naive(demos) / np.sqrt(copies), rtol=1e-9)
+
+
+def test_the_interval_is_at_least_the_sandwichs_with_t_of_g_minus_1() -> None:
+    """Five vehicles: where the sandwich's se is the largest, the half-width is t₀.₉₇₅(4)·se_cluster
+    (2.776, not 1.96: its variance comes from five vehicles' scores); elsewhere it changes nothing."""
+    theta = np.array([80.0, 10.0, 50.0])
+    boots = theta + np.array([[1.0, 0.5, 2.0], [-1.0, -0.5, -2.0], [0.0, 0.0, 0.0]])
+    se = np.array([5.0, 1.0, 1.0])
+    lo0, hi0 = bootstrap_interval(theta, boots, 5, se)
+    lo, hi = bootstrap_interval(theta, boots, 5, se, se_cluster=np.array([1.0, 4.0, 0.0]))
+    np.testing.assert_allclose(hi[1] - theta[1], 2.776445 * 4.0, rtol=1e-5)
+    assert lo[1] == 0.0
+    np.testing.assert_allclose([lo[0], hi[0], lo[2], hi[2]], [lo0[0], hi0[0], lo0[2], hi0[2]])

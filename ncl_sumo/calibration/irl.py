@@ -282,9 +282,10 @@ class IrlQuality:
             reward (ties shared) and the mean 1/M_p a random ranking would give.
         se_observed: standard error from the observed information P·(−∇²L) (decision points
             taken as independent; inf where it is singular).
+        se_cluster: standard error from the sandwich clustered by vehicle (:func:`cluster_robust_se`).
         interval_lo / interval_hi: 95 % interval of a bootstrap over vehicles (``n_bootstrap``
             resamples, each vehicle's decision points kept together), at least θ ± 1.96·se_observed
-            (:func:`bootstrap_interval`).
+            and θ ± t(G − 1)·se_cluster (:func:`bootstrap_interval`).
         heldout_log_likelihood / heldout_uniform_log_likelihood: mean log-likelihood of held-out
             vehicles' points, k-fold by vehicle (``cv_folds`` folds; NaN with fewer than 2 vehicles),
             and the uniform choice on the same points.
@@ -298,6 +299,7 @@ class IrlQuality:
     top1_rate: float
     chance_rate: float
     se_observed: np.ndarray
+    se_cluster: np.ndarray
     interval_lo: np.ndarray
     interval_hi: np.ndarray
     n_bootstrap: int
@@ -324,28 +326,32 @@ def top1_rate(theta: np.ndarray, demos: Demonstrations) -> float:
 
 
 def bootstrap_interval(theta: np.ndarray, boots: np.ndarray, n_vehicles: int,
-                       se: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) 95 % interval per weight from bootstrap refits ``boots`` (B, 3) over ``n_vehicles``:
-    the percentile interval, widened where θ ± t₀.₉₇₅(n − 1)·sd(boots), or θ ± z₀.₉₇₅·``se`` (the
-    observed information's standard error), reaches farther (lower ends at 0).
+                       se: np.ndarray | None = None, se_cluster: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) 95 % interval per weight from bootstrap refits ``boots`` (B, 3) over ``n_vehicles`` G:
+    the percentile interval, widened where θ ± t₀.₉₇₅(G − 1)·sd(boots), θ ± z₀.₉₇₅·``se`` (the
+    observed information's standard error) or θ ± t₀.₉₇₅(G − 1)·``se_cluster`` (the sandwich by
+    vehicle, :func:`cluster_robust_se`) reaches farther (lower ends at 0).
 
-    With few vehicles the percentile interval covers far less than 95 %: a resample of two
-    vehicles has three distinct values (recovery, seed 2, 180 s: two aggressive drivers,
-    θ_efficiency / T 86.8 [86.0, 88.4] against the truth 83.3). The spread of the refits over
-    n = 2–5 vehicles is itself a noisy estimate: on 20 recovery runs (180 s each) the bootstrap
-    interval of a weight was at times narrower than the observed information's, which is honest
-    for θ_efficiency ((estimate − truth) / se has an rms of 1.00 over its 55 identified values),
-    and 14 of 115 identified weights missed the truth. The observed information ignores what the
-    vehicles do not share (θ_safety's errors are 2.2 of its standard errors), so neither bound
-    alone is the interval; the wider is (docs/calibration_recovery.md)."""
+    Each is a noisy or partial estimate with the 2–14 vehicles a type has: a percentile interval of
+    two vehicles has three distinct values; the spread of G refits is a downward-biased estimate
+    of the variance; the observed information takes every decision point (one every 0.1 s) as
+    independent; the sandwich drops that assumption but its variance estimate, from G vehicles'
+    scores, is as noisy as the bootstrap's (hence t(G − 1)). So none alone is the interval; the
+    widest is. On 20 recovery seeds the sandwich's median se equalled the observed information's
+    (the simulated drivers draw independently every frame), so there it adds 1 covered weight of
+    121; on recordings of people, whose decisions 0.1 s apart are not independent draws, the
+    observed information alone would be far too narrow (docs/calibration_recovery.md)."""
     from scipy.stats import norm
     from scipy.stats import t as student_t
     lo, hi = np.percentile(boots, 2.5, axis=0), np.percentile(boots, 97.5, axis=0)
     if n_vehicles < 2:
         return lo, hi
-    half = student_t.ppf(0.975, n_vehicles - 1) * boots.std(axis=0, ddof=1)
+    t_crit = student_t.ppf(0.975, n_vehicles - 1)
+    half = t_crit * boots.std(axis=0, ddof=1)
     if se is not None:
         half = np.maximum(half, norm.ppf(0.975) * np.asarray(se, float))
+    if se_cluster is not None:
+        half = np.maximum(half, t_crit * np.asarray(se_cluster, float))
     return np.minimum(lo, np.maximum(theta - half, 0.0)), np.maximum(hi, theta + half)
 
 
@@ -386,21 +392,6 @@ def cluster_robust_se(theta: np.ndarray, demos: Demonstrations, vehicle_of: np.n
     return np.sqrt(np.clip(np.diag(v), 0.0, None))
 
 
-def jackknife_se(theta: np.ndarray, demos: Demonstrations, vehicle_of: np.ndarray, l2: float = DEFAULT_L2,
-                 scale: np.ndarray | None = None) -> np.ndarray:
-    """(3,) leave-one-vehicle-out jackknife standard error: √((G − 1)/G Σ_g (θ₋g − θ̄)²), each θ₋g
-    refitted from θ with the full data's penalty scale; inf with fewer than 2 vehicles."""
-    scale = feature_scale(demos) if scale is None else np.asarray(scale, float)
-    vehicle_of = np.asarray(vehicle_of)
-    vehicles = np.unique(vehicle_of)
-    g = len(vehicles)
-    if g < 2:
-        return np.full(N_FEATURES, np.inf)
-    loo = np.array([fit_theta(demos.subset(vehicle_of != v), l2, "lbfgs", theta0=theta, scale=scale).theta
-                    for v in vehicles])
-    return np.sqrt((g - 1) / g * ((loo - loo.mean(axis=0)) ** 2).sum(axis=0))
-
-
 def _uniform(demos: Demonstrations) -> np.ndarray:
     """(P,) log-likelihood of a uniform choice among the driver's actions (θ = 0)."""
     return point_log_likelihood(np.zeros(N_FEATURES), demos)
@@ -433,7 +424,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
     scale = feature_scale(demos)  # every refit keeps the full data's penalty
     refit = lambda d: fit_theta(d, l2, "lbfgs", theta0=theta, scale=scale).theta  # noqa: E731
 
-    info = -mean_log_likelihood_hessian(theta, demos) * demos.n_points + 2.0 * l2 * demos.n_points * np.diag(scale ** 2)
+    info = information(theta, demos, l2, scale)
     try:
         se = np.sqrt(np.clip(np.diag(np.linalg.inv(info)), 0.0, None))
         if np.linalg.cond(info) > 1e12:
@@ -441,6 +432,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
     except np.linalg.LinAlgError:
         se = np.full(N_FEATURES, np.inf)
 
+    se_cluster = cluster_robust_se(theta, demos, vehicle_of, l2, scale)
     boots = []
     if len(vehicles) >= 2:
         for _ in range(n_bootstrap):
@@ -448,7 +440,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
             boots.append(refit(demos.subset(np.concatenate([rows_of[k] for k in pick]))))
     boots_arr = np.array(boots).reshape(-1, N_FEATURES)
     if len(boots_arr):
-        lo, hi = bootstrap_interval(theta, boots_arr, len(vehicles), se)
+        lo, hi = bootstrap_interval(theta, boots_arr, len(vehicles), se, se_cluster)
     else:
         lo, hi = np.zeros(N_FEATURES), np.full(N_FEATURES, np.inf)
 
@@ -467,7 +459,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
     loose = fit_theta(demos, l2 / 10.0, "lbfgs", theta0=theta, scale=scale).theta if l2 > 0.0 else theta
     quality = IrlQuality(
         demos.n_points, len(vehicles), fit.mean_log_likelihood, float(_uniform(demos).mean()), top1_rate(theta, demos),
-        float(np.mean(1.0 / demos.valid.sum(axis=1))), se, lo, hi, len(boots_arr), held, uni, k,
+        float(np.mean(1.0 / demos.valid.sum(axis=1))), se, se_cluster, lo, hi, len(boots_arr), held, uni, k,
         np.zeros(N_FEATURES, bool), ("",) * N_FEATURES)
     why = []
     for i in range(N_FEATURES):
