@@ -37,9 +37,10 @@ The HV model changed since those were measured (fde1e99, ab99731: the junction n
 the junction" rule); calibration leaves out the points where that rule may bind
 (``game_view.move_on_zone``) and finds no leader on a guessed path past where it is known
 (``game_view.shared_extent_m``: seed 2's phantom follower). Intervals are at least the observed
-information's ± 1.96 se (``irl.bootstrap_interval``). A player inside the norm zone is held at
-the action it was seen to take, its own logit draw, which the ego's game never saw; points
-where that draw changes the ego's risk from "maintain"'s are left out
+information's ± 1.96 se and the vehicle-clustered sandwich's ± t(G − 1) se
+(``irl.bootstrap_interval``). A player inside the norm zone is held at the action it was seen to
+take, its own logit draw, which the ego's game never saw; points where that draw changes the ego's
+risk from "maintain"'s are left out
 (``game_view.GameView.zone_deviation``: such draws had pulled the conservative θ_safety / T
 to 69.6 where the game's own data at the same points give 88.9, seeds 1, 2, 3, 9; now 88.2).
 The players outside the zone answered the actions their own players were seen to take, the
@@ -53,22 +54,24 @@ interval]; docs/calibration_recovery.md):
 
 - seed 1, 180 s (this test; 5 / 6 / 8 cars per type): ARI 1.00, v* and θ_safety orders
   recovered, θ_efficiency and θ_safety identified for every type; efficiency 78.3 [59.3, 97.3]
-  / 75.5 [66.8, 84.3] / 88.2 [79.5, 96.8] against 83.3 / 82.0 / 77.9, safety 36.4 [20.6, 52.1] /
+  / 75.5 [66.4, 84.7] / 88.2 [79.5, 96.8] against 83.3 / 82.0 / 77.9, safety 36.4 [20.6, 52.1] /
   66.9 [56.7, 77.2] / 76.9 [51.1, 102.7] against 36.9 / 57.0 / 84.4: one miss, the conservative
   θ_efficiency (in this run's choices: IRL on the game's own features at the kept points gave
   88.8 before the zone-deviation fix), within 1.2 half-widths (the normal θ_safety, 67.9 [58.2,
   78.0] before the local equilibrium, is now inside). The names stay neutral: the intervals do
   not resolve the θ_safety order (``safety_resolved`` False), and the report says so;
-- 20 seeds at 180 s (``tools/calibration_check.py --seeds $(seq 1 20)``): 110 of 121 identified
-  weights inside their interval (90.9 %; 108 before the local equilibrium), none off by more
-  than 1.71 half-widths, 9 seeds with a miss; ARI ≥ 0.8 and the v* order in all 20; the θ_safety
-  estimates in order in 19, resolved by the intervals in none. Mean errors of the identified
-  θ_safety: aggressive −0.3, normal +0.3, conservative −4.6 (+3.4 / +3.7 / +2.4 before); of
-  θ_efficiency −4.0 / −3.8 / +2.6 (−0.9 / −2.8 / +2.6 before: a high θ_safety had carried a high
-  θ_efficiency with it);
-- doubling (seed 1, 180 → 360 s, 19 → 48 cars): every weight identified in both moves by less
-  than its 180 s half-width (measured before the local equilibrium); at 360 s the conservative
-  θ_safety 85.1 [72.8, 97.4] was inside, the aggressive 41.3 [37.3, 45.2] missed.
+- 20 seeds at 180 s (``tools/calibration_check.py --seeds $(seq 1 20)``): 111 of 121 identified
+  weights inside their interval (91.7 %; 110 before the sandwich floor, 108 before the local
+  equilibrium), none off by more than 1.71 half-widths; held out, seeds 21–40: 106 of 118 (89.8 %).
+  The intervals are not too narrow for the within-run noise (the sandwich and the jackknife by
+  vehicle give the observed information's se, and the others' θ move no refit by more than 2.4):
+  the estimates spread 1.3–2 times more from run to run than any within-run se, a share no
+  resampling of one run sees (docs/calibration_recovery.md, "Why the intervals under-cover");
+  ARI ≥ 0.8 and the v* order in all 20; the θ_safety estimates in order in 19, resolved by the
+  intervals in none. Mean errors of the identified θ_safety: aggressive −0.3, normal +0.3,
+  conservative −4.6 (+3.4 / +3.7 / +2.4 before); of θ_efficiency −4.0 / −3.8 / +2.6 (−0.9 / −2.8 /
+  +2.6 before: a high θ_safety had carried a high θ_efficiency with it);
+- doubling (seed 1, 180 → 360 s, 19 → 48 cars): DOUBLING360.
 
 So "every true θ inside its interval" on one seed fails about one run in two here (and would in
 one in four to one in three with honest intervals and no bias: six or seven weights at 95 %): it is kept, marked
@@ -174,10 +177,10 @@ def test_no_true_theta_is_off_by_more_than_twice_its_interval_half_width(recover
 
 @pytest.mark.sumo  # the 180 s HV simulation (libsumo)
 @pytest.mark.xfail(strict=False, reason=(
-    "seed 1 misses one 95 % interval: the conservative θ_efficiency 88.2 [79.5, 96.8] (truth 77.9; in this run's "
-    "choices: the game's own features at the points kept before the zone-deviation fix gave 88.8); the normal "
-    "θ_safety, 67.9 [58.2, 78.0] before the local equilibrium of the egos and their players, is inside now, "
-    "66.9 [56.7, 77.2] (truth 57.0); over 20 seeds 110 of 121 identified weights are inside (docstring)"))
+    "seed 1 misses one 95 % interval: the conservative θ_efficiency 88.2 [79.5, 96.8] (truth 77.9), unchanged by "
+    "the sandwich floor (its vehicle-clustered se, 3.4, is below the observed information's 4.4); the deviation is "
+    "in this run's choices (the game's own features and choice sets give 88.5, se 3.5): run-to-run variance that "
+    "no interval from one run sees; over 20 seeds 111 of 121 identified weights are inside (docstring)"))
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok
 

@@ -41,9 +41,13 @@ diameter), so every step ascends.
 
 :func:`assess` says what a fit knows (:class:`IrlQuality`): the mean log-likelihood against a
 uniform choice, how often the recorded trajectory ranks first against chance, the standard
-error of each weight from the observed information, a bootstrap interval over vehicles (widened for few vehicles,
-and at least the observed information's), the
-held-out log-likelihood (k-fold by vehicle), and which weights the data identify.
+error of each weight from the observed information and from the sandwich clustered by vehicle
+(:func:`cluster_robust_se`), a bootstrap interval over vehicles (widened for few vehicles, and at
+least the observed information's and the sandwich's, :func:`bootstrap_interval`), the held-out
+log-likelihood (k-fold by vehicle), and which weights the data identify. The interval is for the
+recording's drivers and situations; in the closed-loop recovery the estimates of repeated runs
+spread 1.3–2 times more than any of these standard errors, a run-level share that no resampling
+within one recording sees (docs/calibration_recovery.md, "Why the intervals under-cover").
 
 Everything here works on a precomputed feature tensor (:class:`Demonstrations`); building one
 from recorded tracks is :mod:`.demonstrations`.
@@ -338,8 +342,9 @@ def bootstrap_interval(theta: np.ndarray, boots: np.ndarray, n_vehicles: int,
     independent; the sandwich drops that assumption but its variance estimate, from G vehicles'
     scores, is as noisy as the bootstrap's (hence t(G − 1)). So none alone is the interval; the
     widest is. On 20 recovery seeds the sandwich's median se equalled the observed information's
-    (the simulated drivers draw independently every frame), so there it adds 1 covered weight of
-    121; on recordings of people, whose decisions 0.1 s apart are not independent draws, the
+    (the simulated drivers draw independently every frame), so there it changes little (seeds
+    1–20: 111 of 121 identified weights covered against 110; 21–40: 106 of 118 against 107 of
+    119); on recordings of people, whose decisions 0.1 s apart are not independent draws, the
     observed information alone would be far too narrow (docs/calibration_recovery.md)."""
     from scipy.stats import norm
     from scipy.stats import t as student_t
@@ -373,10 +378,11 @@ def cluster_robust_se(theta: np.ndarray, demos: Demonstrations, vehicle_of: np.n
     """(3,) standard error of θ from the sandwich H⁻¹ (G/(G − 1) Σ_g u_g u_gᵀ) H⁻¹ clustered by vehicle.
 
     u_g is vehicle g's share of the gradient of P·L: its points' scores (:func:`point_scores`) minus
-    its share of the penalty's, 2 P_g λ s² θ; H is :func:`information`. The points of one vehicle
-    (one every 0.1 s) are far from independent, so the observed information's H⁻¹ alone
-    understates the variance; the sandwich asks only that vehicles be independent. inf where H is
-    singular or there are fewer than 2 vehicles."""
+    its share of the penalty's, 2 P_g λ s² θ; H is :func:`information`. The observed information's
+    H⁻¹ alone is right only if every decision point (one every 0.1 s) is a separate draw, as the
+    simulated HVs make them; a person's decisions 0.1 s apart are not, and then it understates the
+    variance. The sandwich asks only that vehicles be independent. inf where H is singular or
+    there are fewer than 2 vehicles."""
     theta = np.asarray(theta, float)
     scale = feature_scale(demos) if scale is None else np.asarray(scale, float)
     vehicles, inverse = np.unique(np.asarray(vehicle_of), return_inverse=True)

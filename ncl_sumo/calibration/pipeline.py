@@ -13,7 +13,8 @@ clusters.csv / .md    Table 1: cluster centres (8 statistics and the 5 style fea
                       bootstrap stability (adjusted Rand index)
 elbow.png             SSE against k with the chosen k
 irl.csv / .md         Table 3: θ per cluster with standard errors (observed information) and
-                      95 % bootstrap intervals over vehicles, whether each weight is identified,
+                      95 % intervals over vehicles (bootstrap, at least the observed information's
+                      and the vehicle-clustered sandwich's), whether each weight is identified,
                       mean log-likelihood vs a uniform choice, how often the recorded trajectory
                       ranks first vs chance, held-out log-likelihood (k-fold by vehicle)
 driver_types.json     ``{"hv_types": [{"name", "v0_mps", "vstar_mps", "theta", "color",
@@ -341,7 +342,7 @@ def irl_table(result: clustering.ClusterResult, fits: dict[str, IrlResult], sour
         q = (quality or {}).get(name)
         if q is not None:
             for i, w in enumerate(WEIGHTS):
-                row[f"{w}_se"] = q.se_observed[i]
+                row[f"{w}_se"], row[f"{w}_se_cluster"] = q.se_observed[i], q.se_cluster[i]
                 row[f"{w}_lo"], row[f"{w}_hi"] = q.interval_lo[i], q.interval_hi[i]
                 row[f"{w}_identified"] = bool(q.identified[i])
             row.update({"mean_log_likelihood": q.mean_log_likelihood, "uniform_log_likelihood": q.uniform_log_likelihood,
@@ -363,9 +364,12 @@ def irl_markdown(result: clustering.ClusterResult, fits: dict[str, IrlResult], s
              "each feature within the candidate sets (the weights' scale depends neither on the amount of data nor on "
              "the features' units). Each weight: estimate, standard error from the observed information "
              "(decision points taken as independent) and the 95 % interval of a bootstrap over vehicles "
-             f"({BOOTSTRAP_SAMPLES} resamples; the percentile interval, widened to θ ± t(n − 1)·sd of the resamples "
-             "and to θ ± 1.96·se where those are wider: with few vehicles the percentile interval covers much less "
-             "than 95 %, and the resamples' spread is itself a noisy estimate). "
+             f"({BOOTSTRAP_SAMPLES} resamples; the percentile interval, widened to θ ± t(n − 1)·sd of the resamples, "
+             "to θ ± 1.96·se and to θ ± t(n − 1)·se of the sandwich clustered by vehicle (which does not take a "
+             "vehicle's decision points as independent) where those are wider: with n vehicles each of these is a "
+             "noisy or partial estimate). It is an interval for this recording's drivers and situations: in the "
+             "closed-loop check the estimates of repeated simulations spread more than any of these sees "
+             "(docs/calibration_recovery.md). "
              "**not identified** = the fit does not predict held-out vehicles better than a uniform choice, or "
              "the interval reaches 0, or its half-width exceeds the estimate; such a weight "
              "is a placeholder, not a measurement.", "",
