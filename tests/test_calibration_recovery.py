@@ -71,7 +71,10 @@ interval]; docs/calibration_recovery.md):
   intervals in none. Mean errors of the identified θ_safety: aggressive −0.3, normal +0.3,
   conservative −4.6 (+3.4 / +3.7 / +2.4 before); of θ_efficiency −4.0 / −3.8 / +2.6 (−0.9 / −2.8 /
   +2.6 before: a high θ_safety had carried a high θ_efficiency with it);
-- doubling (seed 1, 180 → 360 s, 19 → 48 cars): DOUBLING360.
+- doubling (seed 1, 180 → 360 s, 19 → 48 cars): every weight identified in both moves by less
+  than its 180 s half-width, and at 360 s all 7 identified weights are inside; seed 1 against
+  seeds 1 + 2 moves the conservative θ_efficiency 88.2 → 76.1 (12.1 against 8.7; seed 2 alone
+  69.1), the other 5 by less than their half-widths.
 
 So "every true θ inside its interval" on one seed fails about one run in two here (and would in
 one in four to one in three with honest intervals and no bias: six or seven weights at 95 %): it is kept, marked
