@@ -182,8 +182,8 @@ def test_no_true_theta_is_off_by_more_than_twice_its_interval_half_width(recover
 @pytest.mark.xfail(strict=False, reason=(
     "seed 1 misses one 95 % interval: the conservative θ_efficiency 88.2 [79.5, 96.8] (truth 77.9), unchanged by "
     "the sandwich floor (its vehicle-clustered se, 3.4, is below the observed information's 4.4); the deviation is "
-    "in this run's choices (the game's own features and choice sets give 88.5, se 3.5): run-to-run variance that "
-    "no interval from one run sees; over 20 seeds 111 of 121 identified weights are inside (docstring)"))
+    "in this run's choices (the game's own features and choice sets give 88.5, se 3.5), larger than any within-run "
+    "se says; over 20 seeds 111 of 121 identified weights are inside, 106 of 118 on seeds 21-40 (docstring)"))
 def test_every_true_theta_is_inside_its_interval_or_flagged(recovered) -> None:
     assert recovered[1].thetas_ok
 
