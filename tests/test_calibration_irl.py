@@ -10,7 +10,10 @@ from ncl_sumo.calibration.irl import (
     Demonstrations,
     bootstrap_interval,
     choice_probabilities,
+    cluster_robust_se,
+    feature_scale,
     fit_theta,
+    information,
     objective,
     sample_experts,
 )
@@ -135,3 +138,41 @@ def test_the_interval_is_at_least_the_observed_informations() -> None:
     assert hi[2] - theta[2] > 1.959964 * se[2]  # where the refits spread more, theirs (t(1)·sd) holds
     lo0, hi0 = bootstrap_interval(theta, boots, 2)
     assert (hi0 <= hi).all() and (lo0 >= lo).all()
+
+
+def _copied(demos: Demonstrations, vehicle_of: np.ndarray, copies: int) -> tuple[Demonstrations, np.ndarray]:
+    """Every decision point repeated ``copies`` times, the copies the same vehicle's."""
+    rows = np.repeat(np.arange(demos.n_points), copies)
+    return demos.subset(rows), vehicle_of[rows]
+
+
+def test_the_cluster_robust_se_sees_that_copies_carry_no_information() -> None:
+    """A vehicle whose points are copies of each other (the extreme of one decision every 0.1 s):
+    the observed information counts every copy and its se shrinks as 1/√copies; the sandwich over
+    vehicles does not move, and with one point per vehicle it agrees with the observed information."""
+    theta = np.array([3.0, 1.0, 2.0])
+    demos = _sampled(theta, 3000, 7)
+    vehicle_of = np.arange(demos.n_points) // 100  # 30 vehicles
+    scale = feature_scale(demos)
+    fit = fit_theta(demos, 1e-5, scale=scale)
+    naive = lambda d: np.sqrt(np.diag(np.linalg.inv(information(fit.theta, d, 1e-5, scale))))  # noqa: E731
+    one = cluster_robust_se(fit.theta, demos, np.arange(demos.n_points), 1e-5, scale)
+    np.testing.assert_allclose(one, naive(demos), rtol=0.15)  # independent points: the same, up to noise
+    base = cluster_robust_se(fit.theta, demos, vehicle_of, 1e-5, scale)
+    for copies in (2, 5, 10):
+        d, v = _copied(demos, vehicle_of, copies)
+        np.testing.assert_allclose(cluster_robust_se(fit.theta, d, v, 1e-5, scale), base, rtol=1e-9)
+        np.testing.assert_allclose(naive(d), naive(demos) / np.sqrt(copies), rtol=1e-9)
+
+
+def test_the_interval_is_at_least_the_sandwichs_with_t_of_g_minus_1() -> None:
+    """Five vehicles: where the sandwich's se is the largest, the half-width is t₀.₉₇₅(4)·se_cluster
+    (2.776, not 1.96: its variance comes from five vehicles' scores); elsewhere it changes nothing."""
+    theta = np.array([80.0, 10.0, 50.0])
+    boots = theta + np.array([[1.0, 0.5, 2.0], [-1.0, -0.5, -2.0], [0.0, 0.0, 0.0]])
+    se = np.array([5.0, 1.0, 1.0])
+    lo0, hi0 = bootstrap_interval(theta, boots, 5, se)
+    lo, hi = bootstrap_interval(theta, boots, 5, se, se_cluster=np.array([1.0, 4.0, 0.0]))
+    np.testing.assert_allclose(hi[1] - theta[1], 2.776445 * 4.0, rtol=1e-5)
+    assert lo[1] == 0.0
+    np.testing.assert_allclose([lo[0], hi[0], lo[2], hi[2]], [lo0[0], hi0[0], lo0[2], hi0[2]])

@@ -41,9 +41,13 @@ diameter), so every step ascends.
 
 :func:`assess` says what a fit knows (:class:`IrlQuality`): the mean log-likelihood against a
 uniform choice, how often the recorded trajectory ranks first against chance, the standard
-error of each weight from the observed information, a bootstrap interval over vehicles (widened for few vehicles,
-and at least the observed information's), the
-held-out log-likelihood (k-fold by vehicle), and which weights the data identify.
+error of each weight from the observed information and from the sandwich clustered by vehicle
+(:func:`cluster_robust_se`), a bootstrap interval over vehicles (widened for few vehicles, and at
+least the observed information's and the sandwich's, :func:`bootstrap_interval`), the held-out
+log-likelihood (k-fold by vehicle), and which weights the data identify. The interval is for the
+recording's drivers and situations; in the closed-loop recovery the estimates of repeated runs
+spread 1.3–2 times more than any of these standard errors, a run-level share that no resampling
+within one recording sees (docs/calibration_recovery.md, "Why the intervals under-cover").
 
 Everything here works on a precomputed feature tensor (:class:`Demonstrations`); building one
 from recorded tracks is :mod:`.demonstrations`.
@@ -282,9 +286,10 @@ class IrlQuality:
             reward (ties shared) and the mean 1/M_p a random ranking would give.
         se_observed: standard error from the observed information P·(−∇²L) (decision points
             taken as independent; inf where it is singular).
+        se_cluster: standard error from the sandwich clustered by vehicle (:func:`cluster_robust_se`).
         interval_lo / interval_hi: 95 % interval of a bootstrap over vehicles (``n_bootstrap``
             resamples, each vehicle's decision points kept together), at least θ ± 1.96·se_observed
-            (:func:`bootstrap_interval`).
+            and θ ± t(G − 1)·se_cluster (:func:`bootstrap_interval`).
         heldout_log_likelihood / heldout_uniform_log_likelihood: mean log-likelihood of held-out
             vehicles' points, k-fold by vehicle (``cv_folds`` folds; NaN with fewer than 2 vehicles),
             and the uniform choice on the same points.
@@ -298,6 +303,7 @@ class IrlQuality:
     top1_rate: float
     chance_rate: float
     se_observed: np.ndarray
+    se_cluster: np.ndarray
     interval_lo: np.ndarray
     interval_hi: np.ndarray
     n_bootstrap: int
@@ -324,29 +330,72 @@ def top1_rate(theta: np.ndarray, demos: Demonstrations) -> float:
 
 
 def bootstrap_interval(theta: np.ndarray, boots: np.ndarray, n_vehicles: int,
-                       se: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) 95 % interval per weight from bootstrap refits ``boots`` (B, 3) over ``n_vehicles``:
-    the percentile interval, widened where θ ± t₀.₉₇₅(n − 1)·sd(boots), or θ ± z₀.₉₇₅·``se`` (the
-    observed information's standard error), reaches farther (lower ends at 0).
+                       se: np.ndarray | None = None, se_cluster: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) 95 % interval per weight from bootstrap refits ``boots`` (B, 3) over ``n_vehicles`` G:
+    the percentile interval, widened where θ ± t₀.₉₇₅(G − 1)·sd(boots), θ ± z₀.₉₇₅·``se`` (the
+    observed information's standard error) or θ ± t₀.₉₇₅(G − 1)·``se_cluster`` (the sandwich by
+    vehicle, :func:`cluster_robust_se`) reaches farther (lower ends at 0).
 
-    With few vehicles the percentile interval covers far less than 95 %: a resample of two
-    vehicles has three distinct values (recovery, seed 2, 180 s: two aggressive drivers,
-    θ_efficiency / T 86.8 [86.0, 88.4] against the truth 83.3). The spread of the refits over
-    n = 2–5 vehicles is itself a noisy estimate: on 20 recovery runs (180 s each) the bootstrap
-    interval of a weight was at times narrower than the observed information's, which is honest
-    for θ_efficiency ((estimate − truth) / se has an rms of 1.00 over its 55 identified values),
-    and 14 of 115 identified weights missed the truth. The observed information ignores what the
-    vehicles do not share (θ_safety's errors are 2.2 of its standard errors), so neither bound
-    alone is the interval; the wider is (docs/calibration_recovery.md)."""
+    Each is a noisy or partial estimate with the 2–14 vehicles a type has: a percentile interval of
+    two vehicles has three distinct values; the spread of G refits is a downward-biased estimate
+    of the variance; the observed information takes every decision point (one every 0.1 s) as
+    independent; the sandwich drops that assumption but its variance estimate, from G vehicles'
+    scores, is as noisy as the bootstrap's (hence t(G − 1)). So none alone is the interval; the
+    widest is. On 20 recovery seeds the sandwich's median se equalled the observed information's
+    (the simulated drivers draw independently every frame), so there it changes little (seeds
+    1–20: 111 of 121 identified weights covered against 110; 21–40: 106 of 118 against 107 of
+    119); on recordings of people, whose decisions 0.1 s apart are not independent draws, the
+    observed information alone would be far too narrow (docs/calibration_recovery.md)."""
     from scipy.stats import norm
     from scipy.stats import t as student_t
     lo, hi = np.percentile(boots, 2.5, axis=0), np.percentile(boots, 97.5, axis=0)
     if n_vehicles < 2:
         return lo, hi
-    half = student_t.ppf(0.975, n_vehicles - 1) * boots.std(axis=0, ddof=1)
+    t_crit = student_t.ppf(0.975, n_vehicles - 1)
+    half = t_crit * boots.std(axis=0, ddof=1)
     if se is not None:
         half = np.maximum(half, norm.ppf(0.975) * np.asarray(se, float))
+    if se_cluster is not None:
+        half = np.maximum(half, t_crit * np.asarray(se_cluster, float))
     return np.minimum(lo, np.maximum(theta - half, 0.0)), np.maximum(hi, theta + half)
+
+
+def point_scores(theta: np.ndarray, demos: Demonstrations) -> np.ndarray:
+    """(P, 3) ∇ log P(ζ_{e_p} | θ) at every decision point: f[p, e_p] − E_{P(·|θ)}[f[p, ·]]."""
+    prob = choice_probabilities(theta, demos)
+    f = np.where(demos.valid[..., None], demos.features, 0.0)
+    return demos.features[np.arange(demos.n_points), demos.expert] - np.einsum("pm,pmk->pk", prob, f)
+
+
+def information(theta: np.ndarray, demos: Demonstrations, l2: float, scale: np.ndarray) -> np.ndarray:
+    """(3, 3) −∇² of the summed penalised log-likelihood P·L(θ): Σ_p Cov_p[f] + 2Pλ diag(s²)."""
+    n = demos.n_points
+    return -mean_log_likelihood_hessian(theta, demos) * n + 2.0 * l2 * n * np.diag(np.asarray(scale, float) ** 2)
+
+
+def cluster_robust_se(theta: np.ndarray, demos: Demonstrations, vehicle_of: np.ndarray, l2: float = DEFAULT_L2,
+                      scale: np.ndarray | None = None) -> np.ndarray:
+    """(3,) standard error of θ from the sandwich H⁻¹ (G/(G − 1) Σ_g u_g u_gᵀ) H⁻¹ clustered by vehicle.
+
+    u_g is vehicle g's share of the gradient of P·L: its points' scores (:func:`point_scores`) minus
+    its share of the penalty's, 2 P_g λ s² θ; H is :func:`information`. The observed information's
+    H⁻¹ alone is right only if every decision point (one every 0.1 s) is a separate draw, as the
+    simulated HVs make them; a person's decisions 0.1 s apart are not, and then it understates the
+    variance. The sandwich asks only that vehicles be independent. inf where H is singular or
+    there are fewer than 2 vehicles."""
+    theta = np.asarray(theta, float)
+    scale = feature_scale(demos) if scale is None else np.asarray(scale, float)
+    vehicles, inverse = np.unique(np.asarray(vehicle_of), return_inverse=True)
+    g = len(vehicles)
+    h = information(theta, demos, l2, scale)
+    if g < 2 or np.linalg.cond(h) > 1e12:
+        return np.full(N_FEATURES, np.inf)
+    per_point = point_scores(theta, demos) - 2.0 * l2 * scale ** 2 * theta
+    u = np.zeros((g, N_FEATURES))
+    np.add.at(u, inverse, per_point)
+    h_inv = np.linalg.inv(h)
+    v = h_inv @ (u.T @ u) @ h_inv * g / (g - 1)
+    return np.sqrt(np.clip(np.diag(v), 0.0, None))
 
 
 def _uniform(demos: Demonstrations) -> np.ndarray:
@@ -381,7 +430,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
     scale = feature_scale(demos)  # every refit keeps the full data's penalty
     refit = lambda d: fit_theta(d, l2, "lbfgs", theta0=theta, scale=scale).theta  # noqa: E731
 
-    info = -mean_log_likelihood_hessian(theta, demos) * demos.n_points + 2.0 * l2 * demos.n_points * np.diag(scale ** 2)
+    info = information(theta, demos, l2, scale)
     try:
         se = np.sqrt(np.clip(np.diag(np.linalg.inv(info)), 0.0, None))
         if np.linalg.cond(info) > 1e12:
@@ -389,6 +438,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
     except np.linalg.LinAlgError:
         se = np.full(N_FEATURES, np.inf)
 
+    se_cluster = cluster_robust_se(theta, demos, vehicle_of, l2, scale)
     boots = []
     if len(vehicles) >= 2:
         for _ in range(n_bootstrap):
@@ -396,7 +446,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
             boots.append(refit(demos.subset(np.concatenate([rows_of[k] for k in pick]))))
     boots_arr = np.array(boots).reshape(-1, N_FEATURES)
     if len(boots_arr):
-        lo, hi = bootstrap_interval(theta, boots_arr, len(vehicles), se)
+        lo, hi = bootstrap_interval(theta, boots_arr, len(vehicles), se, se_cluster)
     else:
         lo, hi = np.zeros(N_FEATURES), np.full(N_FEATURES, np.inf)
 
@@ -415,7 +465,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
     loose = fit_theta(demos, l2 / 10.0, "lbfgs", theta0=theta, scale=scale).theta if l2 > 0.0 else theta
     quality = IrlQuality(
         demos.n_points, len(vehicles), fit.mean_log_likelihood, float(_uniform(demos).mean()), top1_rate(theta, demos),
-        float(np.mean(1.0 / demos.valid.sum(axis=1))), se, lo, hi, len(boots_arr), held, uni, k,
+        float(np.mean(1.0 / demos.valid.sum(axis=1))), se, se_cluster, lo, hi, len(boots_arr), held, uni, k,
         np.zeros(N_FEATURES, bool), ("",) * N_FEATURES)
     why = []
     for i in range(N_FEATURES):
