@@ -4,8 +4,8 @@
 
 Per seed: one recovery run (``calibration.recovery.simulate``: 180 s, 400 veh/h, equal shares
 of the three types, logit response at ``hv.choice_temperature`` T = 0.1) with the game's
-per-decision records (``controllers.hv.recording``). Per seed and type, θ / T is fitted by
-maximum likelihood on every decision of every HV of that type: the six actions' features as
+per-decision records (``controllers.hv.recording``). Per seed and type, θ / T (≥ 0) is fitted
+with ``irl.fit_theta`` (no penalty) by maximum likelihood on every decision of every HV of that type: the six actions' features as
 the game computed them and the drawn action, with the game's own rules and no-contact penalty
 (``rules + pair_penalty``, divided by T) as a fixed offset — the exactly specified model, no
 tracks, no rebuilding. Printed: estimate, observed-information se and the sandwich by vehicle
@@ -24,14 +24,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
-from scipy.optimize import minimize  # noqa: E402
 from scipy.stats import t as student_t  # noqa: E402
 
+from ncl_sumo.calibration import irl  # noqa: E402
 from ncl_sumo.calibration.recovery import CHOICE_TEMPERATURE, simulate  # noqa: E402
 from ncl_sumo.controllers.hv import DecisionRecord, recording  # noqa: E402
 
 TYPES = ("aggressive", "normal", "conservative")
 START = np.array([80.0, 15.0, 50.0])  # θ / T: the scale of the truths
+_NEVER = 700.0  # logit units
 
 
 def records(net: Path, out: Path, seed: int) -> tuple[list[DecisionRecord], dict[str, str]]:
@@ -45,27 +46,20 @@ def records(net: Path, out: Path, seed: int) -> tuple[list[DecisionRecord], dict
 
 def fit(f: np.ndarray, offset: np.ndarray, chosen: np.ndarray, vehicle: np.ndarray
         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """θ maximising Σ log softmax(f·θ − offset)[chosen] over (P, A, 3) features; its observed
-    information se, its sandwich se clustered by ``vehicle`` and the number of vehicles G."""
-    rows = np.arange(len(chosen))
-
-    def terms(th: np.ndarray):
-        u = f @ th - offset
-        top = u.max(1, keepdims=True)
-        lse = top[:, 0] + np.log(np.exp(u - top).sum(1))
-        p = np.exp(u - lse[:, None])
-        score = f[rows, chosen] - np.einsum("pa,pak->pk", p, f)
-        return -(u[rows, chosen] - lse).sum(), -score.sum(0), p, score
-
-    th = minimize(lambda x: terms(x)[:2], START, jac=True, method="L-BFGS-B").x
-    _, _, p, score = terms(th)
-    mean_f = np.einsum("pa,pak->pk", p, f)
-    h_inv = np.linalg.inv(np.einsum("pa,pak,pal->kl", p, f, f) - mean_f.T @ mean_f)
-    ids, inverse = np.unique(vehicle, return_inverse=True)
-    u = np.zeros((len(ids), 3))
-    np.add.at(u, inverse, score)
-    sandwich = h_inv @ (u.T @ u) @ h_inv * len(ids) / max(len(ids) - 1, 1)
-    return th, np.sqrt(np.diag(h_inv)), np.sqrt(np.diag(sandwich)), len(ids)
+    """θ maximising Σ log softmax(f·θ − offset)[chosen] over (P, A, 3) features (``irl.fit_theta``,
+    no penalty); its observed-information se, its sandwich se clustered by ``vehicle`` and the
+    number of vehicles G. The offset enters as the candidates' ``count`` (logit + log count),
+    shifted per point so that every count is ≥ 1; an action whose offset is more than
+    ``_NEVER`` above the point's least (a hard rule's penalty: probability < e⁻⁷⁰⁰, zero in
+    double precision) is left out, which keeps the counts finite."""
+    rel = offset - offset.min(1, keepdims=True)
+    valid = rel < _NEVER
+    count = np.exp(np.where(valid, rel.max(1, keepdims=True, where=valid, initial=0.0) - rel, 0.0))
+    demos = irl.Demonstrations.make(np.where(valid[..., None], f, 0.0), chosen, valid, count)
+    th = irl.fit_theta(demos, 0.0, "lbfgs", theta0=START).theta
+    info = irl.information(th, demos, 0.0, np.ones(irl.N_FEATURES))
+    se = np.sqrt(np.diag(np.linalg.inv(info)))
+    return th, se, irl.cluster_robust_se(th, demos, vehicle, 0.0, info=info), len(np.unique(vehicle))
 
 
 def seed_rows(recs: list[DecisionRecord], vtype: dict[str, str], temperature: float) -> list[dict]:
@@ -76,7 +70,6 @@ def seed_rows(recs: list[DecisionRecord], vtype: dict[str, str], temperature: fl
             continue
         f = np.nan_to_num(np.stack([np.stack([r.f_eff, r.f_comf, r.f_safe], 1) for r in mine]))
         off = np.stack([np.asarray(r.rules) + np.asarray(r.pair_penalty) for r in mine]) / temperature
-        off = np.where(np.isfinite(off), off, 1e6)  # an action a hard rule forbids is never drawn
         th, se, se_sw, g = fit(f, off, np.array([r.action for r in mine]), np.array([r.veh_id for r in mine]))
         out.append(dict(type=name, n=len(mine), g=g, truth=np.asarray(mine[0].theta) / temperature, theta=th,
                         se=se, se_sandwich=se_sw))

@@ -374,7 +374,7 @@ def information(theta: np.ndarray, demos: Demonstrations, l2: float, scale: np.n
 
 
 def cluster_robust_se(theta: np.ndarray, demos: Demonstrations, vehicle_of: np.ndarray, l2: float = DEFAULT_L2,
-                      scale: np.ndarray | None = None) -> np.ndarray:
+                      scale: np.ndarray | None = None, info: np.ndarray | None = None) -> np.ndarray:
     """(3,) standard error of θ from the sandwich H⁻¹ (G/(G − 1) Σ_g u_g u_gᵀ) H⁻¹ clustered by vehicle.
 
     u_g is vehicle g's share of the gradient of P·L: its points' scores (:func:`point_scores`) minus
@@ -382,12 +382,12 @@ def cluster_robust_se(theta: np.ndarray, demos: Demonstrations, vehicle_of: np.n
     H⁻¹ alone is right only if every decision point (one every 0.1 s) is a separate draw, as the
     simulated HVs make them; a person's decisions 0.1 s apart are not, and then it understates the
     variance. The sandwich asks only that vehicles be independent. inf where H is singular or
-    there are fewer than 2 vehicles."""
+    there are fewer than 2 vehicles. ``info``: H, if the caller has it already."""
     theta = np.asarray(theta, float)
     scale = feature_scale(demos) if scale is None else np.asarray(scale, float)
     vehicles, inverse = np.unique(np.asarray(vehicle_of), return_inverse=True)
     g = len(vehicles)
-    h = information(theta, demos, l2, scale)
+    h = information(theta, demos, l2, scale) if info is None else info
     if g < 2 or np.linalg.cond(h) > 1e12:
         return np.full(N_FEATURES, np.inf)
     per_point = point_scores(theta, demos) - 2.0 * l2 * scale ** 2 * theta
@@ -438,7 +438,7 @@ def assess(demos: Demonstrations, vehicle_of: np.ndarray, fit: IrlResult, l2: fl
     except np.linalg.LinAlgError:
         se = np.full(N_FEATURES, np.inf)
 
-    se_cluster = cluster_robust_se(theta, demos, vehicle_of, l2, scale)
+    se_cluster = cluster_robust_se(theta, demos, vehicle_of, l2, scale, info=info)
     boots = []
     if len(vehicles) >= 2:
         for _ in range(n_bootstrap):
